@@ -1,0 +1,183 @@
+"""`BodyModel`: one type for real SMPL files and the bundled body, both posed by smplx's LBS."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from smplx.lbs import batch_rigid_transform, blend_shapes, lbs, vertices2joints
+
+from odoriko_core.body.files import BodyModelData, read_body_model_file, resolve_body_file
+from odoriko_core.body.shape import NUM_BETAS
+from odoriko_core.rotations import axis_angle_to_matrix
+from odoriko_core.skeleton import NUM_SMPL_JOINTS
+
+
+@dataclass(frozen=True)
+class BodyOutput:
+    vertices: torch.Tensor  # (B, V, 3)
+    joints: torch.Tensor  # (B, 24, 3)
+
+
+def _as_rotations(value: torch.Tensor | np.ndarray, *, name: str, batch: int | None) -> torch.Tensor:
+    """Accept axis-angle (..., 3) or matrices (..., 3, 3); return (B, J, 3, 3)."""
+    tensor = torch.as_tensor(value)
+    if tensor.shape[-2:] == (3, 3):
+        rotations = tensor.reshape(tensor.shape[0], -1, 3, 3) if tensor.ndim > 2 else tensor[None, None]
+    elif tensor.shape[-1] == 3:
+        rotations = axis_angle_to_matrix(tensor.reshape(tensor.shape[0], -1, 3))
+    elif tensor.ndim == 2 and tensor.shape[-1] % 3 == 0:
+        rotations = axis_angle_to_matrix(tensor.reshape(tensor.shape[0], -1, 3))
+    else:
+        raise ValueError(
+            f"{name} must be axis-angle (B, J, 3) / (B, 3J) or matrices (B, J, 3, 3), got {tuple(tensor.shape)}"
+        )
+    if batch is not None and rotations.shape[0] != batch:
+        raise ValueError(f"{name} has batch {rotations.shape[0]}, expected {batch}")
+    if not torch.all(torch.isfinite(rotations)):
+        raise ValueError(f"{name} contains NaN or infinity")
+    return rotations
+
+
+class BodyModel:
+    """An SMPL-layout body of one gender; pose it with `forward` or, without skinning, `joints`.
+
+    Poses take the 21 body joints of the motion representation or all 23 of SMPL; the hand joints
+    default to the rest pose.
+    """
+
+    def __init__(self, data: BodyModelData, *, dtype: torch.dtype = torch.float64) -> None:
+        self.data = data
+        self.dtype = dtype
+        self._v_template = torch.as_tensor(data.v_template, dtype=dtype)
+        self._shapedirs = torch.as_tensor(data.shapedirs, dtype=dtype)
+        self._posedirs = torch.as_tensor(data.posedirs.reshape(-1, data.posedirs.shape[-1]).T, dtype=dtype)
+        self._j_regressor = torch.as_tensor(data.J_regressor, dtype=dtype)
+        self._weights = torch.as_tensor(data.weights, dtype=dtype)
+        self.parents = torch.as_tensor(data.parents, dtype=torch.long)
+
+    @classmethod
+    def load(
+        cls, gender: str = "neutral", *, smpl_dir: Path | str | None = None, dtype: torch.dtype = torch.float64
+    ) -> BodyModel:
+        """The user's SMPL files when a folder is named (or $ODORIKO_SMPL_DIR is set), else the bundled body."""
+        path = resolve_body_file(gender, smpl_dir=smpl_dir)
+        return cls(_read_cached(path, gender), dtype=dtype)
+
+    @property
+    def gender(self) -> str:
+        return self.data.gender
+
+    @property
+    def body_model_id(self) -> str:
+        return self.data.body_model_id
+
+    @property
+    def faces(self) -> np.ndarray:
+        return self.data.faces
+
+    @property
+    def num_vertices(self) -> int:
+        return self.data.num_vertices
+
+    @property
+    def weights(self) -> torch.Tensor:
+        return self._weights
+
+    @property
+    def landmark_vertex_ids(self) -> dict[str, int]:
+        return self.data.landmark_vertex_ids
+
+    def _betas(self, betas: torch.Tensor | np.ndarray | None, batch: int) -> torch.Tensor:
+        if betas is None:
+            return torch.zeros(batch, NUM_BETAS, dtype=self.dtype)
+        tensor = torch.as_tensor(betas, dtype=self.dtype)
+        if tensor.ndim == 1:
+            tensor = tensor[None]
+        if tensor.ndim != 2 or tensor.shape[1] != NUM_BETAS:
+            raise ValueError(f"betas must be (B, {NUM_BETAS}), got {tuple(tensor.shape)}")
+        if not torch.all(torch.isfinite(tensor)):
+            raise ValueError("betas contain NaN or infinity")
+        return tensor.expand(batch, -1) if tensor.shape[0] == 1 else tensor
+
+    def shaped_vertices(self, betas: torch.Tensor | np.ndarray) -> torch.Tensor:
+        """(B, V, 3) rest-pose vertices of the shaped body."""
+        betas = self._betas(betas, 1 if np.ndim(betas) == 1 else len(betas))
+        return self._v_template + blend_shapes(betas, self._shapedirs)
+
+    def rest_joints(self, betas: torch.Tensor | np.ndarray) -> torch.Tensor:
+        """(B, 24, 3) rest-pose joints: J_regressor applied to the shaped vertices, so bones follow β."""
+        return vertices2joints(self._j_regressor, self.shaped_vertices(betas))
+
+    def _full_pose(
+        self, global_orient: torch.Tensor | np.ndarray, body_pose: torch.Tensor | np.ndarray
+    ) -> torch.Tensor:
+        root = _as_rotations(global_orient, name="global_orient", batch=None).to(self.dtype)
+        if root.shape[1] != 1:
+            raise ValueError(f"global_orient must hold one rotation per item, got {root.shape[1]}")
+        body = _as_rotations(body_pose, name="body_pose", batch=root.shape[0]).to(self.dtype)
+        if body.shape[1] not in (NUM_SMPL_JOINTS - 3, NUM_SMPL_JOINTS - 1):
+            raise ValueError(f"body_pose must hold 21 or 23 joints, got {body.shape[1]}")
+        hands = torch.eye(3, dtype=self.dtype).expand(root.shape[0], NUM_SMPL_JOINTS - 1 - body.shape[1], 3, 3)
+        return torch.cat((root, body, hands), dim=1)
+
+    def _translation(self, transl: torch.Tensor | np.ndarray | None, batch: int) -> torch.Tensor:
+        if transl is None:
+            return torch.zeros(batch, 3, dtype=self.dtype)
+        tensor = torch.as_tensor(transl, dtype=self.dtype).reshape(-1, 3)
+        if tensor.shape[0] != batch or not torch.all(torch.isfinite(tensor)):
+            raise ValueError(
+                f"transl must be finite with shape ({batch}, 3), got {tuple(torch.as_tensor(transl).shape)}"
+            )
+        return tensor
+
+    def forward(
+        self,
+        *,
+        global_orient: torch.Tensor | np.ndarray,
+        body_pose: torch.Tensor | np.ndarray,
+        betas: torch.Tensor | np.ndarray | None = None,
+        transl: torch.Tensor | np.ndarray | None = None,
+    ) -> BodyOutput:
+        """Skinned vertices and joints of a batch of posed bodies."""
+        pose = self._full_pose(global_orient, body_pose)
+        batch = pose.shape[0]
+        betas_tensor = self._betas(betas, batch)
+        vertices, joints = lbs(
+            betas_tensor,
+            pose,
+            self._v_template,
+            self._shapedirs,
+            self._posedirs,
+            self._j_regressor,
+            self.parents,
+            self._weights,
+            pose2rot=False,
+        )
+        offset = self._translation(transl, batch)[:, None]
+        return BodyOutput(vertices=vertices + offset, joints=joints + offset)
+
+    __call__ = forward
+
+    def joints(
+        self,
+        *,
+        global_orient: torch.Tensor | np.ndarray,
+        body_pose: torch.Tensor | np.ndarray,
+        betas: torch.Tensor | np.ndarray | None = None,
+        transl: torch.Tensor | np.ndarray | None = None,
+    ) -> torch.Tensor:
+        """(B, 24, 3) posed joints by forward kinematics alone; the same result as `forward`, without skinning."""
+        pose = self._full_pose(global_orient, body_pose)
+        batch = pose.shape[0]
+        rest = self.rest_joints(self._betas(betas, batch))
+        posed, _ = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
+        return posed + self._translation(transl, batch)[:, None]
+
+
+@functools.lru_cache(maxsize=16)
+def _read_cached(path: Path, gender: str) -> BodyModelData:
+    return read_body_model_file(path, gender=gender)

@@ -1,0 +1,32 @@
+"""Motion clips, the paper's 136-d representation, forward kinematics and normalisation."""
+
+from odoriko_core.motion.clip import MAX_WINDOW_FRAMES, MOTION_FPS, MotionClip
+from odoriko_core.motion.kinematics import clip_joints, clip_vertices, ground, transform_ground_plane
+from odoriko_core.motion.normalization import MotionStats
+from odoriko_core.motion.representation import (
+    ESTIMATION_MOTION_DIM,
+    MOTION_DIM,
+    RootStart,
+    append_camera_root,
+    canonicalize,
+    decode,
+    encode,
+)
+
+__all__ = [
+    "ESTIMATION_MOTION_DIM",
+    "MAX_WINDOW_FRAMES",
+    "MOTION_DIM",
+    "MOTION_FPS",
+    "MotionClip",
+    "MotionStats",
+    "RootStart",
+    "append_camera_root",
+    "canonicalize",
+    "clip_joints",
+    "clip_vertices",
+    "decode",
+    "encode",
+    "ground",
+    "transform_ground_plane",
+]

@@ -1,0 +1,1 @@
+"""Odoriko Studio: a viser web app around `odoriko_core.pipeline`."""
