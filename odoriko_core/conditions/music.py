@@ -1,0 +1,192 @@
+"""Music → EDGE's 35-d librosa baseline features at the motion frame rate, plus beats and tempo.
+
+The paper uses Jukebox features, which are not obtainable here (5B parameters); EDGE's own baseline is
+the replacement: onset envelope (1), 20 MFCC (20), 12 chroma CENS (12), onset-peak one-hot (1) and beat
+one-hot (1). Audio is resampled to 20480 Hz and analysed with a hop of 1024 samples, so that one analysis
+frame is exactly one 20 fps motion frame; frame t is centred at t / 20 s.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
+from odoriko_core.motion.clip import MOTION_FPS
+
+SAMPLE_RATE = 20480
+HOP_LENGTH = 1024
+# Tempo and beat times come from a 4x finer onset envelope: at 20 fps the tempo estimate is quantised to
+# beat periods of whole 50 ms frames (9 frames = 133 BPM, 10 = 120), too coarse for a dance metric.
+_BEAT_HOP_LENGTH = HOP_LENGTH // 4
+N_MFCC = 20
+N_CHROMA = 12
+FEATURE_DIM = 1 + N_MFCC + N_CHROMA + 1 + 1
+_SILENCE = 1e-4  # peak amplitude below -80 dBFS: nothing to dance to
+
+assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS
+
+
+def _too_long(name: str, duration: float, limit: float) -> str:
+    return f"{name} is {duration:.0f} s long; at most {limit:.0f} s are accepted: crop it."
+
+
+def _crop_bounds(
+    total: int, sample_rate: float, offset_s: float, duration_s: float | None, name: str
+) -> slice:
+    if total == 0:
+        raise ConditionInputError(f"{name} has no audio samples.")
+    if offset_s < 0:
+        raise ConditionInputError(f"The start offset for {name} must not be negative, got {offset_s} s.")
+    if duration_s is not None and duration_s <= 0:
+        raise ConditionInputError(f"The duration for {name} must be positive, got {duration_s} s.")
+    start = int(round(offset_s * sample_rate))
+    if start >= total:
+        raise ConditionInputError(
+            f"The start offset {offset_s:.2f} s is past the end of {name} ({total / sample_rate:.2f} s long)."
+        )
+    stop = total if duration_s is None else min(total, start + int(round(duration_s * sample_rate)))
+    return slice(start, stop)
+
+
+def load_audio(
+    path: str | os.PathLike[str],
+    *,
+    offset_s: float = 0.0,
+    duration_s: float | None = None,
+    max_duration_s: float | None = None,
+) -> tuple[np.ndarray, int]:
+    """Samples (N, channels) float32 and their rate, read with libsndfile (wav, flac, ogg, mp3, aiff, …).
+
+    Only the crop is decoded, and a crop longer than `max_duration_s` is refused before decoding.
+    """
+    import soundfile
+
+    path = Path(path)
+    name = path.name
+    if not path.is_file():
+        raise ConditionInputError(f"The audio file {name} does not exist.")
+    try:
+        with soundfile.SoundFile(path) as audio:
+            bounds = _crop_bounds(audio.frames, audio.samplerate, offset_s, duration_s, name)
+            span = (bounds.stop - bounds.start) / audio.samplerate
+            if max_duration_s is not None and span > max_duration_s:
+                raise ConditionInputError(_too_long(name, span, max_duration_s))
+            audio.seek(bounds.start)
+            return audio.read(bounds.stop - bounds.start, dtype="float32", always_2d=True), audio.samplerate
+    except soundfile.LibsndfileError as error:
+        raise ConditionInputError(
+            f"Cannot read the audio file {name}: {error.error_string}. Use wav, flac, ogg or mp3."
+        ) from error
+
+
+class MusicEncoder:
+    """Audio → `EncodedCondition` with (T, 35) features at 20 fps, T = duration × 20, an all-True mask,
+    the temporal mean as the global feature, and `extras` holding beat frames, beat times and tempo."""
+
+    modality = "music"
+    token_dim = FEATURE_DIM
+    global_dim = FEATURE_DIM
+
+    def __init__(self, *, min_duration_s: float = 1.0, max_duration_s: float = 600.0) -> None:
+        if not 1.0 / MOTION_FPS <= min_duration_s <= max_duration_s:
+            raise ValueError(f"need 1/{MOTION_FPS:g} s <= min_duration_s <= max_duration_s")
+        self.min_duration_s = min_duration_s
+        self.max_duration_s = max_duration_s
+
+    def encode(
+        self, path: str | os.PathLike[str], /, *, offset_s: float = 0.0, duration_s: float | None = None
+    ) -> EncodedCondition:
+        """Features of the file, optionally of the `duration_s` seconds starting at `offset_s`."""
+        samples, sample_rate = load_audio(
+            path, offset_s=offset_s, duration_s=duration_s, max_duration_s=self.max_duration_s
+        )
+        return self.encode_waveform(samples, sample_rate, name=Path(path).name)
+
+    def encode_waveform(
+        self, samples: np.ndarray, sample_rate: int, /, *, name: str = "the audio"
+    ) -> EncodedCondition:
+        """Features of samples shaped (N,) or (N, channels), soundfile's layout."""
+        import librosa
+
+        samples = np.asarray(samples, dtype=np.float32)
+        if samples.ndim not in (1, 2) or samples.size == 0:
+            raise ConditionInputError(f"{name} has no audio samples (shape {samples.shape}).")
+        if not np.all(np.isfinite(samples)):
+            raise ConditionInputError(f"{name} contains NaN or infinite samples.")
+        if sample_rate <= 0:
+            raise ConditionInputError(f"{name} has an invalid sample rate {sample_rate}.")
+        mono = samples if samples.ndim == 1 else samples.mean(axis=1)
+        duration = mono.shape[0] / sample_rate
+        if duration < self.min_duration_s:
+            raise ConditionInputError(
+                f"{name} is {duration:.2f} s long; at least {self.min_duration_s:.1f} s of music is needed."
+            )
+        if duration > self.max_duration_s:
+            raise ConditionInputError(_too_long(name, duration, self.max_duration_s))
+        if np.max(np.abs(mono)) < _SILENCE:
+            raise ConditionInputError(f"{name} is silent.")
+        if sample_rate != SAMPLE_RATE:
+            mono = librosa.resample(mono, orig_sr=sample_rate, target_sr=SAMPLE_RATE)
+        return _edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name)
+
+
+def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
+    """EDGE's baseline feature recipe on mono samples at SAMPLE_RATE."""
+    import librosa
+
+    n_frames = y.shape[0] // HOP_LENGTH
+    envelope = librosa.onset.onset_strength(y=y, sr=SAMPLE_RATE, hop_length=HOP_LENGTH)
+    mfcc = librosa.feature.mfcc(y=y, sr=SAMPLE_RATE, n_mfcc=N_MFCC, hop_length=HOP_LENGTH)
+    chroma = librosa.feature.chroma_cens(y=y, sr=SAMPLE_RATE, hop_length=HOP_LENGTH, n_chroma=N_CHROMA)
+    onset_frames = librosa.onset.onset_detect(onset_envelope=envelope, sr=SAMPLE_RATE, hop_length=HOP_LENGTH)
+
+    fine_envelope = librosa.onset.onset_strength(y=y, sr=SAMPLE_RATE, hop_length=_BEAT_HOP_LENGTH)
+    tempo, beat_times = librosa.beat.beat_track(
+        onset_envelope=fine_envelope,
+        sr=SAMPLE_RATE,
+        hop_length=_BEAT_HOP_LENGTH,
+        tightness=100,
+        units="time",
+    )
+    beat_times = beat_times[np.round(beat_times * MOTION_FPS) < n_frames]
+    beat_frames = np.unique(np.round(beat_times * MOTION_FPS).astype(np.int64))
+    if beat_times.shape[0] >= 4:  # a line through the tracked beats is finer than the tempogram's lag grid
+        tempo = 60.0 / np.polyfit(np.arange(beat_times.shape[0]), beat_times, 1)[0]
+
+    onset_frames = onset_frames[onset_frames < n_frames].astype(np.int64)
+    peak_onehot = np.zeros(n_frames, dtype=np.float32)
+    peak_onehot[onset_frames] = 1.0
+    beat_onehot = np.zeros(n_frames, dtype=np.float32)
+    beat_onehot[beat_frames] = 1.0
+    features = np.concatenate(
+        [
+            envelope[:n_frames, None],
+            mfcc.T[:n_frames],
+            chroma.T[:n_frames],
+            peak_onehot[:, None],
+            beat_onehot[:, None],
+        ],
+        axis=1,
+    ).astype(np.float32)
+    tokens = torch.from_numpy(features)
+    for array in (onset_frames, beat_frames, beat_times):
+        array.setflags(write=False)
+    return EncodedCondition(
+        modality="music",
+        tokens=tokens,
+        mask=torch.ones(n_frames, dtype=torch.bool),
+        global_feature=tokens.mean(dim=0),
+        frame_rate=MOTION_FPS,
+        extras={
+            "source": name,
+            "duration_s": y.shape[0] / SAMPLE_RATE,
+            "tempo_bpm": float(np.atleast_1d(tempo)[0]),
+            "beat_frames": beat_frames,
+            "beat_times_s": beat_times,
+            "onset_frames": onset_frames,
+        },
+    )
