@@ -142,3 +142,16 @@ def test_bad_pose_inputs_raise_before_smplx(toy_smpl_dir: Path) -> None:
         body.forward(**good, transl=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="gender"):
         BodyModel.load("robot", smpl_dir=toy_smpl_dir)
+
+
+def test_bundled_body_loads_through_the_same_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("ODORIKO_SMPL_DIR", raising=False)
+    heights = {}
+    for gender in ("female", "male", "neutral"):
+        body = BodyModel.load(gender)
+        assert body.data.source.name == f"SMPL_{gender.upper()}.npz"
+        assert body.body_model_id == "odoriko-procedural-v1" and body.num_vertices >= 3000
+        assert set(body.landmark_vertex_ids) >= {"nose", "leye", "reye", "lear", "rear", "LHeel", "RBigToe"}
+        vertices = body.shaped_vertices(np.zeros(10))[0]
+        heights[gender] = float(vertices[:, 1].max() - vertices[:, 1].min())
+    assert heights["female"] < heights["neutral"] < heights["male"]

@@ -4,6 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import smooth_turning_clip
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.motion import (
@@ -19,33 +20,7 @@ from odoriko_core.motion import (
     encode,
     ground,
 )
-from odoriko_core.rotations import SMPL_REST_TO_WORLD, axis_angle_to_matrix, matrix_to_axis_angle, rotation_about_z
-
-
-def smooth_turning_clip(*, frames: int = 196, seed: int = 0, shape: Shape | None = None) -> MotionClip:
-    """Random smooth motion: sums of sinusoids for every joint, a wandering path and more than a full turn."""
-    rng = np.random.default_rng(seed)
-    time = np.arange(frames)[:, None] / 20.0
-    frequencies, phases = rng.uniform(0.2, 1.5, (3, 63)), rng.uniform(0, 2 * np.pi, (3, 63))
-    amplitude = rng.uniform(0.05, 0.5, (3, 63))
-    body_pose = (amplitude[:, None] * np.sin(2 * np.pi * frequencies[:, None] * time[None] + phases[:, None])).sum(0)
-    yaw = torch.tensor(1.3 + 8.0 * np.sin(0.4 * time[:, 0]), dtype=torch.float64)  # turns both ways, > 2π range
-    tilt = torch.tensor(0.2 * np.sin(2 * np.pi * 0.7 * time + rng.uniform(0, 6, 3)) * [1, 1, 0], dtype=torch.float64)
-    root = rotation_about_z(yaw) @ axis_angle_to_matrix(tilt) @ torch.tensor(SMPL_REST_TO_WORLD, dtype=torch.float64)
-    transl = np.stack(
-        [
-            np.cumsum(0.03 * np.cos(0.3 * time[:, 0])) + 0.7,
-            np.cumsum(0.02 * np.sin(0.5 * time[:, 0])) - 1.2,
-            0.9 + 0.05 * np.sin(3 * time[:, 0]),
-        ],
-        axis=-1,
-    )
-    return MotionClip(
-        global_orient=matrix_to_axis_angle(root).numpy(),
-        body_pose=body_pose.reshape(frames, 21, 3),
-        transl=transl,
-        shape=shape or Shape(gender="male", betas=rng.normal(size=10)),
-    )
+from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_axis_angle, rotation_about_z
 
 
 @pytest.fixture()
