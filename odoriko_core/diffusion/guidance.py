@@ -1,0 +1,100 @@
+"""Classifier-free guidance (paper appendix C): condition dropout for training, the guided x̂0 for sampling.
+
+x̂0 = f(x_t, t, ∅, s) + w · (f(x_t, t, c, s) − f(x_t, t, ∅, s)), w = 2.5 for generation and w = 1 for
+estimation, where the unconditional pass is skipped. Shape s is never dropped: guidance sharpens the
+condition, not the body.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import torch
+from torch import Tensor
+
+from odoriko_core.model.inputs import ConditionBatch, ShapeBatch, ShapeMode
+from odoriko_core.model.outputs import DenoiserOutput
+
+__all__ = [
+    "ESTIMATION_GUIDANCE_SCALE",
+    "GENERATION_GUIDANCE_SCALE",
+    "TRAINING_DROP_PROBABILITY",
+    "ConditionalDenoiser",
+    "GuidedDenoiser",
+    "condition_dropout",
+]
+
+GENERATION_GUIDANCE_SCALE = 2.5
+ESTIMATION_GUIDANCE_SCALE = 1.0
+TRAINING_DROP_PROBABILITY = 0.1
+
+
+class ConditionalDenoiser(Protocol):
+    """The forward signature shared by :class:`ShapeAwareMotionTransformer` and :class:`EstimationModule`."""
+
+    def __call__(
+        self,
+        x_t: Tensor,
+        timesteps: Tensor,
+        *,
+        conditions: ConditionBatch,
+        shape: ShapeBatch,
+        frame_mask: Tensor,
+    ) -> DenoiserOutput: ...
+
+
+def condition_dropout(
+    conditions: ConditionBatch,
+    shape: ShapeBatch,
+    *,
+    p: float = TRAINING_DROP_PROBABILITY,
+    generator: torch.Generator | None = None,
+) -> ConditionBatch:
+    """Mark each generation sample dropped with probability p; ESTIMATE samples are never dropped."""
+    draw = torch.rand(conditions.batch_size, generator=generator, device=conditions.drop.device) < p
+    return conditions.with_drop(conditions.drop | (draw & (shape.mode != ShapeMode.ESTIMATE)))
+
+
+class GuidedDenoiser:
+    """Binds one batch of conditions, shapes and frame mask to a model, giving the samplers' ``Denoiser``.
+
+    With ``scale != 1`` the conditional and unconditional passes run as ONE forward of a 2B batch
+    (the second half with every condition dropped); the shape estimates come from the conditional half.
+    """
+
+    def __init__(
+        self,
+        model: ConditionalDenoiser,
+        *,
+        conditions: ConditionBatch,
+        shape: ShapeBatch,
+        frame_mask: Tensor,
+        scale: float = GENERATION_GUIDANCE_SCALE,
+    ) -> None:
+        self.model = model
+        self.scale = scale
+        self.batch_size = conditions.batch_size
+        if scale == 1.0:
+            self.conditions, self.shape, self.frame_mask = conditions, shape, frame_mask
+        else:
+            unconditional = conditions.with_drop(torch.ones_like(conditions.drop))
+            self.conditions = ConditionBatch.cat([conditions, unconditional])
+            self.shape = ShapeBatch.cat([shape, shape])
+            self.frame_mask = torch.cat([frame_mask, frame_mask])
+
+    def __call__(self, x_t: Tensor, timesteps: Tensor) -> DenoiserOutput:
+        if self.scale == 1.0:
+            return self.model(x_t, timesteps, conditions=self.conditions, shape=self.shape, frame_mask=self.frame_mask)
+        out = self.model(
+            torch.cat([x_t, x_t]),
+            torch.cat([timesteps, timesteps]),
+            conditions=self.conditions,
+            shape=self.shape,
+            frame_mask=self.frame_mask,
+        )
+        cond, uncond = out.x0.float().split(self.batch_size)
+        return DenoiserOutput(
+            x0=uncond + self.scale * (cond - uncond),
+            gender_logits=None if out.gender_logits is None else out.gender_logits[: self.batch_size],
+            betas=None if out.betas is None else out.betas[: self.batch_size],
+        )

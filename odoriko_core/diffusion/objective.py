@@ -1,0 +1,57 @@
+"""The training objective (paper Sec. 3.4): masked x0 L2 plus shape supervision in ESTIMATE mode."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from odoriko_core.model.inputs import ShapeBatch, ShapeMode
+from odoriko_core.model.outputs import DenoiserOutput
+
+__all__ = ["diffusion_loss"]
+
+
+def diffusion_loss(
+    prediction: DenoiserOutput,
+    *,
+    x0: Tensor,
+    frame_mask: Tensor,
+    shape: ShapeBatch,
+    feature_mask: Tensor | None = None,
+    lambda_betas: float = 0.1,
+    lambda_gender: float = 0.1,
+) -> dict[str, Tensor]:
+    """Loss terms for one batch.
+
+    Per sample: L = mean over valid (frame, feature) entries of (x0 − x̂0)², plus, for ESTIMATE samples
+    only, λ_β‖β − β̂‖² + λ_g·CE(g, ĝ) (λ = 0 in CONDITION / PLACEHOLDER mode, as in the paper).
+    ``total`` is the batch mean of that per-sample sum, so every sample weighs the same whatever its
+    length. ``betas`` and ``gender`` are the unweighted means over the ESTIMATE samples (0 if none), for
+    logging. ``feature_mask`` (B, D) or (D,) bool excludes features a dataset does not supply.
+    """
+    if prediction.x0.shape != x0.shape or frame_mask.shape != x0.shape[:2]:
+        raise ValueError("prediction, target and frame_mask shapes disagree")
+    mask = frame_mask[..., None].expand_as(x0)
+    if feature_mask is not None:
+        mask = mask & (feature_mask if feature_mask.dim() == 2 else feature_mask[None])[:, None, :]
+    squared = torch.where(mask, (prediction.x0.float() - x0.float()) ** 2, 0.0)
+    per_sample = squared.sum(dim=(1, 2)) / mask.sum(dim=(1, 2)).clamp_min(1)
+
+    estimate = shape.mode == ShapeMode.ESTIMATE
+    if prediction.gender_logits is None or prediction.betas is None:
+        if bool(estimate.any()):
+            raise ValueError("ESTIMATE samples need a denoiser with shape heads")
+        zero = per_sample.new_zeros(())
+        return {"diffusion": per_sample.mean(), "betas": zero, "gender": zero, "total": per_sample.mean()}
+    betas_error = torch.where(estimate, ((prediction.betas.float() - shape.betas.float()) ** 2).sum(dim=-1), 0.0)
+    gender_error = torch.where(
+        estimate, F.cross_entropy(prediction.gender_logits.float(), shape.gender, reduction="none"), 0.0
+    )
+    count = estimate.sum().clamp_min(1)
+    return {
+        "diffusion": per_sample.mean(),
+        "betas": betas_error.sum() / count,
+        "gender": gender_error.sum() / count,
+        "total": (per_sample + lambda_betas * betas_error + lambda_gender * gender_error).mean(),
+    }

@@ -1,0 +1,145 @@
+"""Model configurations: the SAMT generator, the lightweight estimation module, and the pair.
+
+Defaults are the paper's (appendix A, Table "Transformer architecture details") with this project's
+encoders (DESIGN.md): MiniLM text (384-d tokens and sentence embedding), librosa music (35-d),
+OpenPose-18 keypoints (54-d). ``demo`` is the interactive CPU model shipped with the studio.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal, TypeVar
+
+__all__ = ["EstimatorConfig", "OdorikoConfig", "SAMTConfig"]
+
+_C = TypeVar("_C")
+
+
+def _from_dict(cls: type[_C], data: dict[str, Any]) -> _C:
+    """Strict: unknown keys are an error, so a typo in config.json cannot silently fall back."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(data) - names
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} keys: {sorted(unknown)}")
+    return cls(**data)
+
+
+def _check_attention(latent_dim: int, num_heads: int) -> None:
+    if latent_dim % num_heads:
+        raise ValueError(f"latent_dim {latent_dim} is not divisible by num_heads {num_heads}")
+
+
+@dataclass(frozen=True)
+class SAMTConfig:
+    """Shape-Aware Motion Transformer (the generator)."""
+
+    motion_dim: int = 136
+    """Per-frame motion features: [r_z, ṙ_x, ṙ_y, α̇] + 22 × 6D."""
+    latent_dim: int = 512
+    ff_dim: int = 1024
+    num_heads: int = 4
+    num_multimodal_blocks: int = 8
+    """First half: MM-DiT joint attention of the motion stream with the text tokens."""
+    num_refinement_blocks: int = 8
+    """Second half: motion-centric, text tokens removed."""
+    text_token_dim: int = 384
+    """Token states of the text encoder (all-MiniLM-L6-v2: 384; T5-Base: 768)."""
+    text_global_dim: int = 384
+    """Sentence embedding (pooled MiniLM: 384; CLIP ViT-B: 512)."""
+    music_dim: int = 35
+    """librosa features at the motion frame rate (EDGE's baseline set)."""
+    keypoint_dim: int = 54
+    """18 OpenPose joints × (x, y, confidence)."""
+    max_frames: int = 196
+    max_text_tokens: int = 40
+    dropout: float = 0.1
+    num_betas: int = 10
+    shape_conditioning: Literal["causal", "noncausal"] = "causal"
+    """causal: gender token in the first half, β token in the second (the paper). noncausal: one token
+    from [gender; β] fed to both halves (the appendix ablation)."""
+    use_global_token: bool = True
+    """Prepend (timestep + global condition) as a token, as the paper does. The same vector always
+    drives the adaLN modulation; False keeps only that path (a DiT-style ablation)."""
+
+    def __post_init__(self) -> None:
+        _check_attention(self.latent_dim, self.num_heads)
+        if self.shape_conditioning not in ("causal", "noncausal"):
+            raise ValueError(f"shape_conditioning must be 'causal' or 'noncausal', got {self.shape_conditioning!r}")
+        if self.num_multimodal_blocks < 1:
+            raise ValueError("the gender/shape token needs at least one multimodal block")
+
+    @classmethod
+    def paper(cls) -> SAMTConfig:
+        """Latent 512, FF 1024, 4 heads, 8 multimodal + 8 refinement blocks."""
+        return cls()
+
+    @classmethod
+    def demo(cls) -> SAMTConfig:
+        """Small enough for a guided 25-step, 196-frame sample in under a second on two AVX2 cores
+        (≈0.7 s fp32, benchmarks/bench_model.py); latent 256 with 4 + 4 blocks takes ≈2.2 s there."""
+        return cls(latent_dim=128, ff_dim=256, num_heads=4, num_multimodal_blocks=3, num_refinement_blocks=3)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SAMTConfig:
+        return _from_dict(cls, data)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Lightweight video/keypoints-to-motion module (appendix A): refinement blocks only, no text."""
+
+    motion_dim: int = 142
+    """The 136-d representation plus the 6D camera-aligned root orientation."""
+    latent_dim: int = 256
+    ff_dim: int = 512
+    num_heads: int = 4
+    num_blocks: int = 4
+    keypoint_dim: int = 54
+    max_frames: int = 196
+    dropout: float = 0.1
+    num_betas: int = 10
+
+    def __post_init__(self) -> None:
+        _check_attention(self.latent_dim, self.num_heads)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EstimatorConfig:
+        return _from_dict(cls, data)
+
+
+@dataclass(frozen=True)
+class OdorikoConfig:
+    """Both networks of a checkpoint; this is what config.json stores."""
+
+    generator: SAMTConfig = field(default_factory=SAMTConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+
+    @classmethod
+    def paper(cls) -> OdorikoConfig:
+        return cls(generator=SAMTConfig.paper(), estimator=EstimatorConfig())
+
+    @classmethod
+    def demo(cls) -> OdorikoConfig:
+        """The demo halves the estimator's width too (latent 128): at the paper's 256 it cost more CPU time
+        per training step than the whole demo generator."""
+        return cls(generator=SAMTConfig.demo(), estimator=EstimatorConfig(latent_dim=128, ff_dim=256))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"generator": self.generator.to_dict(), "estimator": self.estimator.to_dict()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> OdorikoConfig:
+        unknown = set(data) - {"generator", "estimator"}
+        if unknown:
+            raise ValueError(f"unknown OdorikoConfig keys: {sorted(unknown)}")
+        return cls(
+            generator=SAMTConfig.from_dict(data["generator"]),
+            estimator=EstimatorConfig.from_dict(data["estimator"]),
+        )

@@ -1,0 +1,72 @@
+"""The lightweight estimation module (appendix A): video/keypoints-to-motion in the 142-d representation.
+
+It is a smaller refinement-only SAMT: no text, so no multimodal half; the keypoint adapter is added to
+the motion tokens, the pooled keypoints form the global condition, and an estimation token is decoded
+to gender logits and β̂. It reuses the generator's blocks, adapters and heads.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from odoriko_core.model.blocks import RefinementBlock
+from odoriko_core.model.conditioning import AlignedModality
+from odoriko_core.model.config import EstimatorConfig
+from odoriko_core.model.inputs import ConditionBatch, ShapeBatch, ShapeMode, check_denoiser_inputs
+from odoriko_core.model.layers import AdaLNSingle, MotionEmbedding, MotionHead, TimestepEmbedder
+from odoriko_core.model.outputs import DenoiserOutput
+from odoriko_core.model.shape_tokens import ShapeHead
+
+__all__ = ["EstimationModule"]
+
+
+class EstimationModule(nn.Module):
+    """Token layout [global, estimation token, motion_1 … motion_T]; every sample is in ESTIMATE mode.
+
+    Estimation is never guided (w = 1, paper appendix C), so it has no null condition: a batch with a
+    dropped sample or one without keypoints is rejected rather than silently mis-conditioned.
+    """
+
+    def __init__(self, config: EstimatorConfig) -> None:
+        super().__init__()
+        self.config = config
+        dim = config.latent_dim
+        self.motion_in = MotionEmbedding(config.motion_dim, dim, max_frames=config.max_frames)
+        self.timestep = TimestepEmbedder(dim)
+        self.keypoints = AlignedModality(config.keypoint_dim, dim)
+        self.estimate = nn.Parameter(torch.randn(dim) * 0.02)
+        self.modulation = AdaLNSingle(dim)
+        self.blocks = nn.ModuleList(
+            RefinementBlock(dim, config.ff_dim, num_heads=config.num_heads, dropout=config.dropout)
+            for _ in range(config.num_blocks)
+        )
+        self.motion_out = MotionHead(dim, config.motion_dim)
+        self.shape_head = ShapeHead(dim, num_betas=config.num_betas)
+
+    def forward(
+        self,
+        x_t: Tensor,
+        timesteps: Tensor,
+        *,
+        conditions: ConditionBatch,
+        shape: ShapeBatch,
+        frame_mask: Tensor,
+    ) -> DenoiserOutput:
+        """x_t (B, T, 142), timesteps (B,), keypoints in ``conditions``, ``shape`` all ESTIMATE."""
+        check_denoiser_inputs(x_t, timesteps, conditions=conditions, shape=shape, frame_mask=frame_mask)
+        if conditions.keypoints is None or not bool(
+            conditions.has_keypoints.all() & ~conditions.drop.any() & (shape.mode == ShapeMode.ESTIMATE).all()
+        ):
+            raise ValueError("the estimator needs keypoints for every sample, no dropout, and ESTIMATE mode")
+        frames, pooled = self.keypoints(conditions.keypoints, frame_mask=frame_mask, present=conditions.has_keypoints)
+        cond = self.timestep(timesteps) + pooled
+        mod = self.modulation(cond)
+        motion = self.motion_in(x_t) + frames
+        prefix = torch.stack([cond, self.estimate.expand_as(cond)], dim=1).to(motion.dtype)
+        h = torch.cat([prefix, motion], dim=1)
+        key_mask = torch.cat([frame_mask.new_ones(frame_mask.shape[0], 2), frame_mask], dim=1)
+        for block in self.blocks:
+            h = block(h, key_mask=key_mask, mod=mod)
+        gender_logits, betas = self.shape_head(h[:, 1], shape.mode)
+        return DenoiserOutput(x0=self.motion_out(h[:, 2:], frame_mask), gender_logits=gender_logits, betas=betas)
