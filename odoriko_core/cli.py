@@ -3,9 +3,167 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+
+from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
+
+EXPORT_FORMATS = ("npz", "bvh", "glb", "mp4")
+
+
+def parse_shape(text: str) -> Shape:
+    """ "female", "male:1.5,-0.5" (leading βs; the rest are 0) or "neutral:0,0,2"."""
+    gender, _, values = text.partition(":")
+    if gender not in GENDERS:
+        raise argparse.ArgumentTypeError(f"gender must be one of {GENDERS}, got {gender!r}")
+    try:
+        betas = [float(value) for value in values.split(",")] if values else []
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"betas must be comma-separated numbers, got {values!r}") from error
+    if len(betas) > NUM_BETAS:
+        raise argparse.ArgumentTypeError(f"at most {NUM_BETAS} betas, got {len(betas)}")
+    try:
+        return Shape(gender=gender, betas=betas + [0.0] * (NUM_BETAS - len(betas)))
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from error
+
+
+def _load_model(args: argparse.Namespace):  # noqa: ANN202 - imports torch lazily
+    from odoriko_core.pipeline import Odoriko
+
+    return Odoriko.from_pretrained(args.checkpoint, smpl_dir=args.smpl_dir)
+
+
+def _write(clips: list, args: argparse.Namespace) -> None:
+    from odoriko_core.export import export_clips
+
+    for path in export_clips(
+        clips, format=args.format, path=Path(args.out), smpl_dir=args.smpl_dir, overwrite=args.overwrite
+    ):
+        print(path)
+
+
+def _generate(args: argparse.Namespace) -> int:
+    model = _load_model(args)
+    clips = model.generate(
+        text=args.text,
+        music=args.music,
+        shapes=args.shape or [Shape()],
+        num_frames=None if args.seconds is None else round(args.seconds * 20),
+        steps=args.steps,
+        guidance=args.guidance,
+        sampler=args.sampler,
+        seed=args.seed,
+        lock_noise=not args.independent_noise,
+        music_offset_s=args.music_offset,
+    )
+    _write(clips, args)
+    return 0
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    model = _load_model(args)
+    result = model.estimate(
+        keypoints=args.keypoints, video=args.video, source_fps=args.fps, steps=args.steps, seed=args.seed
+    )
+    print(
+        f"estimated {result.shape.gender} (p_male = {result.male_probability:.2f}), "
+        f"betas = {', '.join(f'{b:+.2f}' for b in result.shape.betas)}"
+    )
+    _write([result.clip], args)
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from odoriko_core.export import load_npz
+
+    _write([load_npz(Path(path)) for path in args.inputs], args)
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    import json
+    import logging
+
+    import torch
+
+    from odoriko_core.body import BodyModel
+    from odoriko_core.conditions import TextEncoder
+    from odoriko_core.model.config import OdorikoConfig
+    from odoriko_core.training import TrainConfig, Trainer, init_distributed, prepare
+
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    init_distributed()
+    samples: list = []
+    if args.corpus:
+        from odoriko_core.data.corpus.store import load_corpus
+
+        samples += load_corpus(Path(args.corpus), split="train")
+    real = {
+        "amass": args.amass,
+        "humanml3d": args.humanml3d,
+        "aistpp": args.aistpp,
+        "finedance": args.finedance,
+        "pw3d": args.pw3d,
+        "emdb": args.emdb,
+    }
+    if any(real.values()):
+        from odoriko_core.data.datasets import iter_samples, open_datasets
+
+        genders = json.loads(Path(args.aistpp_genders).read_text()) if args.aistpp_genders else None
+        loaders = open_datasets(**{k: Path(v) for k, v in real.items() if v}, aistpp_genders=genders)
+        samples += list(iter_samples(loaders))
+        for loader in loaders:
+            for skipped in loader.skipped:
+                print(f"skipped {skipped.path}: {skipped.reason}", file=sys.stderr)
+    if not samples:
+        raise ValueError("no training data: pass --corpus DIR (see `odoriko build-corpus`) and/or dataset folders")
+    model_config = OdorikoConfig.paper() if args.config == "paper" else OdorikoConfig.demo()
+    train_config = TrainConfig(
+        steps=args.steps,
+        batch_size=args.batch_size,
+        estimation_batch_size=args.estimation_batch_size,
+        learning_rate=args.lr,
+        ema_decay=args.ema_decay,
+        seed=args.seed,
+        save_every=args.save_every,
+        estimation_max_frames=args.estimation_max_frames,
+    )
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    data = prepare(
+        samples, text_encoder=TextEncoder(max_tokens=model_config.generator.max_text_tokens), smpl_dir=args.smpl_dir
+    )
+    device = "cuda" if torch.cuda.is_available() and not args.cpu else "cpu"
+    if device == "cuda" and "LOCAL_RANK" in os.environ:
+        device = f"cuda:{int(os.environ['LOCAL_RANK'])}"
+    trainer = Trainer(
+        data,
+        model_config=model_config,
+        train_config=train_config,
+        out_dir=Path(args.out),
+        body_model_id=BodyModel.load("neutral", smpl_dir=args.smpl_dir).body_model_id,
+        device=device,
+    )
+    if trainer.resume():
+        print(f"resuming {args.out} at step {trainer.step}")
+    trainer.fit()
+    return 0
+
+
+def _build_corpus(args: argparse.Namespace) -> int:
+    import time
+
+    from odoriko_core.data.corpus.store import build_corpus
+
+    started = time.perf_counter()
+    manifest = build_corpus(Path(args.out), size=args.size, seed=args.seed, workers=args.workers)
+    seconds = time.perf_counter() - started
+    print(f"{args.size} clips in {seconds:.1f} s ({args.size / seconds:.1f} clips/s) -> {args.out}")
+    del manifest
+    return 0
 
 
 def _build_body(args: argparse.Namespace) -> int:
@@ -16,13 +174,97 @@ def _build_body(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_model_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", default=None, help="checkpoint directory (default: the shipped demo)")
+    parser.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
+    parser.add_argument("--steps", type=int, default=25, help="sampling steps (default: 25)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+
+
+def _add_output_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, help="output file or folder")
+    parser.add_argument("--format", choices=EXPORT_FORMATS, default="npz", help="file format (default: npz)")
+    parser.add_argument("--overwrite", action="store_true", help="replace existing files")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="odoriko", description="Shape-aware multimodal motion diffusion.")
     commands = parser.add_subparsers(dest="command", required=True)
 
+    generate = commands.add_parser("generate", help="motion from text and/or music for one or more bodies")
+    generate.add_argument("--text", default=None, help="a prompt, e.g. 'a person walks forward then waves'")
+    generate.add_argument("--music", default=None, help="an audio file (wav, flac, ogg, mp3 where supported)")
+    generate.add_argument("--music-offset", type=float, default=0.0, help="start of the music, seconds")
+    generate.add_argument(
+        "--shape",
+        type=parse_shape,
+        action="append",
+        help="a body: 'female', 'male:1.5,-0.5' (leading betas); repeat for a comparison",
+    )
+    generate.add_argument("--seconds", type=float, default=None, help="duration (default: 6 s, or the music's)")
+    generate.add_argument("--guidance", type=float, default=2.5, help="classifier-free guidance scale (default 2.5)")
+    generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
+    generate.add_argument(
+        "--independent-noise",
+        action="store_true",
+        help="draw separate noise per body instead of sharing one (bodies then differ by more than shape)",
+    )
+    _add_model_flags(generate)
+    _add_output_flags(generate)
+    generate.set_defaults(handler=_generate)
+
+    estimate = commands.add_parser("estimate", help="motion and body shape from 2D keypoints or a video")
+    source = estimate.add_mutually_exclusive_group(required=True)
+    source.add_argument("--keypoints", default=None, help="OpenPose JSON folder or .npy/.npz (frames, 18, 3)")
+    source.add_argument("--video", default=None, help="a video file (needs the optional pose detector)")
+    estimate.add_argument("--fps", type=float, default=None, help="frame rate of the keypoints (default: 20)")
+    _add_model_flags(estimate)
+    _add_output_flags(estimate)
+    estimate.set_defaults(handler=_estimate)
+
+    export = commands.add_parser("export", help="convert AMASS-style .npz clips to BVH, GLB or MP4")
+    export.add_argument("inputs", nargs="+", help=".npz clips (several make a comparison in GLB/MP4)")
+    export.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
+    _add_output_flags(export)
+    export.set_defaults(handler=_export)
+
+    train = commands.add_parser("train", help="train a model (t2m, m2d and v2m mixed); resumes from --out")
+    train.add_argument("--out", required=True, help="run folder: checkpoint/ and the resumable state go here")
+    train.add_argument("--corpus", default=None, help="a corpus folder made by `odoriko build-corpus`")
+    train.add_argument("--amass", default=None, help="AMASS root (needs --humanml3d); see docs/datasets.md")
+    train.add_argument("--humanml3d", default=None, help="HumanML3D root (index.csv, texts/)")
+    train.add_argument("--aistpp", default=None, help="AIST++ root (motions/, music/)")
+    train.add_argument("--aistpp-genders", default=None, help='JSON file of dancer genders, {"d04": "female"}')
+    train.add_argument("--finedance", default=None, help="FineDance root (motion/, music_wav/)")
+    train.add_argument("--3dpw", dest="pw3d", default=None, help="3DPW root (sequenceFiles/)")
+    train.add_argument("--emdb", default=None, help="EMDB root")
+    train.add_argument("--config", choices=("demo", "paper"), default="demo", help="model size (default: demo)")
+    train.add_argument("--steps", type=int, default=10_000)
+    train.add_argument("--batch-size", type=int, default=32, help="generation samples per step, all ranks")
+    train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")
+    train.add_argument("--estimation-max-frames", type=int, default=64, help="longest estimation window")
+    train.add_argument("--lr", type=float, default=1e-4)
+    train.add_argument("--ema-decay", type=float, default=0.9999)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--save-every", type=int, default=500)
+    train.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    train.add_argument("--cpu", action="store_true", help="train on the CPU even when a GPU is present")
+    train.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
+    train.set_defaults(handler=_train)
+
+    corpus = commands.add_parser("build-corpus", help="generate the procedural shape-aware corpus (deterministic)")
+    corpus.add_argument("--out", required=True, help="output folder")
+    corpus.add_argument("--size", type=int, default=4000, help="number of clips (default: 4000)")
+    corpus.add_argument("--seed", type=int, default=0)
+    corpus.add_argument("--workers", type=int, default=1, help="processes")
+    corpus.set_defaults(handler=_build_corpus)
+
     body = commands.add_parser("build-body", help="rebuild the bundled procedural body files (deterministic)")
-    body.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "assets" / "body"),
-                      help="output folder (default: assets/body)")
+    body.add_argument(
+        "--out",
+        default=str(Path(__file__).resolve().parents[1] / "assets" / "body"),
+        help="output folder (default: assets/body)",
+    )
     body.set_defaults(handler=_build_body)
     return parser
 

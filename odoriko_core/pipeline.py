@@ -1,0 +1,391 @@
+"""`Odoriko`: the one entry point for generation and estimation, used by the CLI and the studio.
+
+    model = Odoriko.from_pretrained()                # the shipped demo checkpoint
+    clips = model.generate(text="a person jumps", shapes=[Shape("female"), Shape("male", betas=...)])
+    result = model.estimate(keypoints="openpose_json_folder/")
+
+Several bodies under one condition run as one batch. With `lock_noise` (the default) they share the
+initial noise, so they differ only by shape. Requests longer than one 196-frame window are generated
+window by window; each window after the first is conditioned on the overlap with its predecessor by
+inpainting (the model's x̂0 is replaced by the known frames at every step), and the windows are joined
+in feature space, where the root is stored as velocities, so the path continues without a seam.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from odoriko_core.body import BodyModel, Shape
+from odoriko_core.checkpoint import DEMO_CHECKPOINT, Checkpoint, CheckpointError, load_checkpoint, save_checkpoint
+from odoriko_core.conditions.base import EncodedCondition
+from odoriko_core.conditions.keypoints import KeypointEncoder
+from odoriko_core.conditions.music import MusicEncoder
+from odoriko_core.conditions.text import TextEncoder
+from odoriko_core.diffusion.guidance import ESTIMATION_GUIDANCE_SCALE, GENERATION_GUIDANCE_SCALE, GuidedDenoiser
+from odoriko_core.diffusion.samplers import SamplerName, sample
+from odoriko_core.model.config import OdorikoConfig
+from odoriko_core.model.inputs import ConditionBatch, Gender, ShapeBatch
+from odoriko_core.model.odoriko import OdorikoModel
+from odoriko_core.model.outputs import DenoiserOutput
+from odoriko_core.motion import (
+    ESTIMATION_MOTION_DIM,
+    MAX_WINDOW_FRAMES,
+    MOTION_DIM,
+    MOTION_FPS,
+    MotionClip,
+    MotionStats,
+    decode,
+    ground,
+)
+
+logger = logging.getLogger(__name__)
+
+MAX_BODIES = 8
+MAX_FRAMES = int(60 * MOTION_FPS)
+WINDOW_OVERLAP = 40
+ProgressCallback = Callable[[float], None]
+
+
+@dataclass(frozen=True)
+class EstimationResult:
+    clip: MotionClip
+    """The motion on the estimated body, in the canonical world frame."""
+    shape: Shape
+    male_probability: float
+    """ĝ: the gender classifier's probability of male, averaged over the denoising trajectory."""
+
+
+def _window_starts(num_frames: int) -> list[int]:
+    """Window starts covering `num_frames`, consecutive windows sharing WINDOW_OVERLAP frames."""
+    if num_frames <= MAX_WINDOW_FRAMES:
+        return [0]
+    stride = MAX_WINDOW_FRAMES - WINDOW_OVERLAP
+    starts = list(range(0, num_frames - MAX_WINDOW_FRAMES, stride))
+    return [*starts, num_frames - MAX_WINDOW_FRAMES] if starts[-1] != num_frames - MAX_WINDOW_FRAMES else starts
+
+
+class _Inpainted:
+    """A denoiser whose x̂0 is pinned to known frames at the start of the window."""
+
+    def __init__(self, denoiser: Callable[[Tensor, Tensor], DenoiserOutput], known: Tensor) -> None:
+        self.denoiser, self.known = denoiser, known
+
+    def __call__(self, x_t: Tensor, timesteps: Tensor) -> DenoiserOutput:
+        out = self.denoiser(x_t, timesteps)
+        x0 = out.x0.clone()
+        x0[:, : self.known.shape[1]] = self.known.to(x0)
+        return DenoiserOutput(x0=x0, gender_logits=out.gender_logits, betas=out.betas)
+
+
+class Odoriko:
+    """A loaded model with its statistics, encoders and body models. Thread-safe: calls are serialised."""
+
+    def __init__(
+        self, checkpoint: Checkpoint, *, smpl_dir: Path | str | None = None, text_encoder: TextEncoder | None = None
+    ) -> None:
+        self.config = checkpoint.config
+        self.model = OdorikoModel(checkpoint.config)
+        self.model.load_state_dict(checkpoint.state_dict, strict=True)
+        self.model.eval()
+        self.checkpoint = checkpoint
+        self.smpl_dir = smpl_dir
+        self._text_encoder = text_encoder
+        self.music_encoder = MusicEncoder()
+        self.keypoint_encoder = KeypointEncoder()
+        self._bodies: dict[str, BodyModel] = {}
+        self._lock = threading.Lock()
+        self.body_model_id = self.body("neutral").body_model_id
+        if checkpoint.body_model_id != self.body_model_id:
+            warnings.warn(
+                f"the checkpoint's β refer to body model {checkpoint.body_model_id!r}, but {self.body_model_id!r} "
+                "is loaded: the same β give other bodies, so shape effects will not match training",
+                stacklevel=2,
+            )
+
+    # ----------------------------------------------------------------------------------------- loading
+    @classmethod
+    def from_pretrained(cls, path: Path | str | None = None, *, smpl_dir: Path | str | None = None) -> Odoriko:
+        """Load a checkpoint directory; None loads the demo checkpoint shipped in assets/checkpoints/demo."""
+        directory = Path(path) if path is not None else DEMO_CHECKPOINT
+        if path is None and not (directory / "config.json").is_file():
+            raise CheckpointError(
+                f"the demo checkpoint is not in {directory}; train one with `odoriko train` or pass a path"
+            )
+        return cls(load_checkpoint(directory), smpl_dir=smpl_dir)
+
+    @classmethod
+    def untrained(
+        cls, config: OdorikoConfig | None = None, *, seed: int = 0, smpl_dir: Path | str | None = None
+    ) -> Odoriko:
+        """Randomly initialised weights and identity statistics: for tests and for building the studio."""
+        torch.manual_seed(seed)
+        config = config or OdorikoConfig.demo()
+        model = OdorikoModel(config)
+
+        def identity(dim: int) -> MotionStats:
+            return MotionStats(mean=torch.zeros(dim), std=torch.ones(dim))
+
+        body_model_id = BodyModel.load("neutral", smpl_dir=smpl_dir).body_model_id
+        checkpoint = Checkpoint(
+            config=config,
+            state_dict=model.state_dict(),
+            generation_stats=identity(config.generator.motion_dim),
+            estimation_stats=identity(config.estimator.motion_dim),
+            music_stats=identity(config.generator.music_dim),
+            body_model_id=body_model_id,
+            metadata={"untrained": True},
+        )
+        return cls(checkpoint, smpl_dir=smpl_dir)
+
+    def save_pretrained(self, directory: Path | str) -> None:
+        save_checkpoint(
+            Checkpoint(
+                config=self.config,
+                state_dict=self.model.state_dict(),
+                generation_stats=self.checkpoint.generation_stats,
+                estimation_stats=self.checkpoint.estimation_stats,
+                music_stats=self.checkpoint.music_stats,
+                body_model_id=self.checkpoint.body_model_id,
+                metadata=self.checkpoint.metadata,
+            ),
+            Path(directory),
+        )
+
+    @property
+    def text_encoder(self) -> TextEncoder:
+        if self._text_encoder is None:  # loading MiniLM costs a second; music-only use never pays it
+            self._text_encoder = TextEncoder(max_tokens=self.config.generator.max_text_tokens)
+        return self._text_encoder
+
+    def body(self, gender: str) -> BodyModel:
+        if gender not in self._bodies:
+            self._bodies[gender] = BodyModel.load(gender, smpl_dir=self.smpl_dir)
+        return self._bodies[gender]
+
+    # -------------------------------------------------------------------------------------- conditions
+    def encode_music(
+        self, music: str | os.PathLike[str] | EncodedCondition, *, offset_s: float = 0.0
+    ) -> EncodedCondition:
+        if isinstance(music, EncodedCondition):
+            return music
+        return self.music_encoder.encode(music, offset_s=offset_s)
+
+    def _condition_batch(self, *, text: EncodedCondition | None, music: Tensor | None, batch: int) -> ConditionBatch:
+        text_tokens = text_mask = text_global = None
+        if text is not None:
+            text_tokens = text.tokens[None].expand(batch, -1, -1)
+            text_mask = text.mask[None].expand(batch, -1)
+            text_global = text.global_feature[None].expand(batch, -1)
+        music_batch = None
+        if music is not None:
+            music_batch = self.checkpoint.music_stats.normalize(music)[None].expand(batch, -1, -1)
+        return ConditionBatch.create(
+            batch_size=batch, text_tokens=text_tokens, text_mask=text_mask, text_global=text_global, music=music_batch
+        )
+
+    @staticmethod
+    def shape_batch(shapes: Sequence[Shape]) -> ShapeBatch:
+        """Female and male bodies condition the model; a neutral body uses the placeholder token."""
+        betas = torch.tensor(np.stack([shape.betas_array() for shape in shapes]), dtype=torch.float32)
+        gender = torch.tensor([Gender.MALE if s.gender == "male" else Gender.FEMALE for s in shapes])
+        conditioned = ShapeBatch.condition(gender, betas)
+        neutral = torch.tensor([shape.gender == "neutral" for shape in shapes])
+        if not bool(neutral.any()):
+            return conditioned
+        placeholder = ShapeBatch.placeholder(len(shapes))
+        return ShapeBatch(
+            mode=torch.where(neutral, placeholder.mode, conditioned.mode),
+            gender=conditioned.gender,
+            betas=conditioned.betas,
+        )
+
+    # -------------------------------------------------------------------------------------- generation
+    def generate(
+        self,
+        *,
+        text: str | None = None,
+        music: str | os.PathLike[str] | EncodedCondition | None = None,
+        shapes: Sequence[Shape] = (Shape(),),
+        num_frames: int | None = None,
+        steps: int = 25,
+        guidance: float = GENERATION_GUIDANCE_SCALE,
+        sampler: SamplerName = "unipc",
+        seed: int = 0,
+        noise: Tensor | None = None,
+        lock_noise: bool = True,
+        music_offset_s: float = 0.0,
+        progress: ProgressCallback | None = None,
+    ) -> list[MotionClip]:
+        """One clip per shape, all under the same condition (text, music or both)."""
+        if text is None and music is None:
+            raise ValueError("give a text prompt, music, or both")
+        shapes = list(shapes)
+        if not 1 <= len(shapes) <= MAX_BODIES or not all(isinstance(shape, Shape) for shape in shapes):
+            raise ValueError(f"shapes must be 1 to {MAX_BODIES} Shape objects")
+        if not np.isfinite(guidance) or guidance < 0:
+            raise ValueError(f"guidance must be a non-negative number, got {guidance}")
+        encoded_text = self.text_encoder.encode(text) if text is not None else None
+        encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None
+        if num_frames is None:
+            num_frames = min(encoded_music.length, MAX_WINDOW_FRAMES) if encoded_music is not None else 120
+        if not 2 <= num_frames <= MAX_FRAMES:
+            raise ValueError(
+                f"num_frames must be in [2, {MAX_FRAMES}] ({MAX_FRAMES / MOTION_FPS:.0f} s), got {num_frames}"
+            )
+        if encoded_music is not None and encoded_music.length < num_frames:
+            raise ValueError(
+                f"the music lasts {encoded_music.length / MOTION_FPS:.1f} s, shorter than the "
+                f"{num_frames / MOTION_FPS:.1f} s requested"
+            )
+        batch = len(shapes)
+        if noise is not None:
+            noise = torch.as_tensor(noise, dtype=torch.float32)
+            if noise.shape[1:] != (num_frames, MOTION_DIM) or noise.shape[0] not in (1, batch):
+                raise ValueError(f"noise must be (1 or {batch}, {num_frames}, {MOTION_DIM}), got {tuple(noise.shape)}")
+        else:
+            generator = torch.Generator().manual_seed(seed)
+            noise = torch.randn(1 if lock_noise else batch, num_frames, MOTION_DIM, generator=generator)
+
+        with self._lock:
+            features = self._generate_windows(
+                text=encoded_text,
+                music=encoded_music.tokens if encoded_music is not None else None,
+                shape=self.shape_batch(shapes),
+                noise=noise.expand(batch, -1, -1),
+                steps=steps,
+                guidance=guidance,
+                sampler=sampler,
+                progress=progress,
+            )
+        metadata = {
+            "prompt": text or "",
+            "music": Path(str(music)).name if isinstance(music, (str, os.PathLike)) else "",
+            "seed": str(seed),
+            "sampler": sampler,
+            "steps": str(steps),
+            "guidance": f"{guidance:g}",
+            "body_model": self.body_model_id,
+        }
+        return [self._decode(features[index], shape, metadata) for index, shape in enumerate(shapes)]
+
+    def _generate_windows(
+        self,
+        *,
+        text: EncodedCondition | None,
+        music: Tensor | None,
+        shape: ShapeBatch,
+        noise: Tensor,
+        steps: int,
+        guidance: float,
+        sampler: SamplerName,
+        progress: ProgressCallback | None,
+    ) -> Tensor:
+        batch, num_frames, _ = noise.shape
+        output = torch.zeros(batch, num_frames, MOTION_DIM)
+        starts = _window_starts(num_frames)
+        for number, start in enumerate(starts):
+            stop = min(start + MAX_WINDOW_FRAMES, num_frames)
+            frames = stop - start
+            conditions = self._condition_batch(
+                text=text, music=None if music is None else music[start:stop], batch=batch
+            )
+            denoiser: Callable[[Tensor, Tensor], DenoiserOutput] = GuidedDenoiser(
+                self.model.generator,
+                conditions=conditions,
+                shape=shape,
+                frame_mask=torch.ones(batch, frames, dtype=torch.bool),
+                scale=guidance,
+            )
+            if number > 0:
+                known_until = starts[number - 1] + MAX_WINDOW_FRAMES
+                denoiser = _Inpainted(denoiser, output[:, start:known_until])
+            result = sample(
+                denoiser, (batch, frames, MOTION_DIM), steps=steps, sampler=sampler, noise=noise[:, start:stop]
+            )
+            output[:, start:stop] = result.x0
+            if progress is not None:
+                progress((number + 1) / len(starts))
+        return self.checkpoint.generation_stats.denormalize(output)
+
+    def _decode(self, features: Tensor, shape: Shape, metadata: dict[str, str]) -> MotionClip:
+        body = self.body(shape.gender)
+        clip = decode(features.double(), shape=shape, body=body, metadata=metadata)
+        return ground(clip, body, over="all_frames")
+
+    # -------------------------------------------------------------------------------------- estimation
+    def estimate(
+        self,
+        *,
+        keypoints: str | os.PathLike[str] | np.ndarray | None = None,
+        video: str | os.PathLike[str] | None = None,
+        source_fps: float | None = None,
+        steps: int = 25,
+        sampler: SamplerName = "unipc",
+        seed: int = 0,
+        progress: ProgressCallback | None = None,
+    ) -> EstimationResult:
+        """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video."""
+        if (keypoints is None) == (video is None):
+            raise ValueError("give exactly one of keypoints or video")
+        if video is not None:
+            from odoriko_core.conditions.video import VideoEncoder
+
+            encoded = VideoEncoder().encode(video)
+        else:
+            encoded = self.keypoint_encoder.encode(keypoints, source_fps=source_fps)
+        num_frames = encoded.length
+        if num_frames < 2:
+            raise ValueError("estimation needs at least 2 frames of keypoints")
+        generator = torch.Generator().manual_seed(seed)
+        noise = torch.randn(1, num_frames, ESTIMATION_MOTION_DIM, generator=generator)
+        output = torch.zeros(1, num_frames, ESTIMATION_MOTION_DIM)
+        male_probability, betas, weight = 0.0, torch.zeros(10), 0
+        starts = _window_starts(num_frames)
+        with self._lock:
+            for number, start in enumerate(starts):
+                stop = min(start + MAX_WINDOW_FRAMES, num_frames)
+                conditions = ConditionBatch.create(keypoints=encoded.tokens[None, start:stop])
+                denoiser: Callable[[Tensor, Tensor], DenoiserOutput] = GuidedDenoiser(
+                    self.model.estimator,
+                    conditions=conditions,
+                    shape=ShapeBatch.estimate(1),
+                    frame_mask=torch.ones(1, stop - start, dtype=torch.bool),
+                    scale=ESTIMATION_GUIDANCE_SCALE,
+                )
+                if number > 0:
+                    denoiser = _Inpainted(denoiser, output[:, start : starts[number - 1] + MAX_WINDOW_FRAMES])
+                result = sample(
+                    denoiser,
+                    (1, stop - start, ESTIMATION_MOTION_DIM),
+                    steps=steps,
+                    sampler=sampler,
+                    noise=noise[:, start:stop],
+                )
+                output[:, start:stop] = result.x0
+                male_probability += float(result.male_prob[0]) * (stop - start)
+                betas += result.betas[0] * (stop - start)
+                weight += stop - start
+                if progress is not None:
+                    progress((number + 1) / len(starts))
+        male_probability /= weight
+        shape = Shape(gender="male" if male_probability >= 0.5 else "female", betas=(betas / weight).tolist())
+        features = self.checkpoint.estimation_stats.denormalize(output[0])
+        metadata = {
+            "estimated_from": str(encoded.extras.get("source", "keypoints")),
+            "seed": str(seed),
+            "male_probability": f"{male_probability:.3f}",
+            "body_model": self.body_model_id,
+        }
+        return EstimationResult(
+            clip=self._decode(features, shape, metadata), shape=shape, male_probability=male_probability
+        )
