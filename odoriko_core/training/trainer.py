@@ -1,0 +1,312 @@
+"""The training loop: t2m, m2d and v2m mixed in one run, AdamW + EMA, exact resume, optional DDP.
+
+Determinism is by construction: step s draws its batch, noise, timesteps and dropout from generators
+seeded with (seed, s), and the checkpoint stores weights, EMA weights and the optimizer state, so a run
+resumed from step k continues exactly as if it had never stopped. Under `torchrun` each rank builds
+the same global batch and trains on its own share; DDP averages the gradients.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from safetensors.torch import load_file, save_file
+from torch import Tensor, nn
+
+from odoriko_core.checkpoint import Checkpoint, save_checkpoint
+from odoriko_core.diffusion.guidance import condition_dropout
+from odoriko_core.diffusion.objective import diffusion_loss
+from odoriko_core.diffusion.schedule import CosineSchedule
+from odoriko_core.io import atomic_path
+from odoriko_core.model.config import OdorikoConfig
+from odoriko_core.model.odoriko import OdorikoModel
+from odoriko_core.training.batching import Batch, estimation_batch, generation_batch
+from odoriko_core.training.prepared import PreparedData
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Defaults follow the paper (appendix B) where it speaks; the rest are stated choices."""
+
+    steps: int = 10_000
+    batch_size: int = 32
+    """Generation samples (t2m + m2d) per step, over all ranks."""
+    estimation_batch_size: int = 16
+    """Keypoints-to-motion samples per step, over all ranks (0 trains the generator only)."""
+    learning_rate: float = 1e-4
+    adam_betas: tuple[float, float] = (0.9, 0.9999)
+    weight_decay: float = 0.01
+    ema_decay: float = 0.9999
+    """The paper's 0.9999. EMA warms up as min(decay, (1 + s) / (10 + s)), so short runs still average
+    recent weights rather than the initialisation."""
+    grad_clip: float = 1.0
+    condition_drop_probability: float = 0.1
+    placeholder_probability: float = 0.1
+    estimation_min_frames: int = 16
+    estimation_max_frames: int = 64
+    """The paper trains estimation on 16-frame windows; longer ones let β be read off more of the motion."""
+    seed: int = 0
+    log_every: int = 10
+    save_every: int = 500
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+@dataclass
+class History:
+    steps: list[int] = field(default_factory=list)
+    losses: dict[str, list[float]] = field(default_factory=dict)
+    seconds: list[float] = field(default_factory=list)
+
+    def record(self, step: int, terms: dict[str, float], seconds: float) -> None:
+        self.steps.append(step)
+        self.seconds.append(seconds)
+        for name, value in terms.items():
+            self.losses.setdefault(name, []).append(value)
+
+
+class TrainingObjective(nn.Module):
+    """Both networks' losses in one forward, so DDP sees one module and one backward."""
+
+    def __init__(self, model: OdorikoModel, schedule: CosineSchedule) -> None:
+        super().__init__()
+        self.model = model
+        self.schedule = schedule
+
+    def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
+        timesteps = self.schedule.sample_timesteps(batch.x0.shape[0], generator=generator).to(batch.x0.device)
+        noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
+        x_t = self.schedule.q_sample(batch.x0, timesteps, noise=noise)
+        prediction = network(
+            x_t, timesteps, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
+        )
+        return diffusion_loss(prediction, x0=batch.x0, frame_mask=batch.frame_mask, shape=batch.shape)
+
+    def forward(
+        self, generation: Batch | None, estimation: Batch | None, generator: torch.Generator
+    ) -> dict[str, Tensor]:
+        terms: dict[str, Tensor] = {}
+        total = torch.zeros((), device=next(self.model.parameters()).device)
+        if generation is not None:
+            loss = self._loss(self.model.generator, generation, generator)
+            terms["generation"] = loss["diffusion"]
+            total = total + loss["total"]
+        if estimation is not None:
+            loss = self._loss(self.model.estimator, estimation, generator)
+            terms.update(estimation=loss["diffusion"], betas=loss["betas"], gender=loss["gender"])
+            total = total + loss["total"]
+        terms["total"] = total
+        return terms
+
+
+def _distributed() -> tuple[int, int]:
+    if dist.is_available() and dist.is_initialized():
+        return dist.get_rank(), dist.get_world_size()
+    return 0, 1
+
+
+def _step_generator(seed: int, step: int) -> torch.Generator:
+    return torch.Generator().manual_seed(seed * 1_000_003 + step)
+
+
+class Trainer:
+    def __init__(
+        self,
+        data: PreparedData,
+        *,
+        model_config: OdorikoConfig,
+        train_config: TrainConfig,
+        out_dir: Path,
+        body_model_id: str,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        self.data, self.config, self.out_dir = data, train_config, Path(out_dir)
+        self.model_config, self.body_model_id = model_config, body_model_id
+        torch.manual_seed(train_config.seed)
+        self.device = torch.device(device)
+        self.model = OdorikoModel(model_config).to(self.device)
+        self.ema = {name: p.detach().clone() for name, p in self.model.named_parameters()}
+        self.objective: nn.Module = TrainingObjective(self.model, CosineSchedule())
+        self.rank, self.world_size = _distributed()
+        if self.world_size > 1:
+            # A batch without music (or without a dropped sample) leaves that adapter (or null embedding)
+            # without a gradient, so DDP must look for unused parameters.
+            self.objective = nn.parallel.DistributedDataParallel(
+                self.objective,
+                device_ids=[self.device.index] if self.device.type == "cuda" else None,
+                find_unused_parameters=True,
+            )
+        self.optimizer = torch.optim.AdamW(
+            self.model.parameters(),
+            lr=train_config.learning_rate,
+            betas=train_config.adam_betas,
+            weight_decay=train_config.weight_decay,
+        )
+        self.step = 0
+        self.history = History()
+        self.generation_pool = data.indices("t2m") + data.indices("m2d")
+        self.estimation_pool = data.estimation_indices() if train_config.estimation_batch_size > 0 else []
+        for name, size in (
+            ("batch_size", train_config.batch_size),
+            ("estimation_batch_size", train_config.estimation_batch_size),
+        ):
+            if size % self.world_size:
+                raise ValueError(f"{name} {size} does not split over {self.world_size} ranks")
+
+    # --------------------------------------------------------------------------------------- one step
+    def _share(self, pool: list[int], size: int, generator: torch.Generator) -> list[int]:
+        """This rank's share of a global batch drawn (with replacement) from `pool`."""
+        drawn = torch.randint(len(pool), (size,), generator=generator).tolist()
+        per_rank = size // self.world_size
+        return [pool[i] for i in drawn[self.rank * per_rank : (self.rank + 1) * per_rank]]
+
+    def train_step(self) -> dict[str, float]:
+        generator = _step_generator(self.config.seed, self.step)
+        torch.manual_seed(self.config.seed * 1_000_003 + self.step + self.rank)  # dropout layers
+        generation = estimation = None
+        if self.generation_pool and self.config.batch_size:
+            indices = self._share(self.generation_pool, self.config.batch_size, generator)
+            generation = generation_batch(
+                self.data, indices, generator=generator, placeholder_probability=self.config.placeholder_probability
+            )
+            generation = Batch(
+                x0=generation.x0,
+                frame_mask=generation.frame_mask,
+                shape=generation.shape,
+                conditions=condition_dropout(
+                    generation.conditions,
+                    generation.shape,
+                    p=self.config.condition_drop_probability,
+                    generator=generator,
+                ),
+            ).to(self.device)
+        if self.estimation_pool:
+            indices = self._share(self.estimation_pool, self.config.estimation_batch_size, generator)
+            estimation = estimation_batch(
+                self.data, indices, generator=generator, min_frames=self.config.estimation_min_frames
+            ).to(self.device)
+        self.model.train()
+        terms = self.objective(generation, estimation, generator)
+        self.optimizer.zero_grad(set_to_none=True)
+        terms["total"].backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.config.grad_clip)
+        self.optimizer.step()
+        self._update_ema()
+        self.step += 1
+        return {name: float(value.detach()) for name, value in terms.items()}
+
+    @torch.no_grad()
+    def _update_ema(self) -> None:
+        decay = min(self.config.ema_decay, (1 + self.step) / (10 + self.step))
+        for name, parameter in self.model.named_parameters():
+            self.ema[name].lerp_(parameter.detach(), 1 - decay)
+
+    # ------------------------------------------------------------------------------------------- loop
+    def fit(self, *, until: int | None = None, show_progress: bool = True) -> History:
+        from tqdm.auto import tqdm
+
+        until = self.config.steps if until is None else until
+        bar = tqdm(
+            total=until, initial=self.step, disable=not show_progress or self.rank != 0, unit="step", dynamic_ncols=True
+        )
+        # Wall time accumulates across resumed sessions.
+        started = time.perf_counter() - (self.history.seconds[-1] if self.history.seconds else 0.0)
+        window_start, window_steps = time.perf_counter(), 0
+        while self.step < until:
+            terms = self.train_step()
+            window_steps += 1
+            if not all(math.isfinite(value) for value in terms.values()):
+                raise FloatingPointError(f"non-finite loss at step {self.step}: {terms}")
+            if self.step % self.config.log_every == 0 or self.step == until:
+                elapsed = time.perf_counter() - window_start
+                rate = window_steps / max(elapsed, 1e-9)
+                samples = rate * (self.config.batch_size + self.config.estimation_batch_size)
+                self.history.record(self.step, terms, time.perf_counter() - started)
+                bar.set_postfix(loss=f"{terms['total']:.4f}", steps_s=f"{rate:.2f}", samples_s=f"{samples:.1f}")
+                window_start, window_steps = time.perf_counter(), 0
+            bar.update(1)
+            if self.step % self.config.save_every == 0 or self.step == until:
+                self.save()
+        bar.close()
+        return self.history
+
+    # ------------------------------------------------------------------------------------ checkpoints
+    def inference_checkpoint(self) -> Checkpoint:
+        state = {name: tensor.cpu() for name, tensor in self.model.state_dict().items()}
+        state.update({name: tensor.detach().cpu().clone() for name, tensor in self.ema.items()})
+        return Checkpoint(
+            config=self.model_config,
+            state_dict=state,
+            generation_stats=self.data.generation_stats,
+            estimation_stats=self.data.estimation_stats,
+            music_stats=self.data.music_stats,
+            body_model_id=self.body_model_id,
+            metadata={"step": self.step, "train_config": self.config.to_dict()},
+        )
+
+    def save(self) -> None:
+        """The inference checkpoint (EMA weights) in out_dir/checkpoint, the resumable state beside it."""
+        if self.rank != 0:
+            return
+        save_checkpoint(self.inference_checkpoint(), self.out_dir / "checkpoint")
+        tensors = {f"model.{k}": v.cpu().contiguous() for k, v in self.model.state_dict().items()}
+        tensors.update({f"ema.{k}": v.cpu().contiguous() for k, v in self.ema.items()})
+        optimizer = self.optimizer.state_dict()
+        for index, state in optimizer["state"].items():
+            for key, value in state.items():
+                tensors[f"optimizer.{index}.{key}"] = torch.as_tensor(value).cpu().clone().contiguous()
+        with atomic_path(self.out_dir / "training_state.safetensors") as temporary:
+            save_file(tensors, str(temporary))
+        meta = {
+            "step": self.step,
+            "train_config": self.config.to_dict(),
+            "model_config": self.model_config.to_dict(),
+            "history": asdict(self.history),
+            "world_size": self.world_size,
+        }
+        with atomic_path(self.out_dir / "training_state.json") as temporary:
+            temporary.write_text(json.dumps(meta) + "\n")
+
+    def resume(self) -> bool:
+        """Continue from out_dir's saved state if there is one; returns whether it did."""
+        state_path = self.out_dir / "training_state.safetensors"
+        meta_path = self.out_dir / "training_state.json"
+        if not (state_path.is_file() and meta_path.is_file()):
+            return False
+        meta = json.loads(meta_path.read_text())
+        if meta["model_config"] != self.model_config.to_dict():
+            raise ValueError(f"{self.out_dir} holds a run of another model config; use a new --out")
+        tensors = load_file(str(state_path), device=str(self.device))
+        self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")}, strict=True)
+        for name in self.ema:
+            self.ema[name] = tensors[f"ema.{name}"].clone()
+        optimizer = self.optimizer.state_dict()
+        for index, group_param in enumerate(p for group in optimizer["param_groups"] for p in group["params"]):
+            keys = [k for k in tensors if k.startswith(f"optimizer.{index}.")]
+            if keys:
+                optimizer["state"][group_param] = {k.split(".", 2)[2]: tensors[k] for k in keys}
+        self.optimizer.load_state_dict(optimizer)
+        self.step = int(meta["step"])
+        history = meta.get("history", {})
+        self.history = History(
+            steps=history.get("steps", []), losses=history.get("losses", {}), seconds=history.get("seconds", [])
+        )
+        logger.info("resumed %s at step %d", self.out_dir, self.step)
+        return True
+
+
+def init_distributed() -> None:
+    """Join the process group torchrun describes (gloo on CPU, NCCL on GPU); a no-op for one process."""
+    if int(os.environ.get("WORLD_SIZE", "1")) > 1 and not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if torch.cuda.is_available() else "gloo")

@@ -1,0 +1,162 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from safetensors.torch import load_file
+from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
+
+from odoriko_core.conditions import TextEncoder
+from odoriko_core.pipeline import Odoriko
+from odoriko_core.training import Trainer, prepare
+from odoriko_core.training.batching import estimation_batch, generation_batch
+
+TESTS = Path(__file__).resolve().parent
+
+
+@pytest.fixture(scope="module")
+def data():
+    return prepare(tiny_samples(), text_encoder=TextEncoder(), show_progress=False)
+
+
+def make_trainer(data, out_dir: Path) -> Trainer:
+    return Trainer(
+        data,
+        model_config=TINY_MODEL,
+        train_config=TINY_TRAINING,
+        out_dir=out_dir,
+        body_model_id="odoriko-procedural-v1",
+    )
+
+
+def parameters(trainer: Trainer) -> dict[str, torch.Tensor]:
+    return {name: p.detach().clone() for name, p in trainer.model.named_parameters()}
+
+
+def test_batches_pad_with_masks_and_keep_shapes(data) -> None:
+    generator = torch.Generator().manual_seed(0)
+    batch = generation_batch(data, [0, 1, 5], generator=generator, placeholder_probability=0.0)
+    assert batch.x0.shape == (3, 55, 136) and batch.frame_mask.sum(1).tolist() == [30, 35, 55]
+    assert torch.all(batch.x0[0, 30:] == 0)
+    assert batch.conditions.has_text.all() and batch.shape.mode.tolist() == [0, 0, 0]
+    assert torch.equal(batch.shape.gender, torch.tensor([0, 1, 1]))
+    estimation = estimation_batch(data, [2, 3], generator=generator, min_frames=16)
+    assert estimation.x0.shape[-1] == 142 and estimation.conditions.keypoints.shape[-1] == 54
+    assert estimation.shape.mode.tolist() == [1, 1]
+
+
+def test_training_lowers_the_loss_and_saves_a_loadable_checkpoint(data, tmp_path: Path) -> None:
+    trainer = make_trainer(data, tmp_path)
+    first = trainer.train_step()["total"]
+    trainer.fit(until=25, show_progress=False)
+    assert trainer.history.losses["total"][-1] < first
+    model = Odoriko.from_pretrained(tmp_path / "checkpoint")
+    assert model.checkpoint.metadata["step"] == 25
+    # The inference weights are the EMA weights, which lag the raw ones.
+    raw = dict(trainer.model.named_parameters())
+    for name, value in trainer.ema.items():
+        assert torch.equal(model.model.state_dict()[name], value)
+    assert any(not torch.equal(trainer.ema[name], raw[name]) for name in trainer.ema)
+
+
+def test_resume_continues_exactly(data, tmp_path: Path) -> None:
+    straight = make_trainer(data, tmp_path / "straight")
+    straight.fit(show_progress=False)
+    interrupted = make_trainer(data, tmp_path / "interrupted")
+    interrupted.fit(until=3, show_progress=False)
+    resumed = make_trainer(data, tmp_path / "interrupted")
+    assert resumed.resume() and resumed.step == 3
+    resumed.fit(show_progress=False)
+    for name, value in parameters(straight).items():
+        assert torch.equal(value, parameters(resumed)[name]), name
+    assert straight.history.losses["total"] == resumed.history.losses["total"]
+
+
+RUN_SCRIPT = textwrap.dedent(
+    """
+    import sys
+    from pathlib import Path
+    from odoriko_core.conditions import TextEncoder
+    from odoriko_core.training import Trainer, init_distributed, prepare
+    from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
+
+    init_distributed()
+    data = prepare(tiny_samples(), text_encoder=TextEncoder(), show_progress=False)
+    trainer = Trainer(data, model_config=TINY_MODEL, train_config=TINY_TRAINING, out_dir=Path(sys.argv[1]),
+                      body_model_id="odoriko-procedural-v1")
+    trainer.resume()
+    trainer.fit(show_progress=False)
+    if len(sys.argv) > 2:
+        import torch
+        import torch.distributed as dist
+        flat = torch.cat([p.detach().flatten() for p in trainer.model.parameters()])
+        Path(sys.argv[2], f"rank{dist.get_rank()}.txt").write_text(repr(flat.double().sum().item()) + " "
+                                                                   + repr(flat.abs().double().sum().item()))
+    """
+)
+
+
+def _environment() -> dict[str, str]:
+    return {
+        **os.environ,
+        "PYTHONPATH": f"{TESTS}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
+        "OMP_NUM_THREADS": "1",
+    }
+
+
+def test_killed_run_resumes_identically(tmp_path: Path) -> None:
+    script = tmp_path / "run.py"
+    script.write_text(RUN_SCRIPT)
+    run_dir = tmp_path / "killed"
+    process = subprocess.Popen([sys.executable, str(script), str(run_dir)], env=_environment())
+    state = run_dir / "training_state.json"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if state.is_file() and json.loads(state.read_text())["step"] >= 2:
+            break
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    killed_at = json.loads(state.read_text())["step"]
+    assert 1 <= killed_at < TINY_TRAINING.steps, "the run finished before it could be killed"
+    subprocess.run([sys.executable, str(script), str(run_dir)], env=_environment(), check=True)
+    # The reference runs in the same environment (thread count decides float reduction order).
+    subprocess.run([sys.executable, str(script), str(tmp_path / "straight")], env=_environment(), check=True)
+    resumed, straight = (
+        load_file(str(path / "training_state.safetensors")) for path in (run_dir, tmp_path / "straight")
+    )
+    assert json.loads(state.read_text())["step"] == TINY_TRAINING.steps
+    assert resumed.keys() == straight.keys()
+    for name, value in straight.items():
+        assert torch.equal(value, resumed[name]), name
+
+
+def test_two_process_ddp_keeps_replicas_identical(tmp_path: Path) -> None:
+    script = tmp_path / "run.py"
+    script.write_text(RUN_SCRIPT)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--nproc-per-node=2",
+            "--master-port=29533",
+            str(script),
+            str(tmp_path / "ddp"),
+            str(tmp_path),
+        ],
+        env=_environment(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    rank0, rank1 = (tmp_path / "rank0.txt").read_text(), (tmp_path / "rank1.txt").read_text()
+    assert rank0 == rank1
+    assert json.loads((tmp_path / "ddp" / "training_state.json").read_text())["world_size"] == 2
