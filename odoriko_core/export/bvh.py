@@ -1,0 +1,114 @@
+"""BVH: the 24-joint SMPL skeleton with the clip's own bone lengths, for Blender, MotionBuilder, Maya.
+
+Conventions (BVH has no comment syntax that importers accept, so they are stated here and in
+docs/export.md): y up, the body facing +z at heading 0 (the frame of `placement.py`); centimetres;
+OFFSETs are the shaped rest-pose bone vectors, so a tall body has long bones; the root's OFFSET is zero
+and its position channels carry the pelvis position; rotations are intrinsic Y-X-Z Euler angles in
+degrees (R = Ry · Rx · Rz, the channel order), with yaw outermost so that turning never meets gimbal
+lock, made continuous over time so no curve jumps by 360°; one frame per clip frame at the clip's rate.
+End Sites sit at the farthest skinned vertex along the last bone (toe tip, top of head, fingertips).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from odoriko_core.body.model import BodyModel
+from odoriko_core.export.placement import WORLD_TO_Y_UP
+from odoriko_core.motion.clip import MotionClip
+from odoriko_core.rotations import axis_angle_to_matrix
+from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
+
+CENTIMETRES_PER_METRE = 100.0
+ROTATION_CHANNELS = ("Yrotation", "Xrotation", "Zrotation")
+_CHILDREN = {joint: [c for c, p in enumerate(SMPL_PARENTS) if p == joint] for joint in range(len(SMPL_PARENTS))}
+
+
+def hierarchy_order(joint: int = 0) -> list[int]:
+    """Joints depth first, children in SMPL index order: the order of the channels in each MOTION line."""
+    return [joint] + [descendant for child in _CHILDREN[joint] for descendant in hierarchy_order(child)]
+
+
+def euler_yxz(matrices: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) -> (..., 3) angles (y, x, z) in radians with R = Ry(y) · Rx(x) · Rz(z)."""
+    m = matrices
+    cos_x = np.hypot(m[..., 1, 0], m[..., 1, 1])
+    x = np.arctan2(-m[..., 1, 2], cos_x)
+    locked = cos_x < 1e-12  # x = ±90°: only y ± z is defined; put it all in y
+    y = np.where(locked, np.arctan2(-m[..., 2, 0], m[..., 0, 0]), np.arctan2(m[..., 0, 2], m[..., 2, 2]))
+    z = np.where(locked, 0.0, np.arctan2(m[..., 1, 0], m[..., 1, 1]))
+    return np.stack((y, x, z), axis=-1)
+
+
+def continuous_euler(angles: np.ndarray) -> np.ndarray:
+    """(T, J, 3) -> the same rotations with each frame's angles chosen closest to the previous frame's.
+
+    Every rotation has two Euler triples, (y, x, z) and (y + π, π − x, z + π), each up to multiples of 2π.
+    """
+    result = angles.copy()
+    for frame in range(1, len(angles)):
+        previous = result[frame - 1]
+        y, x, z = np.moveaxis(angles[frame], -1, 0)
+        candidates = np.stack((angles[frame], np.stack((y + np.pi, np.pi - x, z + np.pi), axis=-1)))
+        candidates = previous + (candidates - previous + np.pi) % (2 * np.pi) - np.pi
+        distance = np.abs(candidates - previous).sum(-1)
+        result[frame] = candidates[distance.argmin(0), np.arange(angles.shape[1])]
+    return result
+
+
+def _end_sites(body: BodyModel, betas: np.ndarray, rest: np.ndarray) -> dict[int, np.ndarray]:
+    """Leaf joint -> End Site offset: to the farthest vertex skinned mostly to it, along its bone."""
+    vertices = body.shaped_vertices(betas)[0].numpy()
+    owner = body.weights.numpy().argmax(1)
+    sites = {}
+    for leaf in (joint for joint, children in _CHILDREN.items() if not children):
+        bone = rest[leaf] - rest[SMPL_PARENTS[leaf]]
+        direction = bone / np.linalg.norm(bone)
+        reach = ((vertices[owner == leaf] - rest[leaf]) @ direction).max(initial=0.0)
+        sites[leaf] = direction * (reach if reach > 0 else 0.5 * np.linalg.norm(bone))
+    return sites
+
+
+def bvh_text(clip: MotionClip, body: BodyModel) -> str:
+    """The clip on its own shaped skeleton as BVH text."""
+    betas = clip.shape.betas_array()
+    rest = body.rest_joints(betas)[0].numpy()
+    end_sites = _end_sites(body, betas, rest)
+    order = hierarchy_order()
+
+    lines = ["HIERARCHY"]
+
+    def write_joint(joint: int, depth: int) -> None:
+        indent = "\t" * depth
+        offset = np.zeros(3) if joint == 0 else rest[joint] - rest[SMPL_PARENTS[joint]]
+        channels = ("Xposition", "Yposition", "Zposition") * (joint == 0) + ROTATION_CHANNELS
+        lines.append(f"{indent}{'ROOT' if joint == 0 else 'JOINT'} {SMPL_JOINT_NAMES[joint]}")
+        lines.append(f"{indent}{{")
+        lines.append(f"{indent}\tOFFSET {_numbers(offset * CENTIMETRES_PER_METRE)}")
+        lines.append(f"{indent}\tCHANNELS {len(channels)} {' '.join(channels)}")
+        for child in _CHILDREN[joint]:
+            write_joint(child, depth + 1)
+        if joint in end_sites:
+            lines.extend((f"{indent}\tEnd Site", f"{indent}\t{{"))
+            lines.append(f"{indent}\t\tOFFSET {_numbers(end_sites[joint] * CENTIMETRES_PER_METRE)}")
+            lines.append(f"{indent}\t}}")
+        lines.append(f"{indent}}}")
+
+    write_joint(0, 0)
+
+    frames = clip.num_frames
+    local = np.tile(np.eye(3), (frames, len(SMPL_JOINT_NAMES), 1, 1))
+    local[:, 0] = WORLD_TO_Y_UP @ axis_angle_to_matrix(torch.as_tensor(clip.global_orient)).numpy()
+    local[:, 1:22] = axis_angle_to_matrix(torch.as_tensor(clip.body_pose)).numpy()
+    degrees = np.degrees(continuous_euler(euler_yxz(local)))
+    root_position = (clip.transl + rest[0]) @ WORLD_TO_Y_UP.T * CENTIMETRES_PER_METRE
+    lines.extend(("MOTION", f"Frames: {frames}", f"Frame Time: {1.0 / clip.fps:.8f}"))
+    for frame in range(frames):
+        values = np.concatenate((root_position[frame], degrees[frame, order].reshape(-1)))
+        lines.append(_numbers(values))
+    return "\n".join(lines) + "\n"
+
+
+def _numbers(values: np.ndarray) -> str:
+    return " ".join(f"{value:.6f}" for value in values)

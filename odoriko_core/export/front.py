@@ -1,0 +1,176 @@
+"""One front for every format, shared by the CLI, the Python API and the studio.
+
+`export_clips` writes files (never replacing one unless asked, each written atomically, all or none);
+`export_to_bytes` returns one download for a browser (a zip when the format needs a file per body).
+Names taken from users or prompts go through `safe_filename`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from odoriko_core.body.model import BodyModel
+from odoriko_core.export.bvh import bvh_text
+from odoriko_core.export.gltf import glb_bytes
+from odoriko_core.export.npz import npz_bytes
+from odoriko_core.export.placement import DEFAULT_SPACING, side_by_side
+from odoriko_core.export.video import DEFAULT_SIZE, write_mp4
+from odoriko_core.io import atomic_path, safe_filename
+from odoriko_core.motion.clip import MotionClip
+
+MEDIA_TYPES = {
+    "npz": "application/octet-stream",
+    "bvh": "text/plain",
+    "glb": "model/gltf-binary",
+    "mp4": "video/mp4",
+}
+FORMATS = tuple(MEDIA_TYPES)
+_ONE_FILE_PER_BODY = ("npz", "bvh")  # formats with no place for a second body
+
+
+@dataclass(frozen=True)
+class ExportedFile:
+    """A download: a safe file name, its bytes and its media type."""
+
+    name: str
+    data: bytes
+    media_type: str
+
+
+@dataclass(frozen=True)
+class _Job:
+    stem: str
+    clips: list[MotionClip]
+    bodies: list[BodyModel]
+
+
+def _as_list(clips: MotionClip | Sequence[MotionClip]) -> list[MotionClip]:
+    listed = [clips] if isinstance(clips, MotionClip) else list(clips)
+    if not listed:
+        raise ValueError("nothing to export: no clips given")
+    return listed
+
+
+def _default_stem(clips: list[MotionClip]) -> str:
+    return safe_filename(clips[0].metadata.get("prompt", ""))
+
+
+def _prepare(
+    clips: list[MotionClip],
+    *,
+    format: str,
+    stem: str,
+    body_models: Sequence[BodyModel] | None,
+    smpl_dir: Path | str | None,
+) -> list[_Job]:
+    """Check the request and split it into files: one per body for npz/BVH, one in all for GLB/MP4."""
+    if format not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS}, got {format!r}")
+    if body_models is None:
+        bodies = [BodyModel.load(clip.shape.gender, smpl_dir=smpl_dir) for clip in clips]
+    else:
+        bodies = list(body_models)
+        if len(bodies) != len(clips):
+            raise ValueError(f"got {len(bodies)} body models for {len(clips)} clips")
+    for clip, body in zip(clips, bodies, strict=True):
+        if body.gender != clip.shape.gender:
+            raise ValueError(f"a {clip.shape.gender} clip needs a {clip.shape.gender} body model, got {body.gender}")
+    if format not in _ONE_FILE_PER_BODY or len(clips) == 1:
+        return [_Job(stem, clips, bodies)]
+    return [
+        _Job(f"{stem}_{index + 1}_{clip.shape.gender}", [clip], [body])
+        for index, (clip, body) in enumerate(zip(clips, bodies, strict=True))
+    ]
+
+
+def _write(job: _Job, target: Path, *, format: str, spacing: float, size: tuple[int, int]) -> None:
+    (clip, *_), (body, *_) = job.clips, job.bodies
+    if format == "npz":
+        target.write_bytes(npz_bytes(clip, body_model_id=body.body_model_id))
+    elif format == "bvh":
+        target.write_text(bvh_text(clip, body), encoding="ascii")
+    elif format == "glb":
+        target.write_bytes(glb_bytes(job.clips, job.bodies, offsets=side_by_side(len(job.clips), spacing=spacing)))
+    else:
+        write_mp4(target, job.clips, job.bodies, offsets=side_by_side(len(job.clips), spacing=spacing), size=size)
+
+
+def export_clips(
+    clips: MotionClip | Sequence[MotionClip],
+    *,
+    format: str,
+    path: Path | str,
+    body_models: Sequence[BodyModel] | None = None,
+    smpl_dir: Path | str | None = None,
+    overwrite: bool = False,
+    spacing: float = DEFAULT_SPACING,
+    size: tuple[int, int] = DEFAULT_SIZE,
+) -> list[Path]:
+    """Write `clips` (one body each; several make a comparison) and return the files written.
+
+    `path` is a folder (an existing one, or any path ending in a separator), where the file is named after
+    the first clip's prompt, or a file path, whose name is kept (sanitised) and given the format's
+    extension. npz and BVH hold one body, so a comparison writes `<name>_<n>_<gender>.<ext>` per body.
+    `body_models` (one per clip) default to the bundled body, or to the SMPL files in `smpl_dir`.
+    `spacing` (metres) separates compared bodies in GLB and MP4; `size` is the MP4's (width, height).
+    """
+    clips = _as_list(clips)
+    extension = f".{format}"
+    if Path(path).is_dir() or str(path).endswith(("/", os.sep)):
+        folder, stem = Path(path), _default_stem(clips)
+    else:
+        path = Path(path)
+        folder = path.parent
+        stem = safe_filename(path.stem if path.suffix.lower() == extension else path.name)
+    jobs = _prepare(clips, format=format, stem=stem, body_models=body_models, smpl_dir=smpl_dir)
+    targets = [folder / f"{job.stem}{extension}" for job in jobs]
+    existing = [str(target) for target in targets if target.exists()]
+    if existing and not overwrite:
+        raise FileExistsError(f"{', '.join(existing)} exist; pass overwrite=True to replace them")
+    with contextlib.ExitStack() as stack:  # every file is renamed into place only once all are written
+        for job, target in zip(jobs, targets, strict=True):
+            _write(
+                job,
+                stack.enter_context(atomic_path(target, overwrite=overwrite)),
+                format=format,
+                spacing=spacing,
+                size=size,
+            )
+    return targets
+
+
+def export_to_bytes(
+    clips: MotionClip | Sequence[MotionClip],
+    *,
+    format: str,
+    name: str | None = None,
+    body_models: Sequence[BodyModel] | None = None,
+    smpl_dir: Path | str | None = None,
+    spacing: float = DEFAULT_SPACING,
+    size: tuple[int, int] = DEFAULT_SIZE,
+) -> ExportedFile:
+    """The export as one in-memory download, named from `name` (else the prompt); several npz/BVH files are zipped."""
+    clips = _as_list(clips)
+    stem = safe_filename(name) if name else _default_stem(clips)
+    jobs = _prepare(clips, format=format, stem=stem, body_models=body_models, smpl_dir=smpl_dir)
+    extension = f".{format}"
+    with tempfile.TemporaryDirectory(prefix="odoriko-export-") as folder:
+        files = []
+        for job in jobs:
+            target = Path(folder) / f"{job.stem}{extension}"
+            _write(job, target, format=format, spacing=spacing, size=size)
+            files.append(target)
+        if len(files) == 1:
+            return ExportedFile(files[0].name, files[0].read_bytes(), MEDIA_TYPES[format])
+        archive = io.BytesIO()
+        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as bundle:
+            for file in files:
+                bundle.write(file, arcname=file.name)
+        return ExportedFile(f"{stem}_{format}.zip", archive.getvalue(), "application/zip")

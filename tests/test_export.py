@@ -1,0 +1,402 @@
+"""Clip export: AMASS-style npz, BVH, animated skinned GLB and MP4, each checked by a reader that is not ours.
+
+The BVH is read back with the PyPI `bvh` parser and a forward kinematics written here from the documented
+conventions; the GLB by pygltflib, the Khronos validator and three.js in headless Chromium. Node-based
+checks skip when Node.js or Chromium are missing, and fail instead when ODORIKO_REQUIRE_BROWSER=1.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import io
+import json
+import os
+import shutil
+import subprocess
+import threading
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pygltflib
+import pytest
+import torch
+from PIL import Image
+
+import odoriko_core.export.front as front
+from odoriko_core.body import BodyModel, Shape
+from odoriko_core.export import export_clips, export_to_bytes, load_npz
+from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle, rotation_about_z
+from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
+
+REPO = Path(__file__).resolve().parents[1]
+JS = REPO / "tests" / "js"
+REQUIRE_BROWSER = os.environ.get("ODORIKO_REQUIRE_BROWSER") == "1"
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+
+
+# ---------------------------------------------------------------- clips and bodies
+
+
+def dance_clip(shape: Shape, *, frames: int = 40, fps: float = 20.0) -> MotionClip:
+    """A turn of 270°, a jump, a squat through 90° of knee flexion (the BVH Euler lock) and busy limbs."""
+    time = np.arange(frames) / fps
+    yaw = np.linspace(0.0, 1.5 * np.pi, frames)
+    upright = torch.tensor(SMPL_REST_TO_WORLD, dtype=torch.float64)
+    global_orient = matrix_to_axis_angle(rotation_about_z(torch.as_tensor(yaw)) @ upright).numpy()
+    rng = np.random.default_rng(7)
+    phases = rng.uniform(0, 2 * np.pi, size=(21, 3))
+    body_pose = 0.5 * np.sin(2 * np.pi * 0.8 * time[:, None, None] + phases)
+    knee = np.linspace(0.0, 2.0, frames)  # left knee (SMPL joint 4) flexes past 90° about x
+    body_pose[:, 3] = np.stack((knee, np.zeros(frames), np.zeros(frames)), axis=-1)
+    jump = np.clip(np.sin(np.pi * (time - 0.5) / 0.6), 0.0, None) * (time > 0.5) * (time < 1.1)
+    transl = np.stack((0.8 * np.cos(yaw), 0.8 * np.sin(yaw), 0.95 + 0.35 * jump), axis=-1)
+    return MotionClip(
+        global_orient,
+        body_pose,
+        transl,
+        shape,
+        fps=fps,
+        metadata={"prompt": "a dancer spins and jumps", "music": "song.wav", "seed": "42"},
+    )
+
+
+TALL = Shape("female", betas=(2.0, -1.0, 0.5, 0.3, -0.2, 0.1, 0.0, 0.4, -0.3, 0.2))
+SHORT = Shape("male", betas=(-1.5, 1.0, -0.4, 0.0, 0.2, -0.1, 0.3, 0.0, 0.1, -0.2))
+
+
+@pytest.fixture(scope="module")
+def bodies() -> dict[str, BodyModel]:
+    """The bundled bodies: the browser and video checks need a real mesh, not the toy one."""
+    return {gender: BodyModel.load(gender) for gender in ("female", "male")}
+
+
+@pytest.fixture(scope="module")
+def comparison(bodies: dict[str, BodyModel]) -> tuple[list[MotionClip], list[BodyModel]]:
+    clip = dance_clip(TALL)
+    return [clip, clip.with_shape(SHORT)], [bodies["female"], bodies["male"]]
+
+
+# ---------------------------------------------------------------- npz
+
+
+def assert_identical(loaded: MotionClip, original: MotionClip) -> None:
+    for name in ("global_orient", "body_pose", "transl"):
+        assert np.array_equal(getattr(loaded, name), getattr(original, name)), name
+    assert loaded.shape == original.shape
+    assert loaded.fps == original.fps
+    assert loaded.metadata == original.metadata
+
+
+def test_npz_round_trip_is_exact_and_amass_shaped(tmp_path: Path, bodies: dict[str, BodyModel]) -> None:
+    clip = dance_clip(TALL)
+    (path,) = export_clips(clip, format="npz", path=tmp_path / "dance.npz", body_models=[bodies["female"]])
+    assert_identical(load_npz(path), clip)
+    with np.load(path, allow_pickle=False) as archive:
+        assert archive["poses"].shape == (clip.num_frames, 156)
+        assert not archive["poses"][:, 66:].any()
+        assert archive["betas"].shape == (16,)
+        assert str(archive["gender"]) == "female"
+        assert float(archive["mocap_framerate"]) == 20.0
+        assert archive["trans"].shape == (clip.num_frames, 3)
+
+
+def test_comparison_npz_download_is_a_zip_of_identical_clips(comparison: tuple) -> None:
+    clips, models = comparison
+    download = export_to_bytes(clips, format="npz", body_models=models)
+    assert download.name == "a_dancer_spins_and_jumps_npz.zip"
+    with zipfile.ZipFile(io.BytesIO(download.data)) as bundle:
+        names = sorted(bundle.namelist())
+        assert names == ["a_dancer_spins_and_jumps_1_female.npz", "a_dancer_spins_and_jumps_2_male.npz"]
+        for name, clip in zip(names, clips, strict=True):
+            with bundle.open(name) as member:
+                assert_identical(load_npz(io.BytesIO(member.read())), clip)
+
+
+# ---------------------------------------------------------------- BVH
+
+
+def elementary(axis: str, degrees: float) -> np.ndarray:
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    return {
+        "X": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+        "Y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+        "Z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]),
+    }[axis]
+
+
+def bvh_world_joints(text: str) -> dict[str, np.ndarray]:
+    """Joint positions (T, 3) in the z-up world in metres, by the `bvh` package and FK written here."""
+    from bvh import Bvh
+
+    mocap = Bvh(text)
+    names = mocap.get_joints_names()
+    positions: dict[str, list[np.ndarray]] = {name: [] for name in names}
+    for frame in range(mocap.nframes):
+        world: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for name in names:  # parents come first in a BVH file
+            channels = mocap.joint_channels(name)
+            values = dict(zip(channels, mocap.frame_joint_channels(frame, name, channels), strict=True))
+            local = np.eye(3)
+            for channel in channels:
+                if channel.endswith("rotation"):
+                    local = local @ elementary(channel[0], values[channel])
+            offset = np.array(mocap.joint_offset(name))
+            parent = mocap.joint_parent(name)
+            if parent is None:
+                world[name] = (local, offset + [values["Xposition"], values["Yposition"], values["Zposition"]])
+            else:
+                parent_rotation, parent_position = world[parent.name]
+                world[name] = (parent_rotation @ local, parent_position + parent_rotation @ offset)
+            y_up = world[name][1] / 100.0  # centimetres, y up, facing +z: world (X, Y, Z) = (−x, z, y)
+            positions[name].append(np.array([-y_up[0], y_up[2], y_up[1]]))
+    return {name: np.stack(values) for name, values in positions.items()}
+
+
+def test_bvh_round_trip_reproduces_joint_positions(tmp_path: Path, comparison: tuple) -> None:
+    clips, models = comparison
+    paths = export_clips(clips, format="bvh", path=tmp_path, body_models=models)
+    assert [path.name for path in paths] == [
+        "a_dancer_spins_and_jumps_1_female.bvh",
+        "a_dancer_spins_and_jumps_2_male.bvh",
+    ]
+    bone_lengths = []
+    for path, clip, body in zip(paths, clips, models, strict=True):
+        text = path.read_text()
+        assert text.startswith("HIERARCHY\nROOT pelvis")
+        assert text.count("End Site") == 5
+        assert "Frame Time: 0.05000000" in text
+        parsed = bvh_world_joints(text)
+        assert set(parsed) == set(SMPL_JOINT_NAMES)
+        expected = clip_joints(clip, body).numpy()
+        error = max(np.abs(parsed[name] - expected[:, index]).max() for index, name in enumerate(SMPL_JOINT_NAMES))
+        assert error < 1e-3, f"{path.name}: joints off by {error * 1000:.3f} mm"
+        rest = body.rest_joints(clip.shape.betas_array())[0].numpy()
+        bone_lengths.append(np.linalg.norm(rest[1:] - rest[list(SMPL_PARENTS[1:])], axis=1).sum())
+    assert bone_lengths[0] != bone_lengths[1]  # each file carries its own body's bones
+
+
+def test_bvh_euler_angles_are_continuous(tmp_path: Path, bodies: dict[str, BodyModel]) -> None:
+    text = export_to_bytes(dance_clip(TALL, frames=80), format="bvh", body_models=[bodies["female"]]).data.decode()
+    motion = np.array([line.split() for line in text.split("Frame Time:")[1].splitlines()[1:]], dtype=float)
+    assert np.abs(np.diff(motion[:, 3:], axis=0)).max() < 90.0  # degrees per frame: no 360° wraps or flips
+
+
+# ---------------------------------------------------------------- GLB structure
+
+
+def node_world_matrices(
+    gltf: pygltflib.GLTF2, rotations: dict[int, list[float]] | None = None
+) -> dict[int, np.ndarray]:
+    """World matrices of every node from its TRS (xyzw quaternions), overriding rotations where given."""
+    worlds: dict[int, np.ndarray] = {}
+
+    def visit(index: int, parent: np.ndarray) -> None:
+        node = gltf.nodes[index]
+        local = np.eye(4)
+        x, y, z, w = (rotations or {}).get(index, node.rotation or [0, 0, 0, 1])
+        local[:3, :3] = [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+        local[:3, 3] = node.translation or [0, 0, 0]
+        worlds[index] = parent @ local
+        for child in node.children or []:
+            visit(child, worlds[index])
+
+    for root in gltf.scenes[gltf.scene].nodes:
+        visit(root, np.eye(4))
+    return worlds
+
+
+def read_accessor(gltf: pygltflib.GLTF2, index: int) -> np.ndarray:
+    accessor = gltf.accessors[index]
+    view = gltf.bufferViews[accessor.bufferView]
+    dtype = {pygltflib.FLOAT: np.float32, pygltflib.UNSIGNED_BYTE: np.uint8, pygltflib.UNSIGNED_SHORT: np.uint16}
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[accessor.type]
+    start = view.byteOffset + (accessor.byteOffset or 0)
+    data = np.frombuffer(
+        gltf.binary_blob(), dtype=dtype[accessor.componentType], count=accessor.count * width, offset=start
+    )
+    return data.reshape(accessor.count, width)
+
+
+def test_glb_structure_skin_and_animation(comparison: tuple) -> None:
+    clips, models = comparison
+    download = export_to_bytes(clips, format="glb", body_models=models)
+    assert download.media_type == "model/gltf-binary" and download.data[:4] == b"glTF"
+    gltf = pygltflib.GLTF2.load_from_bytes(download.data)
+    assert len(gltf.nodes) == 2 * 25 and len(gltf.skins) == 2 and len(gltf.meshes) == 2
+    assert len(gltf.animations) == 1 and len(gltf.animations[0].channels) == 2 * 25
+    rest_worlds = node_world_matrices(gltf)
+    for body_index, (skin, body) in enumerate(zip(gltf.skins, models, strict=True)):
+        names = [gltf.nodes[joint].name for joint in skin.joints]
+        assert names == [f"b{body_index + 1}_{name}" for name in SMPL_JOINT_NAMES]
+        attributes = gltf.meshes[body_index].primitives[0].attributes
+        for attribute in (attributes.POSITION, attributes.NORMAL, attributes.JOINTS_0, attributes.WEIGHTS_0):
+            assert gltf.accessors[attribute].count == body.num_vertices
+        weights = read_accessor(gltf, attributes.WEIGHTS_0)
+        assert np.abs(weights.sum(1) - 1).max() < 1e-6
+        inverse_bind = read_accessor(gltf, skin.inverseBindMatrices).reshape(-1, 4, 4).transpose(0, 2, 1)
+        for joint, matrix in zip(skin.joints, inverse_bind, strict=True):
+            assert np.allclose(rest_worlds[joint] @ matrix, np.eye(4), atol=1e-5)
+
+    # The animation reproduces the clip's joints (back in the z-up world, less the side-by-side offset).
+    frame = 25
+    rotations, translations = {}, {}
+    for channel in gltf.animations[0].channels:
+        sampler = gltf.animations[0].samplers[channel.sampler]
+        values = read_accessor(gltf, sampler.output)[frame]
+        (rotations if channel.target.path == "rotation" else translations)[channel.target.node] = values.tolist()
+    for node, translation in translations.items():
+        gltf.nodes[node].translation = translation
+    posed = node_world_matrices(gltf, rotations)
+    for skin, clip, body, offset_x in zip(gltf.skins, clips, models, (0.6, -0.6), strict=True):
+        y_up = np.array([posed[joint][:3, 3] for joint in skin.joints])
+        world = np.stack((-y_up[:, 0] - offset_x, y_up[:, 2], y_up[:, 1]), axis=-1)
+        expected = clip_joints(clip.slice(frame, frame + 1), body)[0].numpy()
+        assert np.abs(world - expected).max() < 1e-4
+
+
+# ---------------------------------------------------------------- Node.js: validator and browser playback
+
+
+def require(condition: bool, reason: str) -> None:
+    """Skip with `reason`, or fail with it when the CI demands browser checks."""
+    if not condition:
+        (pytest.fail if REQUIRE_BROWSER else pytest.skip)(reason)
+
+
+@pytest.fixture(scope="module")
+def node_modules() -> Path:
+    require(shutil.which("node") is not None and shutil.which("npm") is not None, "Node.js/npm not installed")
+    folder = REPO / "node_modules"
+    if not all((folder / package).is_dir() for package in ("gltf-validator", "three", "playwright-core")):
+        subprocess.run(["npm", "ci", "--no-audit", "--no-fund"], cwd=REPO, check=True, timeout=300)
+    return folder
+
+
+def test_glb_passes_the_khronos_validator(tmp_path: Path, comparison: tuple, node_modules: Path) -> None:
+    clips, models = comparison
+    (path,) = export_clips(clips, format="glb", path=tmp_path / "dance.glb", body_models=models)
+    result = subprocess.run(
+        ["node", str(JS / "validate_gltf.mjs"), str(path)], capture_output=True, text=True, timeout=60, check=True
+    )
+    report = json.loads(result.stdout)
+    assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+    assert report["info"]["hasSkins"] and report["info"]["animationCount"] == 1
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, format: str, *args: object) -> None:
+        pass
+
+
+def test_glb_plays_in_threejs(tmp_path: Path, comparison: tuple, node_modules: Path) -> None:
+    require(Path(CHROMIUM).exists(), f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+    clips, models = comparison
+    site = tmp_path / "site"
+    site.mkdir()
+    export_clips(clips, format="glb", path=site / "model.glb", body_models=models)
+    shutil.copy(JS / "player.html", site / "player.html")
+    (site / "three").symlink_to(node_modules / "three")
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_QuietHandler, directory=site))
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{server.server_address[1]}/player.html?model=model.glb"
+        result = subprocess.run(
+            ["node", str(JS / "play_glb.mjs"), url, str(tmp_path / "shot"), "0", "1.2"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**os.environ, "CHROMIUM": CHROMIUM},
+        )
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert result.returncode == 0, result.stderr
+    info = json.loads(result.stdout)
+    assert info["skinnedMeshes"] == 2 and info["tracks"] == 50
+    assert abs(info["duration"] - (clips[0].num_frames - 1) / clips[0].fps) < 1e-4
+    first, second = (np.asarray(Image.open(shot).convert("RGB"), dtype=np.int16) for shot in info["shots"])
+    background = first[0, 0]
+    for image in (first, second):
+        assert (np.abs(image - background).sum(-1) > 30).mean() > 0.01  # the bodies cover over 1% of the frame
+    assert (np.abs(first - second).sum(-1) > 30).mean() > 0.005  # the bodies moved
+
+
+# ---------------------------------------------------------------- MP4
+
+
+def test_mp4_has_one_video_frame_per_clip_frame(tmp_path: Path, comparison: tuple) -> None:
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs the `video` extra")
+    clips, models = comparison
+    short = [clip.slice(0, 12) for clip in clips]
+    (path,) = export_clips(short, format="mp4", path=tmp_path / "dance.mp4", body_models=models, size=(320, 240))
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
+    assert frames == 12 and abs(seconds - 0.6) < 1e-6
+
+
+def test_mp4_without_the_video_extra_says_what_to_install(
+    tmp_path: Path, bodies: dict[str, BodyModel], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(__import__("sys").modules, "imageio_ffmpeg", None)
+    with pytest.raises(RuntimeError, match=r"video.*extra"):
+        export_clips(dance_clip(TALL, frames=2), format="mp4", path=tmp_path, body_models=[bodies["female"]])
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- files: names, overwrite, atomicity
+
+
+def test_prompt_names_are_sanitised(tmp_path: Path, bodies: dict[str, BodyModel]) -> None:
+    clip = MotionClip(**{**vars(dance_clip(TALL, frames=3)), "metadata": {"prompt": "../../etc/passwd walk"}})
+    (path,) = export_clips(clip, format="bvh", path=tmp_path, body_models=[bodies["female"]])
+    assert path == tmp_path / "etc_passwd_walk.bvh"
+    (fresh,) = export_clips(clip, format="bvh", path=f"{tmp_path}/fresh/", body_models=[bodies["female"]])
+    assert fresh == tmp_path / "fresh" / "etc_passwd_walk.bvh"
+    assert export_to_bytes(clip, format="glb", name="../x/ y", body_models=[bodies["female"]]).name == "x_y.glb"
+    (named,) = export_clips(clip, format="npz", path=tmp_path / "my take?.txt", body_models=[bodies["female"]])
+    assert named == tmp_path / "my_take_.txt.npz"
+
+
+def test_exports_never_overwrite_unless_asked(tmp_path: Path, bodies: dict[str, BodyModel]) -> None:
+    clip = dance_clip(TALL, frames=3)
+    target = tmp_path / "take.bvh"
+    target.write_text("keep me")
+    with pytest.raises(FileExistsError):
+        export_clips(clip, format="bvh", path=target, body_models=[bodies["female"]])
+    assert target.read_text() == "keep me"
+    export_clips(clip, format="bvh", path=target, body_models=[bodies["female"]], overwrite=True)
+    assert target.read_text().startswith("HIERARCHY")
+
+
+def test_a_failed_export_leaves_nothing_behind(
+    tmp_path: Path, comparison: tuple, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    clips, models = comparison
+    existing = tmp_path / "take_1_female.npz"
+    existing.write_bytes(b"old")
+    calls = []
+
+    def fail_on_second(clip: MotionClip, *, body_model_id: str) -> bytes:
+        calls.append(clip)
+        if len(calls) == 2:
+            raise OSError("disk full")
+        return b"new"
+
+    monkeypatch.setattr(front, "npz_bytes", fail_on_second)
+    with pytest.raises(OSError, match="disk full"):
+        export_clips(clips, format="npz", path=tmp_path / "take.npz", body_models=models, overwrite=True)
+    assert existing.read_bytes() == b"old"  # all or none: the first body's file was not replaced either
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["take_1_female.npz"]
+
+
+def test_bodies_must_match_the_clips(bodies: dict[str, BodyModel]) -> None:
+    with pytest.raises(ValueError, match="female clip needs a female body"):
+        export_to_bytes(dance_clip(TALL, frames=2), format="npz", body_models=[bodies["male"]])
+    with pytest.raises(ValueError, match="format must be one of"):
+        export_to_bytes(dance_clip(TALL, frames=2), format="fbx", body_models=[bodies["female"]])
