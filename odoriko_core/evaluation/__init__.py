@@ -1,0 +1,1 @@
+"""Metrics: motion quality, shape awareness and the biomechanical measures of the paper's appendix."""

@@ -1,0 +1,127 @@
+"""Biomechanical measures of joint trajectories (T, 22, 3) in the z-up world frame.
+
+The paper (appendix D) defines HEA, HSA and MCD in SMPL's y-up frame (X mediolateral, Y vertical,
+Z anteroposterior). Here the world is z-up, so every clip is first turned into its heading frame —
+rotated about z so its mean facing direction (from the hip axis) is +y — after which x is
+mediolateral, y anteroposterior and z vertical, and the paper's [h_y, h_z] is our [h_z, h_y]:
+
+- HEA (hip sagittal ellipse amplitude): std of the radius of the mean-centred hip-centre trajectory in
+  the sagittal (vertical, anteroposterior) plane; Troje 2002, Barclay et al. 1978.
+- HSA (hip sagittal semi-major axis): √λ₁ of that trajectory's covariance.
+- MCD (mediolateral centre-of-mass displacement): peak-to-peak of the linearly detrended mediolateral
+  coordinate of the mean of the 22 joints; Hsue & Su 2014.
+
+For locomotion the anteroposterior coordinate carries the walk's forward progression, which would
+swamp the ellipse; `detrend=True` removes its least-squares line first (the treadmill frame of
+Troje's walkers). The paper's dances are in place and use the plain definition (`detrend=False`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LEFT_HIP, RIGHT_HIP = 1, 2
+
+
+def _check(joints: np.ndarray) -> np.ndarray:
+    joints = np.asarray(joints, dtype=np.float64)
+    if joints.ndim != 3 or joints.shape[1] < 22 or joints.shape[2] != 3 or joints.shape[0] < 3:
+        raise ValueError(f"joints must be (T >= 3, 22, 3), got {joints.shape}")
+    return joints[:, :22]
+
+
+def _linear_detrend(values: np.ndarray) -> np.ndarray:
+    t = np.arange(len(values), dtype=np.float64)
+    slope, intercept = np.polyfit(t, values, 1)
+    return values - (slope * t + intercept)
+
+
+def heading_frame(joints: np.ndarray) -> np.ndarray:
+    """Rotate (T, 22, 3) joints about z so the clip's mean facing (hip axis × up) points along +y."""
+    joints = _check(joints)
+    across = joints[:, LEFT_HIP, :2] - joints[:, RIGHT_HIP, :2]  # points to the body's left
+    forward = np.stack((across[:, 1], -across[:, 0]), axis=1)  # (left − right) × ẑ
+    mean = forward.sum(axis=0)
+    yaw = np.arctan2(-mean[0], mean[1])
+    cos, sin = np.cos(-yaw), np.sin(-yaw)
+    rotation = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])
+    return joints @ rotation.T
+
+
+def _sagittal_hip(joints: np.ndarray, detrend: bool) -> np.ndarray:
+    framed = heading_frame(joints)
+    hip = 0.5 * (framed[:, LEFT_HIP] + framed[:, RIGHT_HIP])
+    vertical, anteroposterior = hip[:, 2], hip[:, 1]
+    if detrend:
+        anteroposterior = _linear_detrend(anteroposterior)
+    sagittal = np.stack((vertical, anteroposterior), axis=1)
+    return sagittal - sagittal.mean(axis=0)
+
+
+def hip_ellipse_amplitude(joints: np.ndarray, *, detrend: bool = False) -> float:
+    """HEA: sample standard deviation of the hip centre's sagittal radius about its mean (metres)."""
+    radius = np.linalg.norm(_sagittal_hip(joints, detrend), axis=1)
+    return float(np.std(radius, ddof=1))
+
+
+def hip_semi_major_axis(joints: np.ndarray, *, detrend: bool = False) -> float:
+    """HSA: √(largest eigenvalue) of the centred sagittal hip trajectory's covariance (metres)."""
+    centred = _sagittal_hip(joints, detrend)
+    covariance = centred.T @ centred / (len(centred) - 1)
+    return float(np.sqrt(np.linalg.eigvalsh(covariance)[-1]))
+
+
+def mediolateral_com_displacement(joints: np.ndarray) -> float:
+    """MCD: peak-to-peak of the detrended mediolateral coordinate of the 22-joint mean (metres)."""
+    centre = heading_frame(joints).mean(axis=1)
+    lateral = _linear_detrend(centre[:, 0])
+    return float(lateral.max() - lateral.min())
+
+
+LEFT_ANKLE, RIGHT_ANKLE = 7, 8
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    cadence: float  # steps per minute
+    stride_length: float  # m, between successive plants of the same foot
+    speed: float  # m/s, pelvis over the ground
+    step_width: float  # m, mediolateral distance between the ankles at their plants
+
+
+def foot_plants(joints: np.ndarray, *, fps: float, joint: int, band: float = 0.02) -> np.ndarray:
+    """Frames where a foot joint lands: it comes within `band` of its planted height (the 5th percentile
+    of its height) after having been higher, moving slower than 0.4 m/s horizontally, at least 0.3 s
+    after its previous landing."""
+    joints = np.asarray(joints, dtype=np.float64)
+    height = joints[:, joint, 2]
+    planted_height = np.percentile(height, 5)
+    speed = np.linalg.norm(np.diff(joints[:, joint, :2], axis=0), axis=1) * fps
+    down = (height[1:] < planted_height + band) & (speed < 0.4)
+    onsets = np.flatnonzero(down[1:] & ~down[:-1]) + 2
+    # A foot rolling from heel to toe can flicker out of the band: a plant needs 0.3 s since the last.
+    kept: list[int] = []
+    for onset in onsets:
+        if not kept or onset - kept[-1] >= 0.3 * fps:
+            kept.append(int(onset))
+    return np.asarray(kept, dtype=np.int64)
+
+
+def gait_parameters(joints: np.ndarray, *, fps: float) -> GaitParameters:
+    """Cadence, stride length, speed and step width of a steady straight gait, from ankle plants."""
+    framed = heading_frame(joints)
+    plants = {side: foot_plants(framed, fps=fps, joint=side) for side in (LEFT_ANKLE, RIGHT_ANKLE)}
+    if min(len(p) for p in plants.values()) < 2:
+        raise ValueError("need at least two plants of each foot")
+    events = np.sort(np.concatenate(list(plants.values())))
+    cadence = 60.0 * fps * (len(events) - 1) / (events[-1] - events[0])
+    strides = [np.linalg.norm(np.diff(framed[p, side, :2], axis=0), axis=1) for side, p in plants.items()]
+    stride_length = float(np.mean(np.concatenate(strides)))
+    first, last = events[0], events[-1]
+    speed = float(np.linalg.norm(framed[last, 0, :2] - framed[first, 0, :2]) * fps / (last - first))
+    width = np.abs(
+        np.mean(framed[plants[LEFT_ANKLE], LEFT_ANKLE, 0]) - np.mean(framed[plants[RIGHT_ANKLE], RIGHT_ANKLE, 0])
+    )
+    return GaitParameters(cadence=float(cadence), stride_length=stride_length, speed=speed, step_width=float(width))
