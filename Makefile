@@ -10,6 +10,9 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m pip install --quiet --upgrade pip
 	$(PYTHON) -m pip install --quiet torch==2.13.0
 	$(PYTHON) -m pip install --quiet -e '.[test]'
+	# numba compiles librosa's kernels on first use (~45 s); pay that once here, not on a user's first song.
+	$(PYTHON) -c "import numpy as np; from odoriko_core.conditions import MusicEncoder; \
+	  MusicEncoder().encode_waveform(np.random.default_rng(0).random(40960, dtype=np.float32) - 0.5, 20480)"
 	touch $@
 
 .PHONY: studio test lint
