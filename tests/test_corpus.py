@@ -291,3 +291,10 @@ def test_contact_sheets_exist_for_every_family() -> None:
 def test_rest_to_world_faces_plus_y() -> None:
     forward = torch.as_tensor(REST_TO_WORLD) @ torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
     assert torch.allclose(forward, torch.tensor([0.0, 1.0, 0.0], dtype=torch.float64))
+
+
+def test_a_run_ending_in_a_short_stance_still_chains_into_a_jump() -> None:
+    """Clip 1083 of seed 0 plans a 9-frame cross-fade after a run whose last stance lasts 8 frames."""
+    sample = generate_clip(1083, seed=0)
+    assert sample.families == ("run", "jump_forward")
+    assert sample.clip.num_frames == sample.action_spans[-1][1]

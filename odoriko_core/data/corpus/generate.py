@@ -132,7 +132,7 @@ def generate_clip(index: int, *, seed: int) -> CorpusSample:
         task = "t2m"
         names, lengths, overlaps = _plan(rng, frames, fps)
         parts = [FAMILIES[n].generate(rng, subject, frames=f, fps=fps) for n, f in zip(names, lengths, strict=True)]
-        timeline = chain(parts, overlaps)
+        timeline = chain(parts, overlaps, frames=frames)
         segment, spans = timeline.segment, timeline.spans
         actions = [(n, p.words) for n, p in zip(names, parts, strict=True)]
     solved = solve(segment, subject.rig, fps=fps)

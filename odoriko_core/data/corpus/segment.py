@@ -4,7 +4,7 @@ and the cross-fade that chains segments into one clip."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -39,6 +39,22 @@ class Segment:
     @property
     def num_frames(self) -> int:
         return int(self.local.shape[0])
+
+    def head(self, frames: int) -> Segment:
+        """The first `frames` frames."""
+        if not 0 < frames <= self.num_frames:
+            raise ValueError(f"cannot keep {frames} of {self.num_frames} frames")
+        return replace(
+            self,
+            local=self.local[:frames],
+            heading_rate=self.heading_rate[:frames],
+            flight=self.flight[:frames],
+            flight_velocity=self.flight_velocity[:frames],
+            contact=self.contact[:frames],
+            flat_feet=self.flat_feet[:frames],
+            gaze=self.gaze[:frames],
+            accents=self.accents[self.accents < frames],
+        )
 
     @classmethod
     def from_rotations(
@@ -81,10 +97,18 @@ class Timeline:
     spans: tuple[tuple[int, int], ...]
 
 
-def chain(segments: Sequence[Segment], overlaps: Sequence[int]) -> Timeline:
+def _ground_frames(flight: np.ndarray) -> int:
+    """How many frames from the start of `flight` stay on the ground."""
+    return int(np.argmax(flight)) if flight.any() else int(flight.shape[0])
+
+
+def chain(segments: Sequence[Segment], overlaps: Sequence[int], *, frames: int | None = None) -> Timeline:
     """Cross-fade consecutive segments over `overlaps[i]` frames: slerp the joint rotations with an
-    eased weight, blend the heading rate and the pass weights linearly. Flight never overlaps a seam:
-    generators start and end on the ground."""
+    eased weight, blend the heading rate and the pass weights linearly.
+
+    Flight never overlaps a seam: a cross-fade is shortened to the ground frames on both sides of it
+    (a run may leave its last stance only a few frames long). The frames that shortening adds are cut
+    from the end when `frames` fixes the total length."""
     if len(overlaps) != len(segments) - 1:
         raise ValueError("need one overlap per seam")
     if not segments:
@@ -94,8 +118,9 @@ def chain(segments: Sequence[Segment], overlaps: Sequence[int]) -> Timeline:
     for nxt, overlap in zip(segments[1:], overlaps, strict=True):
         if not 0 < overlap < min(result.num_frames, nxt.num_frames):
             raise ValueError(f"overlap {overlap} does not fit segments of {result.num_frames}, {nxt.num_frames}")
-        if result.flight[-overlap:].any() or nxt.flight[:overlap].any():
-            raise ValueError("a cross-fade may not cover a flight phase")
+        overlap = min(overlap, _ground_frames(result.flight[::-1]), _ground_frames(nxt.flight))
+        if overlap < 1:
+            raise ValueError("segments must start and end on the ground to be chained")
         start = result.num_frames - overlap
         weight = smoothstep((np.arange(overlap) + 1.0) / (overlap + 1.0))
         blended = slerp(result.local[start:], nxt.local[:overlap], weight[:, None])
@@ -125,4 +150,7 @@ def chain(segments: Sequence[Segment], overlaps: Sequence[int]) -> Timeline:
             accents=np.concatenate((result.accents, nxt.accents + start)),
         )
         spans.append((start, result.num_frames))
+    if frames is not None and result.num_frames > frames:
+        result = result.head(frames)
+        spans = [(begin, min(end, frames)) for begin, end in spans]
     return Timeline(segment=result, spans=tuple(spans))
