@@ -98,7 +98,7 @@ def _train(args: argparse.Namespace) -> int:
     init_distributed()
     samples: list = []
     if args.corpus:
-        from odoriko_core.data.corpus.store import load_corpus
+        from odoriko_core.data.corpus import load_corpus
 
         samples += load_corpus(Path(args.corpus), split="train")
     real = {
@@ -156,13 +156,14 @@ def _train(args: argparse.Namespace) -> int:
 def _build_corpus(args: argparse.Namespace) -> int:
     import time
 
-    from odoriko_core.data.corpus.store import build_corpus
+    from odoriko_core.data.corpus.store import DEFAULT_SEED, DEFAULT_SIZE, build_corpus
 
+    size = DEFAULT_SIZE if args.size is None else args.size
     started = time.perf_counter()
-    manifest = build_corpus(Path(args.out), size=args.size, seed=args.seed, workers=args.workers)
+    build_corpus(Path(args.out), size=size, seed=DEFAULT_SEED if args.seed is None else args.seed,
+                 workers=args.workers)
     seconds = time.perf_counter() - started
-    print(f"{args.size} clips in {seconds:.1f} s ({args.size / seconds:.1f} clips/s) -> {args.out}")
-    del manifest
+    print(f"{size} clips in {seconds:.1f} s ({size / seconds:.1f} clips/s) -> {args.out}")
     return 0
 
 
@@ -254,8 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     corpus = commands.add_parser("build-corpus", help="generate the procedural shape-aware corpus (deterministic)")
     corpus.add_argument("--out", required=True, help="output folder")
-    corpus.add_argument("--size", type=int, default=4000, help="number of clips (default: 4000)")
-    corpus.add_argument("--seed", type=int, default=0)
+    corpus.add_argument("--size", type=int, default=None, help="number of clips (default: the corpus's 4000)")
+    corpus.add_argument("--seed", type=int, default=None, help="corpus seed (default: 0)")
     corpus.add_argument("--workers", type=int, default=1, help="processes")
     corpus.set_defaults(handler=_build_corpus)
 
