@@ -153,6 +153,18 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from odoriko_core.evaluation.demo_protocol import ProtocolConfig, run
+    from odoriko_core.io import atomic_path
+
+    model = _load_model(args)
+    report = run(model, config=ProtocolConfig(steps=args.steps, corpus_seed=args.seed), image_dir=Path(args.images))
+    with atomic_path(Path(args.out)) as temporary:
+        temporary.write_text(report)
+    print(report)
+    return 0
+
+
 def _build_corpus(args: argparse.Namespace) -> int:
     import time
 
@@ -160,8 +172,7 @@ def _build_corpus(args: argparse.Namespace) -> int:
 
     size = DEFAULT_SIZE if args.size is None else args.size
     started = time.perf_counter()
-    build_corpus(Path(args.out), size=size, seed=DEFAULT_SEED if args.seed is None else args.seed,
-                 workers=args.workers)
+    build_corpus(Path(args.out), size=size, seed=DEFAULT_SEED if args.seed is None else args.seed, workers=args.workers)
     seconds = time.perf_counter() - started
     print(f"{size} clips in {seconds:.1f} s ({size / seconds:.1f} clips/s) -> {args.out}")
     return 0
@@ -252,6 +263,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--cpu", action="store_true", help="train on the CPU even when a GPU is present")
     train.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
     train.set_defaults(handler=_train)
+
+    evaluate = commands.add_parser("evaluate", help="the demo protocol on held-out corpus conditions")
+    _add_model_flags(evaluate)
+    evaluate.add_argument("--out", default="docs/evaluation.md", help="markdown report (default: docs/evaluation.md)")
+    evaluate.add_argument("--images", default="docs/images/eval", help="folder for the per-family contact sheets")
+    evaluate.set_defaults(handler=_evaluate)
 
     corpus = commands.add_parser("build-corpus", help="generate the procedural shape-aware corpus (deterministic)")
     corpus.add_argument("--out", required=True, help="output folder")

@@ -1,0 +1,39 @@
+"""Music-dance beat alignment: kinematic beats and how many of them land on music beats.
+
+Kinematic beats are local minima of the mean joint speed (the pause at the end of an accent), the
+definition Bailando and EDGE use for the Beat Align Score.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import argrelextrema
+
+
+def kinematic_beats(joints: np.ndarray, *, smoothing: float = 1.0) -> np.ndarray:
+    """Frames where the mean joint speed (joints (T, J, 3)) has a local minimum."""
+    joints = np.asarray(joints, dtype=np.float64)
+    if joints.ndim != 3 or joints.shape[0] < 3:
+        raise ValueError(f"joints must be (T >= 3, J, 3), got {joints.shape}")
+    speed = np.linalg.norm(np.diff(joints, axis=0), axis=-1).mean(axis=1)
+    speed = gaussian_filter1d(speed, smoothing)
+    return argrelextrema(speed, np.less, order=2)[0] + 1
+
+
+def beat_hit_rate(motion_beats: np.ndarray, music_beats: np.ndarray, *, tolerance: int = 2) -> float:
+    """Fraction of motion beats within `tolerance` frames of some music beat."""
+    motion_beats, music_beats = np.asarray(motion_beats), np.asarray(music_beats)
+    if len(motion_beats) == 0 or len(music_beats) == 0:
+        return 0.0
+    distance = np.abs(motion_beats[:, None] - music_beats[None, :]).min(axis=1)
+    return float(np.mean(distance <= tolerance))
+
+
+def beat_align_score(motion_beats: np.ndarray, music_beats: np.ndarray, *, sigma: float = 3.0) -> float:
+    """Bailando's BAS: mean over music beats of exp(−d² / 2σ²), d the distance to the nearest motion beat."""
+    motion_beats, music_beats = np.asarray(motion_beats), np.asarray(music_beats)
+    if len(motion_beats) == 0 or len(music_beats) == 0:
+        return 0.0
+    distance = np.abs(music_beats[:, None] - motion_beats[None, :]).min(axis=1)
+    return float(np.mean(np.exp(-(distance**2) / (2 * sigma**2))))

@@ -1,0 +1,307 @@
+"""The demo checkpoint's evaluation on held-out corpus conditions (issue: training, "must show").
+
+Four measurements, each against a baseline that the model must beat to be doing its job:
+
+1. prompts: one held-out caption paraphrase per action family, generated and drawn beside the corpus
+   clip it came from (contact sheets), with the displacement and vertical range of both;
+2. shape awareness, the paper's canonical-shape ablation: motions generated with the true shape versus
+   with the canonical shape (male, β = 0), both performed by the true body, compared with the corpus
+   rules' ground truth on stride length, jump height, and HEA/HSA/MCD by gender;
+3. beats: the fraction of kinematic beats near music beats, with the real music versus the same music
+   with its frames shuffled in time;
+4. estimation: gender accuracy and β error from projected keypoints, versus always guessing the
+   training mean.
+
+Held-out conditions come from corpus indices the training run never generated (index ≥ `first_index`)
+whose split is "heldout", so their caption templates were never seen either.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from odoriko_core.body import Shape
+from odoriko_core.conditions.base import EncodedCondition
+from odoriko_core.data.corpus.contact_sheet import SheetRow, render
+from odoriko_core.data.corpus.generate import ALL_FAMILIES, HELDOUT_FRACTION, clip_rng, generate_clip
+from odoriko_core.data.corpus.sample import CorpusSample
+from odoriko_core.data.corpus.subject import sample_shape
+from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
+from odoriko_core.evaluation.kinematics import (
+    gait_parameters,
+    hip_ellipse_amplitude,
+    hip_semi_major_axis,
+    mediolateral_com_displacement,
+)
+from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.pipeline import Odoriko
+
+JUMPS = ("jump_in_place", "jump_forward")
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    corpus_seed: int = 0
+    first_index: int = 100_000
+    """First corpus index to scan; the training corpus used indices below its size."""
+    scan_limit: int = 6000
+    walks: int = 16
+    jumps: int = 12
+    dances: int = 12
+    estimations: int = 24
+    training_indices: int = 2400
+    """Indices of the training corpus, whose mean shape is the estimation baseline."""
+    steps: int = 25
+
+
+def _heldout(config: ProtocolConfig) -> Iterator[CorpusSample]:
+    for index in range(config.first_index, config.first_index + config.scan_limit):
+        # The split is the first draw of a clip's stream, so held-out indices are found without generating.
+        if clip_rng(config.corpus_seed, index).random() < HELDOUT_FRACTION:
+            yield generate_clip(index, seed=config.corpus_seed)
+
+
+@dataclass
+class Conditions:
+    by_family: dict[str, CorpusSample]
+    walks: list[CorpusSample]
+    jumps: list[CorpusSample]
+    dances: list[CorpusSample]
+    any: list[CorpusSample]
+
+
+def collect(config: ProtocolConfig) -> Conditions:
+    found = Conditions(by_family={}, walks=[], jumps=[], dances=[], any=[])
+    for sample in _heldout(config):
+        families = sample.families
+        if len(families) == 1 and families[0] not in found.by_family:
+            found.by_family[families[0]] = sample
+        if families == ("walk",) and len(found.walks) < config.walks:
+            found.walks.append(sample)
+        if len(families) == 1 and families[0] in JUMPS and len(found.jumps) < config.jumps:
+            found.jumps.append(sample)
+        if sample.task == "m2d" and len(found.dances) < config.dances:
+            found.dances.append(sample)
+        if len(found.any) < config.estimations:
+            found.any.append(sample)
+        if (
+            len(found.by_family) == len(ALL_FAMILIES)
+            and len(found.walks) == config.walks
+            and len(found.jumps) == config.jumps
+            and len(found.dances) == config.dances
+        ):
+            break
+    return found
+
+
+def _joints(model: Odoriko, clip: MotionClip) -> np.ndarray:
+    return clip_joints(clip, model.body(clip.shape.gender)).numpy()
+
+
+def _generate(
+    model: Odoriko,
+    sample: CorpusSample,
+    shapes: list[Shape],
+    config: ProtocolConfig,
+    music: EncodedCondition | None = None,
+) -> list[MotionClip]:
+    frames = sample.clip.num_frames
+    if sample.task == "m2d":
+        condition = music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
+        return model.generate(music=condition, shapes=shapes, num_frames=frames, steps=config.steps, seed=sample.index)
+    return model.generate(
+        text=sample.captions[0], shapes=shapes, num_frames=frames, steps=config.steps, seed=sample.index
+    )
+
+
+def _summary(joints: np.ndarray) -> str:
+    pelvis = joints[:, 0]
+    travel = float(np.linalg.norm(pelvis[-1, :2] - pelvis[0, :2]))
+    return f"travel {travel:.2f} m, pelvis z {pelvis[:, 2].min():.2f}–{pelvis[:, 2].max():.2f} m"
+
+
+def prompts(model: Odoriko, conditions: Conditions, config: ProtocolConfig, image_dir: Path) -> list[str]:
+    rows = ["| family | held-out caption | corpus clip | generated |", "|---|---|---|---|"]
+    for family in ALL_FAMILIES:
+        sample = conditions.by_family.get(family)
+        if sample is None:
+            rows.append(f"| {family} | (no held-out single-action clip found) | | |")
+            continue
+        generated = _generate(model, sample, [sample.clip.shape], config)[0]
+        truth_joints, generated_joints = _joints(model, sample.clip), _joints(model, generated)
+        caption = sample.captions[0] if sample.task == "t2m" else f"music: {sample.music_track}"
+        render(
+            [SheetRow("generated", generated_joints), SheetRow("corpus", truth_joints)],
+            image_dir / f"{family}.png",
+            title=f"{family}: {caption}",
+        )
+        rows.append(f"| {family} | {caption} | {_summary(truth_joints)} | {_summary(generated_joints)} |")
+    return rows
+
+
+def _jump_height(joints: np.ndarray) -> float:
+    pelvis = joints[:, 0, 2]
+    return float(pelvis.max() - np.median(pelvis[:5]))
+
+
+def _gait(joints: np.ndarray) -> dict[str, float]:
+    try:
+        stride = gait_parameters(joints, fps=20.0).stride_length
+    except ValueError:  # fewer than two plants of a foot: no stride to measure
+        stride = float("nan")
+    return {
+        "stride": stride,
+        "HEA": hip_ellipse_amplitude(joints),
+        "HSA": hip_semi_major_axis(joints),
+        "MCD": mediolateral_com_displacement(joints),
+    }
+
+
+def _ratio(values: dict[str, list[float]]) -> float:
+    return float(np.nanmean(values["female"]) / np.nanmean(values["male"]))
+
+
+def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
+    canonical = Shape.canonical()
+    stats: dict[str, dict[str, dict[str, list[float]]]] = {
+        source: {name: {"female": [], "male": []} for name in ("stride", "HEA", "HSA", "MCD", "stride_error")}
+        for source in ("corpus", "true shape", "canonical shape")
+    }
+    for sample in conditions.walks:
+        true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
+        gender = sample.clip.shape.gender
+        truth = _gait(_joints(model, sample.clip))
+        for source, clip in (
+            ("corpus", sample.clip),
+            ("true shape", true_clip),
+            ("canonical shape", canonical_clip.with_shape(sample.clip.shape)),
+        ):
+            measured = _gait(_joints(model, clip))
+            for name, value in measured.items():
+                stats[source][name][gender].append(value)
+            stats[source]["stride_error"][gender].append(abs(measured["stride"] - truth["stride"]) / truth["stride"])
+    jump_errors: dict[str, list[float]] = {"true shape": [], "canonical shape": []}
+    for sample in conditions.jumps:
+        true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
+        truth = _jump_height(_joints(model, sample.clip))
+        for source, clip in (
+            ("true shape", true_clip),
+            ("canonical shape", canonical_clip.with_shape(sample.clip.shape)),
+        ):
+            jump_errors[source].append(abs(_jump_height(_joints(model, clip)) - truth))
+
+    def both(values: dict[str, list[float]]) -> list[float]:
+        return values["female"] + values["male"]
+
+    rows = [
+        f"Walks: {len(conditions.walks)} held-out clips; jumps: {len(conditions.jumps)}.",
+        "",
+        "| measure | corpus (ground truth) | generated, true shape | generated, canonical shape |",
+        "|---|---|---|---|",
+    ]
+    rows.append(
+        "| stride length relative error vs corpus (mean) | 0 | "
+        f"{np.nanmean(both(stats['true shape']['stride_error'])):.3f} | "
+        f"{np.nanmean(both(stats['canonical shape']['stride_error'])):.3f} |"
+    )
+    strides = {source: both(stats[source]["stride"]) for source in stats}
+    rows.append(
+        "| correlation of stride with the corpus stride | 1 | "
+        f"{_correlation(strides['corpus'], strides['true shape']):.3f} | "
+        f"{_correlation(strides['corpus'], strides['canonical shape']):.3f} |"
+    )
+    rows.append(
+        f"| jump height absolute error vs corpus (m, mean) | 0 | {np.mean(jump_errors['true shape']):.3f} | "
+        f"{np.mean(jump_errors['canonical shape']):.3f} |"
+    )
+    for name in ("HEA", "HSA", "MCD"):
+        rows.append(
+            f"| {name} female / male ratio | "
+            + " | ".join(f"{_ratio(stats[source][name]):.3f}" for source in ("corpus", "true shape", "canonical shape"))
+            + " |"
+        )
+    return rows
+
+
+def _correlation(a: list[float], b: list[float]) -> float:
+    a_array, b_array = np.asarray(a), np.asarray(b)
+    valid = np.isfinite(a_array) & np.isfinite(b_array)
+    if valid.sum() < 3:
+        return float("nan")
+    return float(np.corrcoef(a_array[valid], b_array[valid])[0, 1])
+
+
+def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
+    scores: dict[str, list[tuple[float, float]]] = {"real music": [], "shuffled music": []}
+    generator = np.random.default_rng(config.corpus_seed)
+    for sample in conditions.dances:
+        music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
+        order = torch.as_tensor(generator.permutation(music.length))
+        shuffled = dataclasses.replace(music, tokens=music.tokens[order], extras={})
+        for source, condition in (("real music", music), ("shuffled music", shuffled)):
+            clip = _generate(model, sample, [sample.clip.shape], config, music=condition)[0]
+            motion_beats = kinematic_beats(_joints(model, clip)[:, :22])
+            scores[source].append(
+                (beat_hit_rate(motion_beats, sample.beat_frames), beat_align_score(motion_beats, sample.beat_frames))
+            )
+    truth = [beat_hit_rate(kinematic_beats(_joints(model, s.clip)[:, :22]), s.beat_frames) for s in conditions.dances]
+    rows = [
+        f"{len(conditions.dances)} held-out dances; music beats from librosa; motion beats = minima of mean "
+        "joint speed; a hit is within ±2 frames (0.1 s).",
+        "",
+        "| condition | motion beats near music beats | Beat Align Score |",
+        "|---|---|---|",
+        f"| corpus dances (ground truth) | {np.mean(truth):.3f} | |",
+    ]
+    for source, values in scores.items():
+        hits, bas = np.mean(values, axis=0)
+        rows.append(f"| generated, {source} | {hits:.3f} | {bas:.3f} |")
+    return rows
+
+
+def estimation(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
+    training = [sample_shape(_after_split(config.corpus_seed, i)) for i in range(config.training_indices)]
+    mean_betas = np.mean([s.betas_array() for s in training], axis=0)
+    majority = max(("female", "male"), key=lambda g: sum(s.gender == g for s in training))
+    correct, errors, baseline_errors, baseline_correct = [], [], [], []
+    for sample in conditions.any:
+        result = model.estimate(keypoints=sample.keypoints_2d, steps=config.steps, seed=sample.index)
+        truth = sample.clip.shape
+        correct.append(result.shape.gender == truth.gender)
+        errors.append(np.abs(result.shape.betas_array() - truth.betas_array()).mean())
+        baseline_correct.append(majority == truth.gender)
+        baseline_errors.append(np.abs(mean_betas - truth.betas_array()).mean())
+    return [
+        f"{len(conditions.any)} held-out clips, keypoints projected through the corpus's random cameras "
+        "with detector noise.",
+        "",
+        "| estimator | gender accuracy | β mean absolute error |",
+        "|---|---|---|",
+        f"| Odoriko estimator | {np.mean(correct):.3f} | {np.mean(errors):.3f} |",
+        f"| training mean (majority gender {majority}, mean β) | {np.mean(baseline_correct):.3f} | "
+        f"{np.mean(baseline_errors):.3f} |",
+    ]
+
+
+def _after_split(seed: int, index: int) -> np.random.Generator:
+    """A clip's stream positioned where `generate_clip` draws its shape (after the split draw)."""
+    rng = clip_rng(seed, index)
+    rng.random()
+    return rng
+
+
+def run(model: Odoriko, *, config: ProtocolConfig = ProtocolConfig(), image_dir: Path) -> str:
+    conditions = collect(config)
+    sections = [
+        ("Prompts: one held-out caption per action family", prompts(model, conditions, config, image_dir)),
+        ("Shape awareness: true shape vs the canonical shape", shape_awareness(model, conditions, config)),
+        ("Music-to-dance beat alignment", beats(model, conditions, config)),
+        ("Shape estimation from keypoints", estimation(model, conditions, config)),
+    ]
+    return "\n\n".join(f"### {title}\n\n" + "\n".join(rows) for title, rows in sections) + "\n"
