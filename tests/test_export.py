@@ -14,6 +14,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import threading
 import zipfile
 from pathlib import Path
@@ -332,7 +333,7 @@ def test_glb_plays_in_threejs(tmp_path: Path, comparison: tuple, node_modules: P
 
 
 def test_mp4_has_one_video_frame_per_clip_frame(tmp_path: Path, comparison: tuple) -> None:
-    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs the `video` extra")
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs imageio-ffmpeg")
     clips, models = comparison
     short = [clip.slice(0, 12) for clip in clips]
     (path,) = export_clips(short, format="mp4", path=tmp_path / "dance.mp4", body_models=models, size=(320, 240))
@@ -340,11 +341,11 @@ def test_mp4_has_one_video_frame_per_clip_frame(tmp_path: Path, comparison: tupl
     assert frames == 12 and abs(seconds - 0.6) < 1e-6
 
 
-def test_mp4_without_the_video_extra_says_what_to_install(
+def test_mp4_without_ffmpeg_says_what_to_install(
     tmp_path: Path, bodies: dict[str, BodyModel], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setitem(__import__("sys").modules, "imageio_ffmpeg", None)
-    with pytest.raises(RuntimeError, match=r"video.*extra"):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    with pytest.raises(RuntimeError, match=r"pip install imageio-ffmpeg"):
         export_clips(dance_clip(TALL, frames=2), format="mp4", path=tmp_path, body_models=[bodies["female"]])
     assert list(tmp_path.iterdir()) == []
 
