@@ -50,6 +50,7 @@ def save_checkpoint(checkpoint: Checkpoint, directory: Path) -> None:
     directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    staging.chmod(0o755)
     try:
         config = {
             "format": FORMAT,

@@ -27,6 +27,7 @@ def atomic_path(path: Path, *, overwrite: bool = True) -> Iterator[Path]:
     temporary = Path(temporary_name)
     try:
         yield temporary
+        os.chmod(temporary, 0o644)  # mkstemp creates 0600; a written file should read like any other
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
