@@ -74,6 +74,13 @@ def _window_starts(num_frames: int) -> list[int]:
     return [*starts, num_frames - MAX_WINDOW_FRAMES] if starts[-1] != num_frames - MAX_WINDOW_FRAMES else starts
 
 
+def _window_progress(progress: ProgressCallback | None, window: int, windows: int) -> Callable[[int, int], None] | None:
+    """Turn a sampler's per-step report within one window into the fraction of the whole request done."""
+    if progress is None:
+        return None
+    return lambda done, total: progress((window + done / total) / windows)
+
+
 class _Inpainted:
     """A denoiser whose x̂0 is pinned to known frames at the start of the window."""
 
@@ -269,7 +276,7 @@ class Odoriko:
             )
         metadata = {
             "prompt": text or "",
-            "music": Path(str(music)).name if isinstance(music, (str, os.PathLike)) else "",
+            "music": "" if encoded_music is None else str(encoded_music.extras.get("source", "")),
             "seed": str(seed),
             "sampler": sampler,
             "steps": str(steps),
@@ -310,11 +317,14 @@ class Odoriko:
                 known_until = starts[number - 1] + MAX_WINDOW_FRAMES
                 denoiser = _Inpainted(denoiser, output[:, start:known_until])
             result = sample(
-                denoiser, (batch, frames, MOTION_DIM), steps=steps, sampler=sampler, noise=noise[:, start:stop]
+                denoiser,
+                (batch, frames, MOTION_DIM),
+                steps=steps,
+                sampler=sampler,
+                noise=noise[:, start:stop],
+                on_step=_window_progress(progress, number, len(starts)),
             )
             output[:, start:stop] = result.x0
-            if progress is not None:
-                progress((number + 1) / len(starts))
         return self.checkpoint.generation_stats.denormalize(output)
 
     def _decode(self, features: Tensor, shape: Shape, metadata: dict[str, str]) -> MotionClip:
@@ -370,13 +380,12 @@ class Odoriko:
                     steps=steps,
                     sampler=sampler,
                     noise=noise[:, start:stop],
+                    on_step=_window_progress(progress, number, len(starts)),
                 )
                 output[:, start:stop] = result.x0
                 male_probability += float(result.male_prob[0]) * (stop - start)
                 betas += result.betas[0] * (stop - start)
                 weight += stop - start
-                if progress is not None:
-                    progress((number + 1) / len(starts))
         male_probability /= weight
         shape = Shape(gender="male" if male_probability >= 0.5 else "female", betas=(betas / weight).tolist())
         features = self.checkpoint.estimation_stats.denormalize(output[0])

@@ -79,12 +79,15 @@ def sample(
     schedule: CosineSchedule | None = None,
     generator: torch.Generator | None = None,
     noise: Tensor | None = None,
+    on_step: Callable[[int, int], None] | None = None,
 ) -> SampleResult:
     """Integrate the reverse process from x_T to x0.
 
     Give exactly one of ``generator`` (x_T drawn from it, on its device) or ``noise``; ``noise`` may
     have batch size 1 and is then shared by every sample, which is how several bodies get the same
-    initial noise. Deterministic: the only randomness is x_T, so a seed fixes the output bitwise.
+    initial noise. ``on_step(done, total)`` runs after every step (progress bars; raising in it stops
+    sampling, which is how a caller cancels). Deterministic: the only randomness is x_T, so a seed fixes
+    the output bitwise.
     """
     if (generator is None) == (noise is None):
         raise ValueError("give exactly one of generator or noise")
@@ -104,13 +107,15 @@ def sample(
         scheduler.set_timesteps(steps, device=x.device)
     male_prob_sum: Tensor | None = None
     betas_sum: Tensor | None = None
-    for t in scheduler.timesteps:
+    for index, t in enumerate(scheduler.timesteps):
         out = denoiser(x, t.expand(shape[0]))
         if out.gender_logits is not None and out.betas is not None:
             male_prob = out.gender_logits.float().softmax(dim=-1)[:, 1]
             male_prob_sum = male_prob if male_prob_sum is None else male_prob_sum + male_prob
             betas_sum = out.betas.float() if betas_sum is None else betas_sum + out.betas.float()
         x = scheduler.step(out.x0.to(x.dtype), t, x).prev_sample
+        if on_step is not None:
+            on_step(index + 1, len(scheduler.timesteps))
     num = len(scheduler.timesteps)
     return SampleResult(
         x0=x,

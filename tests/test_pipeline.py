@@ -1,0 +1,97 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+import soundfile
+import torch
+from training_fixtures import TINY_MODEL
+
+from odoriko_core.body import Shape
+from odoriko_core.checkpoint import CheckpointError
+from odoriko_core.motion import MAX_WINDOW_FRAMES, clip_joints
+from odoriko_core.pipeline import Odoriko
+
+
+@pytest.fixture(scope="module")
+def model() -> Odoriko:
+    return Odoriko.untrained(TINY_MODEL)
+
+
+def test_generate_gives_one_grounded_clip_per_shape(model: Odoriko) -> None:
+    shapes = [Shape("female"), Shape("male", betas=[2.0] + [0.0] * 9), Shape()]
+    clips = model.generate(text="a person walks forward", shapes=shapes, num_frames=30, steps=5)
+    assert [clip.shape for clip in clips] == shapes and all(clip.num_frames == 30 for clip in clips)
+    assert clips[0].metadata["prompt"] == "a person walks forward"
+    lowest = min(
+        float(
+            model.body(c.shape.gender)
+            .forward(
+                global_orient=c.global_orient,
+                body_pose=c.body_pose,
+                betas=np.tile(c.shape.betas_array(), (30, 1)),
+                transl=c.transl,
+            )
+            .vertices[..., 2]
+            .min()
+        )
+        for c in clips
+    )
+    assert abs(lowest) < 1e-6
+
+
+def test_same_seed_same_motion_and_locked_noise_differs_only_by_shape(model: Odoriko) -> None:
+    shapes = [Shape("female"), Shape("female")]
+    first = model.generate(text="a person jumps", shapes=shapes, num_frames=20, steps=5, seed=3)
+    again = model.generate(text="a person jumps", shapes=shapes, num_frames=20, steps=5, seed=3)
+    assert np.array_equal(first[0].body_pose, again[0].body_pose)
+    assert np.allclose(first[0].body_pose, first[1].body_pose, atol=1e-4)  # identical bodies, shared noise
+    free = model.generate(text="a person jumps", shapes=shapes, num_frames=20, steps=5, seed=3, lock_noise=False)
+    assert not np.allclose(free[0].body_pose, free[1].body_pose, atol=1e-3)
+
+
+def test_long_requests_are_windowed_and_report_progress(model: Odoriko) -> None:
+    reports: list[float] = []
+    frames = MAX_WINDOW_FRAMES + 100
+    (clip,) = model.generate(text="a person walks", num_frames=frames, steps=4, progress=reports.append)
+    assert clip.num_frames == frames
+    assert reports == sorted(reports) and reports[-1] == pytest.approx(1.0) and len(reports) == 2 * 4
+    joints = clip_joints(clip, model.body("neutral"))
+    assert torch.isfinite(joints).all()
+
+
+def test_music_conditions_and_names_the_clip(model: Odoriko, tmp_path: Path) -> None:
+    rate = 22050
+    time = np.arange(4 * rate) / rate
+    audio = (np.sin(2 * np.pi * 220 * time) * (np.mod(time, 0.5) < 0.05)).astype(np.float32)
+    soundfile.write(tmp_path / "clicks.wav", audio, rate)
+    (clip,) = model.generate(music=tmp_path / "clicks.wav", steps=3)
+    assert clip.num_frames == 80 and clip.metadata["music"] == "clicks.wav"
+    with pytest.raises(ValueError, match="shorter than"):
+        model.generate(music=tmp_path / "clicks.wav", num_frames=100, steps=3)
+
+
+def test_estimate_returns_a_shape_and_a_motion(model: Odoriko) -> None:
+    keypoints = np.concatenate([np.random.default_rng(0).uniform(100, 900, (24, 18, 2)), np.ones((24, 18, 1))], -1)
+    result = model.estimate(keypoints=keypoints, steps=3)
+    assert result.clip.num_frames == 24 and 0.0 <= result.male_probability <= 1.0
+    assert result.shape.gender in ("female", "male") and len(result.shape.betas) == 10
+
+
+def test_bad_requests_raise_clear_errors(model: Odoriko, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="text prompt, music"):
+        model.generate(shapes=[Shape()])
+    with pytest.raises(ValueError, match="shapes"):
+        model.generate(text="walk", shapes=[Shape()] * 9)
+    with pytest.raises(ValueError, match="num_frames"):
+        model.generate(text="walk", num_frames=1)
+    with pytest.raises(ValueError, match="noise"):
+        model.generate(text="walk", num_frames=10, noise=torch.zeros(1, 11, 136))
+    with pytest.raises(ValueError, match="exactly one"):
+        model.estimate()
+    with pytest.raises(CheckpointError, match="config.json"):
+        Odoriko.from_pretrained(tmp_path)
+
+
+def test_the_shipped_demo_checkpoint_loads() -> None:
+    model = Odoriko.from_pretrained()
+    assert model.checkpoint.metadata["step"] > 0 and model.body_model_id == model.checkpoint.body_model_id
