@@ -1,0 +1,166 @@
+"""The bodies panel: which bodies are compared, and the selected one's gender and ten β."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from odoriko_core.body import GENDERS, NUM_BETAS, Shape
+
+BETA_RANGE = 3.0
+GENDER_SWEEP = "gender: female vs male"
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named body: a gender (None keeps the current one) and β by direction name."""
+
+    name: str
+    gender: str | None
+    betas: dict[str, float]
+
+    def available(self, beta_names: Sequence[str]) -> bool:
+        return all(name in beta_names for name in self.betas)
+
+    def apply(self, shape: Shape, beta_names: Sequence[str]) -> Shape:
+        betas = np.zeros(NUM_BETAS)
+        for name, value in self.betas.items():
+            betas[list(beta_names).index(name)] = value
+        return Shape(gender=self.gender or shape.gender, betas=betas)
+
+
+# Named after the bundled body's directions; on real SMPL files (β0…β9 have no names) only those needing
+# no direction remain.
+PRESETS = (
+    Preset("canonical", "male", {}),
+    Preset("tall", None, {"size": 2.0, "legs": 1.0}),
+    Preset("short", None, {"size": -2.0, "legs": -1.0}),
+    Preset("heavy", None, {"girth": 2.5, "belly": 2.0, "chest": 1.0}),
+    Preset("slim", None, {"girth": -2.0, "belly": -1.5}),
+    Preset("broad", None, {"shoulders": 2.5, "chest": 1.0, "arms": 0.5}),
+)
+
+
+def beta_label(index: int, name: str) -> str:
+    return f"β{index} {name}" if name != f"β{index}" else name
+
+
+@dataclass(frozen=True)
+class BodyRow:
+    """What the panel lists for one body."""
+
+    uid: int
+    title: str
+
+
+class BodiesPanel:
+    """Controls for the comparison. Values the code sets (on selection) are told apart from user edits by
+    `event.client`, which viser leaves None for programmatic updates."""
+
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        *,
+        beta_names: Sequence[str],
+        max_bodies: int,
+        on_select: Callable[[int], None],
+        on_shape: Callable[[Shape], None],
+        on_edit: Callable[[str], None],
+        on_sweep: Callable[[str, float, float, int], None],
+    ) -> None:
+        self._beta_names = tuple(beta_names)
+        self._rows: list[BodyRow] = []
+        self._on_shape = on_shape
+        self._shape = Shape()
+        self.summary = gui.add_markdown("")
+        self.body = gui.add_dropdown("Selected", ("1",), hint="The body the controls below edit (or click it)")
+        self.edit = gui.add_button_group("Bodies", ("Add", "Duplicate", "Remove"),
+                                         hint=f"Compare 1 to {max_bodies} bodies under one condition")
+        self.gender = gui.add_dropdown("Gender", GENDERS, initial_value="female")
+        self.betas = [
+            gui.add_slider(beta_label(index, name), min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=0.0,
+                           hint=f"Shape direction {index} of the body model: {name}")
+            for index, name in enumerate(self._beta_names)
+        ]
+        presets = [preset.name for preset in PRESETS if preset.available(self._beta_names)]
+        self.preset = gui.add_button_group("Preset", presets, hint="Set the selected body to a named shape")
+        self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"),
+                                          hint="Random β in [−2, 2], or back to β = 0")
+        with gui.add_folder("Sweep", expand_by_default=False):
+            self.sweep_axis = gui.add_dropdown(
+                "Along", (*(beta_label(i, name) for i, name in enumerate(self._beta_names)), GENDER_SWEEP),
+                hint="One β direction from → to, or the same β as female and as male")
+            self.sweep_from = gui.add_slider("From", min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=-2.0)
+            self.sweep_to = gui.add_slider("To", min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=2.0)
+            self.sweep_count = gui.add_slider("Bodies", min=2, max=max_bodies, step=1, initial_value=3)
+            self.sweep = gui.add_button("Generate sweep", icon=viser.Icon.ARROWS_HORIZONTAL,
+                                        hint="Replace the bodies by the sweep, generated in one batch")
+
+        self.body.on_update(self._selected)
+        self.edit.on_click(lambda _: on_edit(self.edit.value))
+        self.gender.on_update(self._edited)
+        for slider in self.betas:
+            slider.on_update(self._edited)
+        self.preset.on_click(lambda _: self._set_user_shape(self._preset(self.preset.value).apply(
+            self._shape, self._beta_names)))
+        self.tools.on_click(lambda _: self._set_user_shape(self._tool(self.tools.value)))
+        self.sweep_axis.on_update(lambda _: self._show_sweep_range())
+        self.sweep.on_click(lambda _: on_sweep(self.sweep_axis.value, float(self.sweep_from.value),
+                                               float(self.sweep_to.value), int(self.sweep_count.value)))
+        self._on_select = on_select
+
+    def show_bodies(self, rows: Sequence[BodyRow], *, selected: int, shape: Shape, note: str) -> None:
+        """List the bodies and load the selected one's shape into the controls (no callbacks fire)."""
+        self._rows = list(rows)
+        titles = tuple(row.title for row in rows)
+        self.body.options = titles
+        self.body.value = next(row.title for row in rows if row.uid == selected)
+        self.show_shape(shape)
+        self.summary.content = note
+
+    def show_shape(self, shape: Shape) -> None:
+        self._shape = shape
+        self.gender.value = shape.gender
+        for slider, value in zip(self.betas, shape.betas, strict=True):
+            slider.value = round(value, 1)
+
+    def sweep_shapes(self, axis: str, start: float, stop: float, count: int, base: Shape) -> list[Shape]:
+        """The bodies of a sweep, from the selected body's shape."""
+        if axis == GENDER_SWEEP:
+            return [Shape("female", base.betas), Shape("male", base.betas)]
+        index = [beta_label(i, name) for i, name in enumerate(self._beta_names)].index(axis)
+        return [base.with_beta(index, float(value)) for value in np.linspace(start, stop, count)]
+
+    def _selected(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        uid = next((row.uid for row in self._rows if row.title == self.body.value), None)
+        if uid is not None:
+            self._on_select(uid)
+
+    def _edited(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        self._shape = Shape(gender=self.gender.value, betas=[float(slider.value) for slider in self.betas])
+        self._on_shape(self._shape)
+
+    def _set_user_shape(self, shape: Shape) -> None:
+        self.show_shape(shape)
+        self._on_shape(shape)
+
+    def _preset(self, name: str) -> Preset:
+        return next(preset for preset in PRESETS if preset.name == name)
+
+    def _tool(self, name: str) -> Shape:
+        if name == "Reset":
+            return Shape(gender=self._shape.gender)
+        betas = np.round(np.random.default_rng().uniform(-2.0, 2.0, NUM_BETAS), 1)
+        return Shape(gender=self._shape.gender, betas=betas)
+
+    def _show_sweep_range(self) -> None:
+        by_gender = self.sweep_axis.value == GENDER_SWEEP
+        for control in (self.sweep_from, self.sweep_to, self.sweep_count):
+            control.visible = not by_gender

@@ -1,0 +1,232 @@
+"""The condition panel: what drives the motion (text, music, both, or a video / keypoints to estimate from)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal, get_args
+
+import numpy as np
+import viser
+
+from odoriko_core.conditions.base import EncodedCondition
+from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
+from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE
+
+Mode = Literal["text", "music", "text + music", "video / keypoints"]
+MODES: tuple[Mode, ...] = get_args(Mode)
+Sampler = Literal["unipc", "ddim"]
+DEMO_AUDIO_DIR = Path(__file__).resolve().parents[1] / "assets" / "audio"
+AUDIO_SUFFIXES = (".wav", ".flac", ".ogg", ".mp3")
+KEYPOINT_SUFFIXES = (".npy", ".npz", ".zip")
+VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".webm", ".mkv")
+TRAINING_STEPS = 50
+"""The diffusion schedule's length (the paper's 50 steps); DDIM's step count must divide it."""
+MAX_SECONDS = 30.0
+DEFAULT_SECONDS = 6.0
+NO_TRACK = "(no track)"
+PICK_EXAMPLE = "(pick an example)"
+EXAMPLE_PROMPTS = (
+    "a person walks forward and waves with the right hand",
+    "a person jumps in place twice",
+    "a person dances happily, swinging both arms",
+    "a person kicks with the left leg",
+    "a person crouches down and stands back up",
+    "a person does jumping jacks",
+)
+
+
+@dataclass(frozen=True)
+class MusicTrack:
+    """A song the session can dance to: where it is, and its encoded features (beats, tempo)."""
+
+    name: str
+    path: Path
+    encoded: EncodedCondition
+
+    @property
+    def seconds(self) -> float:
+        return self.encoded.length / MOTION_FPS
+
+    @property
+    def beat_frames(self) -> tuple[int, ...]:
+        return tuple(int(frame) for frame in np.asarray(self.encoded.extras.get("beat_frames", ())))
+
+    @property
+    def tempo_bpm(self) -> float | None:
+        tempo = self.encoded.extras.get("tempo_bpm")
+        return None if tempo is None else float(tempo)
+
+
+@dataclass(frozen=True)
+class ConditionSpec:
+    """Everything `generate` needs besides the shapes and the noise; frozen so a job owns its copy."""
+
+    mode: Mode
+    text: str | None
+    music: MusicTrack | None
+    num_frames: int
+    steps: int
+    guidance: float
+    sampler: Sampler
+    seed: int
+    lock_noise: bool
+
+    def describe(self) -> str:
+        """A short name for files and labels: the prompt, the song, or both."""
+        parts = [part for part in (self.text, self.music.name if self.music else None) if part]
+        return " + ".join(parts) or self.mode
+
+    def validate(self) -> str | None:
+        """A message for the user when the condition cannot be generated from, else None."""
+        if self.mode == "video / keypoints":
+            return "Video / keypoints mode estimates motion: press Estimate, or switch the mode to text or music."
+        if self.mode in ("text", "text + music") and not self.text:
+            return "Type a prompt (or pick an example) first."
+        if self.mode in ("music", "text + music") and self.music is None:
+            return "Choose a demo track or upload a song first."
+        return sampler_problem(self.sampler, self.steps)
+
+
+def sampler_problem(sampler: str, steps: int) -> str | None:
+    if sampler == "ddim" and TRAINING_STEPS % steps:
+        valid = ", ".join(str(n) for n in range(1, TRAINING_STEPS + 1) if TRAINING_STEPS % n == 0)
+        return f"DDIM needs a step count that divides {TRAINING_STEPS} ({valid}); {steps} does not."
+    return None
+
+
+def demo_tracks(directory: Path = DEMO_AUDIO_DIR) -> dict[str, Path]:
+    """The bundled songs by file name; empty when none are installed."""
+    if not directory.is_dir():
+        return {}
+    return {path.name: path for path in sorted(directory.iterdir()) if path.suffix.lower() in AUDIO_SUFFIXES}
+
+
+class ConditionPanel:
+    """The controls of the condition; the session listens through the callbacks it passes in."""
+
+    def __init__(self, gui: viser.GuiApi, *, on_generate: Callable[[], None], on_estimate: Callable[[], None],
+                 on_track: Callable[[str], None], on_audio_upload: Callable[[str, bytes], None],
+                 on_pose_upload: Callable[[str, bytes], None], on_mode: Callable[[Mode], None]) -> None:
+        self._tracks: dict[str, Path] = demo_tracks()
+        self.music: MusicTrack | None = None
+        self.pose_source: Path | None = None
+        self.mode = gui.add_dropdown("Mode", MODES, initial_value="text",
+                                     hint="What drives the motion; video / keypoints estimates shape and motion")
+        self.example = gui.add_dropdown("Examples", (PICK_EXAMPLE, *EXAMPLE_PROMPTS), hint="Fill the prompt")
+        self.prompt = gui.add_text("Prompt", EXAMPLE_PROMPTS[0], hint="Describe the motion in a few words")
+        # Each mode's own controls sit in a folder that is shown or hidden whole: viser 1.1.1's upload button
+        # ignores its own `visible`.
+        with gui.add_folder("Music", visible=False) as self.music_folder:
+            self.track = gui.add_dropdown("Track", (NO_TRACK, *self._tracks), hint="A bundled demo song or an upload")
+            self.upload_audio = gui.add_upload_button("Upload song", icon=viser.Icon.FILE_MUSIC, mime_type="audio/*",
+                                                      hint="wav, flac, ogg or mp3")
+            self.music_info = gui.add_markdown(self._music_note())
+        with gui.add_folder("Video / keypoints", visible=False) as self.pose_folder:
+            self.upload_pose = gui.add_upload_button(
+                "Upload video / keypoints", icon=viser.Icon.MOVIE, mime_type=",".join(("video/*", *KEYPOINT_SUFFIXES)),
+                hint="A video, OpenPose-18 keypoints (.npy/.npz, frames×18×3) or a .zip of OpenPose *_keypoints.json")
+            self.pose_info = gui.add_markdown("No video or keypoints uploaded yet.")
+            self.estimate = gui.add_button("Estimate shape and motion", icon=viser.Icon.WAND, color="violet")
+        self.seconds = gui.add_slider("Duration (s)", min=1.0, max=MAX_SECONDS, step=0.1,
+                                      initial_value=DEFAULT_SECONDS,
+                                      hint=f"Up to {MAX_WINDOW_FRAMES / MOTION_FPS:.1f} s is one window; "
+                                      "longer clips are generated window by window (slower)")
+        self.seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+        self.lock_noise = gui.add_checkbox("Lock noise", True,
+                                           hint="All bodies start from the same noise, so they differ only by shape")
+        self.new_seed = gui.add_button("New seed", icon=viser.Icon.DICE, color="gray")
+        with gui.add_folder("Sampling", expand_by_default=False):
+            self.guidance = gui.add_slider("Guidance", min=0.0, max=10.0, step=0.1,
+                                           initial_value=GENERATION_GUIDANCE_SCALE,
+                                           hint="Classifier-free guidance scale")
+            self.steps = gui.add_slider("Steps", min=1, max=TRAINING_STEPS, step=1, initial_value=25,
+                                        hint="Denoising steps; the paper's quality saturates around 25")
+            self.sampler = gui.add_dropdown("Sampler", ("unipc", "ddim"), initial_value="unipc")
+            self.sampler_note = gui.add_markdown("", visible=False)
+        self.generate = gui.add_button("Generate", icon=viser.Icon.SPARKLES,
+                                       hint="Generate every body's motion under this condition, in one batch")
+
+        self.example.on_update(self._pick_example)
+        self.mode.on_update(lambda _: (self._show_mode(), on_mode(self.current_mode)))
+        self.track.on_update(lambda event: on_track(self.track.value) if event.client is not None else None)
+        self.upload_audio.on_upload(lambda _: on_audio_upload(self.upload_audio.value.name,
+                                                              self.upload_audio.value.content))
+        self.upload_pose.on_upload(lambda _: on_pose_upload(self.upload_pose.value.name,
+                                                            self.upload_pose.value.content))
+        self.new_seed.on_click(lambda _: setattr(self.seed, "value", int(np.random.default_rng().integers(2**31 - 1))))
+        for control in (self.steps, self.sampler):
+            control.on_update(lambda _: self._check_sampler())
+        self.generate.on_click(lambda _: on_generate())
+        self.estimate.on_click(lambda _: on_estimate())
+        self._show_mode()
+
+    @property
+    def current_mode(self) -> Mode:
+        return self.mode.value  # type: ignore[return-value]
+
+    def spec(self) -> ConditionSpec:
+        mode = self.current_mode
+        num_frames = int(round(self.seconds.value * MOTION_FPS))
+        music = self.music if mode in ("music", "text + music") else None
+        if music is not None:
+            num_frames = min(num_frames, music.encoded.length)
+        return ConditionSpec(
+            mode=mode,
+            text=(self.prompt.value.strip() or None) if mode in ("text", "text + music") else None,
+            music=music,
+            num_frames=num_frames,
+            steps=int(self.steps.value),
+            guidance=float(self.guidance.value),
+            sampler=self.sampler.value,  # type: ignore[arg-type]
+            seed=int(self.seed.value),
+            lock_noise=bool(self.lock_noise.value),
+        )
+
+    def add_track(self, name: str, path: Path) -> None:
+        """List an uploaded song (newest first after the demos) and select it."""
+        self._tracks[name] = path
+        self.track.options = (NO_TRACK, *self._tracks)
+        self.track.value = name
+
+    def track_path(self, name: str) -> Path | None:
+        return self._tracks.get(name)
+
+    def set_music(self, music: MusicTrack | None) -> None:
+        if music is not None and music.seconds < self.seconds.value:
+            self.seconds.value = round(music.seconds, 1)
+        self.music = music
+        self.music_info.content = self._music_note()
+
+    def set_pose_source(self, path: Path | None, note: str) -> None:
+        self.pose_source = path
+        self.pose_info.content = note
+
+    def _music_note(self) -> str:
+        if self.music is None:
+            demos = "" if self._tracks else " (no demo tracks are installed in assets/audio)"
+            return f"No song loaded{demos}."
+        tempo = f" · {self.music.tempo_bpm:.0f} BPM" if self.music.tempo_bpm else ""
+        return f"♪ **{self.music.name}** · {self.music.seconds:.1f} s{tempo} · {len(self.music.beat_frames)} beats"
+
+    def _pick_example(self, event: viser.GuiEvent) -> None:
+        if self.example.value != PICK_EXAMPLE:
+            self.prompt.value = self.example.value
+            self.example.value = PICK_EXAMPLE
+
+    def _check_sampler(self) -> None:
+        message = sampler_problem(self.sampler.value, int(self.steps.value))
+        self.sampler_note.content = f"⚠️ {message}" if message else ""
+        self.sampler_note.visible = message is not None
+
+    def _show_mode(self) -> None:
+        mode = self.current_mode
+        text, music = mode in ("text", "text + music"), mode in ("music", "text + music")
+        video = mode == "video / keypoints"
+        for control in (self.example, self.prompt):
+            control.visible = text
+        self.music_folder.visible = music
+        self.pose_folder.visible = video
+        for control in (self.seconds, self.seed, self.lock_noise, self.new_seed, self.generate):
+            control.visible = not video

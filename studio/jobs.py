@@ -1,0 +1,214 @@
+"""One job queue for the whole server: the model runs on one worker thread, off viser's event loop.
+
+Every job has a key (for example one session's motion, or one body of it). Submitting a job under a key
+that already has one makes the older job stale: if it has not started it is dropped, and if it is running
+its result is discarded and its next progress report raises `Cancelled`, so a long windowed generation
+stops at the next window. A stale job's result is never delivered, so an older motion can never replace a
+newer one; errors of current jobs are delivered to `on_error` instead of killing the worker.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+logger = logging.getLogger(__name__)
+
+T = TypeVar("T")
+
+
+class Cancelled(Exception):
+    """Raised inside a job (by `JobContext.progress`) once a newer job has replaced it."""
+
+
+@dataclass(eq=False)
+class Job(Generic[T]):
+    """A submitted unit of work; `stale` turns True when a newer job with the same key arrives."""
+
+    key: Hashable
+    work: Callable[[JobContext], T]
+    on_done: Callable[[T], None]
+    on_error: Callable[[BaseException], None]
+    on_progress: Callable[[float], None] | None = None
+    on_start: Callable[[], None] | None = None
+    on_settled: Callable[[], None] | None = None
+    """Called exactly once however the job ends: delivered, failed, dropped or discarded."""
+    _stale: threading.Event = field(default_factory=threading.Event, repr=False)
+    _finished: threading.Event = field(default_factory=threading.Event, repr=False)
+
+    @property
+    def stale(self) -> bool:
+        return self._stale.is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the job has been run, dropped or discarded; True unless the timeout passed."""
+        return self._finished.wait(timeout)
+
+
+@dataclass(frozen=True)
+class JobContext:
+    """What a running job may use: progress reports, which double as cancellation points."""
+
+    job: Job[Any]
+
+    def progress(self, fraction: float) -> None:
+        """Report progress in [0, 1]; raises `Cancelled` when the job has been replaced."""
+        if self.job.stale:
+            raise Cancelled
+        if self.job.on_progress is not None:
+            self.job.on_progress(min(max(float(fraction), 0.0), 1.0))
+
+
+class JobQueue:
+    """FIFO of jobs run on one daemon thread, newest job per key wins."""
+
+    def __init__(self, *, name: str = "studio-jobs") -> None:
+        self._pending: deque[Job[Any]] = deque()
+        self._latest: dict[Hashable, Job[Any]] = {}
+        self._running: Job[Any] | None = None
+        self._condition = threading.Condition()
+        self._closed = False
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(
+        self,
+        key: Hashable,
+        work: Callable[[JobContext], T],
+        *,
+        on_done: Callable[[T], None],
+        on_error: Callable[[BaseException], None],
+        on_progress: Callable[[float], None] | None = None,
+        on_start: Callable[[], None] | None = None,
+        on_settled: Callable[[], None] | None = None,
+    ) -> Job[T]:
+        """Queue `work`; it replaces (makes stale) any earlier job with the same key."""
+        job = Job(key=key, work=work, on_done=on_done, on_error=on_error, on_progress=on_progress,
+                  on_start=on_start, on_settled=on_settled)
+        with self._condition:
+            if self._closed:
+                raise RuntimeError("the job queue is closed")
+            dropped = self._retire(key)
+            self._latest[key] = job
+            self._pending.append(job)
+            self._condition.notify()
+        _settle(dropped)
+        return job
+
+    def cancel(self, predicate: Callable[[Hashable], bool]) -> None:
+        """Make every job whose key matches stale (a closed session's jobs, say)."""
+        with self._condition:
+            dropped = [self._retire(key) for key in [key for key in self._latest if predicate(key)]]
+        for job in dropped:
+            _settle(job)
+
+    def jobs_ahead(self, key: Hashable) -> int:
+        """How many jobs will run before the current job of `key` starts (0 when it is running)."""
+        with self._condition:
+            job = self._latest.get(key)
+            if job is None or job is self._running:
+                return 0
+            ahead = next((index for index, queued in enumerate(self._pending) if queued is job), len(self._pending))
+            return ahead + (self._running is not None)
+
+    def close(self, *, timeout: float | None = 5.0) -> None:
+        """Stop accepting jobs, drop the pending ones and wait for the running one to end."""
+        with self._condition:
+            self._closed = True
+            dropped = [self._retire(key) for key in list(self._latest)]
+            self._condition.notify_all()
+        for job in dropped:
+            _settle(job)
+        self._thread.join(timeout)
+
+    def _retire(self, key: Hashable) -> Job[Any] | None:
+        """Mark the current job of `key` stale. A pending one leaves the queue and is returned, for the
+        caller to settle once it has released the lock; a running one settles when it returns."""
+        previous = self._latest.pop(key, None)
+        if previous is None:
+            return None
+        previous._stale.set()
+        if previous is self._running:
+            return None
+        self._pending.remove(previous)
+        return previous
+
+    def _loop(self) -> None:
+        while True:
+            with self._condition:
+                while not self._pending and not self._closed:
+                    self._condition.wait()
+                if self._closed and not self._pending:
+                    return
+                job = self._pending.popleft()
+                self._running = job
+            try:
+                self._run(job)
+            finally:
+                with self._condition:
+                    self._running = None
+                    if self._latest.get(job.key) is job:
+                        del self._latest[job.key]
+                _settle(job)
+
+    @staticmethod
+    def _run(job: Job[Any]) -> None:
+        try:
+            if job.on_start is not None:
+                job.on_start()
+            result = job.work(JobContext(job))
+        except Cancelled:
+            return
+        except Exception as error:  # the worker must survive any job; the error goes to its owner
+            if not job.stale:
+                _deliver(job.on_error, error)
+            return
+        if not job.stale:
+            _deliver(job.on_done, result)
+
+
+def _settle(job: Job[Any] | None) -> None:
+    if job is None:
+        return
+    try:
+        if job.on_settled is not None:
+            job.on_settled()
+    except Exception:
+        logger.exception("a job's on_settled callback failed")
+    finally:
+        job._finished.set()
+
+
+def _deliver(callback: Callable[[Any], None], value: Any) -> None:
+    try:
+        callback(value)
+    except Exception:  # a broken callback (a tab closed mid-delivery) must not stop other sessions' jobs
+        logger.exception("a job callback failed")
+
+
+class Debouncer:
+    """Call `action` once input has been quiet for `delay_s`: a slider drag sends many updates."""
+
+    def __init__(self, action: Callable[[], None], *, delay_s: float = 0.25) -> None:
+        self._action = action
+        self._delay_s = delay_s
+        self._timer: threading.Timer | None = None
+        self._lock = threading.Lock()
+
+    def trigger(self) -> None:
+        with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
+            self._timer = threading.Timer(self._delay_s, self._action)
+            self._timer.daemon = True
+            self._timer.start()
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
+                self._timer = None

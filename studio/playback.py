@@ -1,0 +1,206 @@
+"""Playback of one tab's bodies in lock-step: a clock thread, the transport controls and the beat strip."""
+
+from __future__ import annotations
+
+import html
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+import viser
+
+from odoriko_core.motion import MOTION_FPS
+
+TICK_S = 1.0 / MOTION_FPS
+SPEEDS = ("0.25×", "0.5×", "1×", "1.5×", "2×")
+
+
+class Clock:
+    """Timeline position in frames, advanced by wall-clock time so ticks never drift.
+
+    `on_frame(frame)` runs on the clock's thread whenever the frame changes while playing, and on seeks.
+    """
+
+    def __init__(self, on_frame: Callable[[int], None], *, on_wrap: Callable[[], None] | None = None,
+                 on_end: Callable[[], None] | None = None) -> None:
+        self._on_frame = on_frame
+        self._on_wrap = on_wrap
+        self._on_end = on_end
+        self._lock = threading.Lock()
+        self._num_frames = 1
+        self._frame = 0
+        self._playing = False
+        self._speed = 1.0
+        self._loop = True
+        self._anchor_time = time.monotonic()
+        self._anchor_frame = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="studio-clock", daemon=True)
+        self._thread.start()
+
+    @property
+    def frame(self) -> int:
+        return self._frame
+
+    @property
+    def playing(self) -> bool:
+        return self._playing
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    @property
+    def seconds(self) -> float:
+        return self._frame / MOTION_FPS
+
+    def set_length(self, num_frames: int) -> None:
+        with self._lock:
+            self._num_frames = max(1, int(num_frames))
+            if self._frame >= self._num_frames:
+                self._rebase(0)
+        self._on_frame(self._frame)
+
+    def play(self) -> None:
+        with self._lock:
+            if self._frame >= self._num_frames - 1 and not self._loop:
+                self._rebase(0)
+            else:
+                self._rebase(self._frame)
+            self._playing = True
+
+    def pause(self) -> None:
+        with self._lock:
+            self._playing = False
+
+    def seek(self, frame: int) -> None:
+        with self._lock:
+            self._rebase(min(max(int(frame), 0), self._num_frames - 1))
+        self._on_frame(self._frame)
+
+    def set_speed(self, speed: float) -> None:
+        with self._lock:
+            self._rebase(self._frame)
+            self._speed = speed
+
+    def set_loop(self, loop: bool) -> None:
+        self._loop = loop
+
+    def close(self) -> None:
+        self._stop.set()
+
+    def _rebase(self, frame: int) -> None:
+        self._frame = frame
+        self._anchor_frame = float(frame)
+        self._anchor_time = time.monotonic()
+
+    def _advance(self) -> tuple[int, str | None]:
+        """The frame now and what happened: None, "wrap" or "end". Holds the lock."""
+        position = self._anchor_frame + (time.monotonic() - self._anchor_time) * MOTION_FPS * self._speed
+        if position < self._num_frames:
+            return int(position), None
+        if self._loop and self._num_frames > 1:
+            self._rebase(0)
+            return 0, "wrap"
+        self._playing = False
+        return self._num_frames - 1, "end"
+
+    def _run(self) -> None:
+        while not self._stop.wait(TICK_S / 2):
+            with self._lock:
+                if not self._playing:
+                    continue
+                frame, event = self._advance()
+                changed = frame != self._frame
+                self._frame = frame
+            if event == "wrap" and self._on_wrap is not None:
+                self._on_wrap()
+            if event == "end" and self._on_end is not None:
+                self._on_end()
+            if changed:
+                self._on_frame(frame)
+
+
+def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, tempo_bpm: float | None) -> str:
+    """An SVG strip under the scrubber: one tick per musical beat and the playhead."""
+    width = 100.0
+
+    def x(value: float) -> float:
+        return width * value / max(num_frames - 1, 1)
+
+    ticks = "".join(
+        f'<line x1="{x(beat):.2f}" x2="{x(beat):.2f}" y1="2" y2="14" stroke="#e76f51" stroke-width="0.6"/>'
+        for beat in beat_frames if 0 <= beat < num_frames
+    )
+    playhead = f'<line x1="{x(frame):.2f}" x2="{x(frame):.2f}" y1="0" y2="16" stroke="#222" stroke-width="0.8"/>'
+    caption = (f"{len(beat_frames)} beats · {tempo_bpm:.0f} BPM" if tempo_bpm else f"{len(beat_frames)} beats")
+    return (
+        '<div style="padding:0 0.6em 0.4em 0.6em;font-size:0.75em;color:#666">'
+        f'<svg viewBox="0 0 {width} 16" preserveAspectRatio="none" style="width:100%;height:16px;'
+        f'background:#f4f1ec;border-radius:3px">{ticks}{playhead}</svg>{html.escape(caption)}</div>'
+    )
+
+
+class PlaybackPanel:
+    """Play/pause, scrubber, speed, loop and overlay toggles; the beat strip when music drives the motion."""
+
+    def __init__(self, gui: viser.GuiApi, *, on_play: Callable[[bool], None], on_seek: Callable[[int], None],
+                 on_speed: Callable[[float], None], on_loop: Callable[[bool], None],
+                 on_view: Callable[[], None], on_frame_camera: Callable[[], None]) -> None:
+        self._beats: tuple[Sequence[int], float | None] | None = None
+        self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
+        self.scrubber = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0,
+                                       hint="Scrub the timeline (20 frames per second)")
+        self.beat_strip = gui.add_html("", visible=False)
+        self.time = gui.add_markdown("0.0 s / 0.0 s")
+        self.audio_note = gui.add_markdown("", visible=False)
+        with gui.add_folder("View", expand_by_default=False):
+            self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1×",
+                                          hint="Playback speed (music follows, with its pitch)")
+            self.loop = gui.add_checkbox("Loop", True)
+            self.in_place = gui.add_checkbox("In place", False,
+                                             hint="Keep every body in its lane: hide the root's travel over the floor")
+            self.skeleton = gui.add_checkbox("Skeleton", False, hint="Draw the joints and bones over each body")
+            self.trajectory = gui.add_checkbox("Root path", False, hint="Draw each body's pelvis path on the floor")
+            self.frame_camera = gui.add_button("Frame bodies", icon=viser.Icon.FOCUS_CENTERED,
+                                               hint="Point the camera at the row of bodies")
+        self.play.on_click(lambda _: on_play(self.play.label == "Play"))
+        self.scrubber.on_update(lambda event: on_seek(int(self.scrubber.value)) if event.client is not None else None)
+        self.speed.on_update(lambda _: on_speed(float(self.speed.value.rstrip("×"))))
+        self.loop.on_update(lambda _: on_loop(self.loop.value))
+        for toggle in (self.in_place, self.skeleton, self.trajectory):
+            toggle.on_update(lambda _: on_view())
+        self.frame_camera.on_click(lambda _: on_frame_camera())
+
+    def set_playing(self, playing: bool) -> None:
+        self.play.label = "Pause" if playing else "Play"
+        self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
+
+    def set_length(self, num_frames: int) -> None:
+        self.scrubber.max = max(num_frames - 1, 1)
+
+    def set_beats(self, beats: tuple[Sequence[int], float | None] | None, *, num_frames: int) -> None:
+        self._beats = beats
+        if beats is not None:
+            self.beat_strip.content = beat_strip_html(num_frames=num_frames, beat_frames=beats[0], frame=0,
+                                                      tempo_bpm=beats[1])
+        self.beat_strip.visible = beats is not None
+
+    def resync(self, frame: int) -> None:
+        """Send the scrubber's value again. Playback updates still in flight when the user types or drags
+        can land after the user's value, leaving the control showing a frame the clock is not at; viser
+        only sends changed values, so the value is stepped away and back."""
+        self.scrubber.value = frame + 1 if frame + 1 <= self.scrubber.max else frame - 1
+        self.scrubber.value = frame
+
+    def show_frame(self, frame: int, num_frames: int) -> None:
+        self.scrubber.value = frame
+        self.time.content = f"{frame / MOTION_FPS:.1f} s / {num_frames / MOTION_FPS:.1f} s · frame {frame}"
+        if self._beats is not None:
+            beat_frames, tempo = self._beats
+            self.beat_strip.content = beat_strip_html(num_frames=num_frames, beat_frames=beat_frames, frame=frame,
+                                                      tempo_bpm=tempo)
+
+    def set_audio_note(self, text: str | None) -> None:
+        self.audio_note.content = text or ""
+        self.audio_note.visible = bool(text)

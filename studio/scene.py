@@ -1,0 +1,266 @@
+"""The 3D stage of one browser tab: skinned SMPL bodies side by side, labels and overlays.
+
+Bodies animate in the browser from bone transforms, never from streamed vertices. viser's skinned mesh
+keeps each bone as a flat child of the mesh node, with an absolute (mesh-frame) pose; it skins with
+B(t) · B(bind)⁻¹. The bind pose here is the shaped rest pose, each bone at its rest joint with no rotation,
+so a frame's bone pose is simply the joint's world rotation and position from forward kinematics:
+R_j (v − J_j) + p_j, which is SMPL's linear blend skinning without the pose blend shapes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import viser
+
+from odoriko_core.body import BodyModel, Shape
+from odoriko_core.motion import MotionClip
+from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
+
+SPACING_M = 1.2
+"""Metres between neighbouring bodies; the same row the GLB and MP4 exports lay out."""
+SKIN_INFLUENCES = 4
+SKELETON_OPACITY = 0.4
+"""The mesh turns see-through while the skeleton is drawn: the bones run inside it."""
+PALETTE: tuple[tuple[int, int, int], ...] = (
+    (86, 148, 220),
+    (231, 111, 81),
+    (42, 157, 143),
+    (233, 176, 64),
+    (151, 117, 205),
+    (214, 96, 150),
+)
+
+
+def lane_offsets(count: int, *, spacing: float = SPACING_M) -> np.ndarray:
+    """(count, 3) ground offsets in a row centred on the origin, first body on the viewer's left.
+
+    Bodies at heading 0 face +y, so a viewer facing them sees world −x on their right.
+    """
+    offsets = np.zeros((count, 3))
+    offsets[:, 0] = -(np.arange(count) - (count - 1) / 2) * spacing
+    return offsets
+
+
+@dataclass(frozen=True)
+class BoneTrack:
+    """Per-frame bone poses of one clip on its body, in the body's own (unshifted) world frame."""
+
+    wxyz: np.ndarray  # (T, 24, 4) float32, each joint's world rotation
+    positions: np.ndarray  # (T, 24, 3) float32, each joint's world position
+    parents: np.ndarray  # (24,)
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.wxyz.shape[0])
+
+    def frame(self, index: int, *, in_place: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """One frame's (wxyz, positions); a clip shorter than the timeline holds its last frame.
+
+        `in_place` removes the pelvis's travel over the ground, keeping each body in its lane.
+        """
+        index = min(index, self.num_frames - 1)
+        positions = self.positions[index]
+        if in_place:
+            positions = positions.copy()
+            positions[:, :2] -= self.positions[index, 0, :2] - self.positions[0, 0, :2]
+        return self.wxyz[index], positions
+
+
+def bone_track(clip: MotionClip, body: BodyModel) -> BoneTrack:
+    """Forward kinematics of `clip` on `body` (the clip's gender): world rotation and position per joint."""
+    frames = clip.num_frames
+    local = np.concatenate(
+        [clip.global_orient[:, None], clip.body_pose, np.zeros((frames, 2, 3))], axis=1
+    )  # SMPL's two hand joints stay at rest, as in the motion representation
+    local_matrices = axis_angle_to_matrix(torch.as_tensor(local, dtype=torch.float64)).numpy()
+    rest = body.rest_joints(clip.shape.betas_array())[0].numpy()
+    parents = body.parents.numpy()
+    rotations = np.empty_like(local_matrices)
+    positions = np.empty((frames, len(parents), 3))
+    rotations[:, 0] = local_matrices[:, 0]
+    positions[:, 0] = rest[0] + clip.transl
+    for joint in range(1, len(parents)):
+        parent = parents[joint]
+        rotations[:, joint] = rotations[:, parent] @ local_matrices[:, joint]
+        positions[:, joint] = positions[:, parent] + rotations[:, parent] @ (rest[joint] - rest[parent])
+    wxyz = matrix_to_quaternion(torch.from_numpy(rotations)).numpy()
+    return BoneTrack(wxyz=wxyz.astype(np.float32), positions=positions.astype(np.float32), parents=parents)
+
+
+def top_skin_weights(weights: np.ndarray, *, count: int = SKIN_INFLUENCES) -> np.ndarray:
+    """(V, J) weights keeping each vertex's `count` largest, renormalised: viser drops the rest unscaled."""
+    weights = np.asarray(weights, dtype=np.float64)
+    keep = np.argsort(weights, axis=1)[:, -count:]
+    kept = np.zeros_like(weights)
+    rows = np.arange(weights.shape[0])[:, None]
+    kept[rows, keep] = weights[rows, keep]
+    return (kept / np.maximum(kept.sum(axis=1, keepdims=True), 1e-12)).astype(np.float32)
+
+
+class BodyRig:
+    """One place in the row: a skinned mesh plus its label, skeleton and trajectory overlays.
+
+    Rigs are kept per place and hidden, never removed, when a body leaves: removing a skinned mesh
+    breaks viser 1.1.1's browser client (its bone cleanup reads the node's ref after React has nulled it,
+    "Cannot read properties of null (reading 'remove')", and the page goes blank). Re-adding a mesh under
+    the same name, as a β edit does, is safe.
+    """
+
+    def __init__(self, scene: viser.SceneApi, *, slot: int, on_click: Callable[[], None] | None = None) -> None:
+        self._scene = scene
+        self._on_click = on_click
+        self._root = f"/bodies/{slot}"
+        self.uid: int | None = None
+        """The body this place shows, None while hidden."""
+        self._mesh: viser.MeshSkinnedHandle | None = None
+        self._label: viser.LabelHandle | None = None
+        self._skeleton: viser.LineSegmentsHandle | None = None
+        self._trajectory: viser.SplineCatmullRomHandle | None = None
+        self._track: BoneTrack | None = None
+        self._offset = np.zeros(3)
+        self._color = PALETTE[0]
+        self._top = 1.9
+
+    def build(self, body: BodyModel, shape: Shape, *, uid: int, color: tuple[int, int, int], label: str,
+              offset: np.ndarray, clip: MotionClip | None, frame: int, in_place: bool, skeleton: bool,
+              trajectory: bool) -> None:
+        """(Re)create the mesh for `shape` (β change the rest geometry, so the mesh is sent again)."""
+        self.uid = uid
+        self._color = color
+        self._offset = np.asarray(offset, dtype=np.float64)
+        betas = shape.betas_array()
+        vertices = body.shaped_vertices(betas)[0].numpy().astype(np.float32)
+        rest = body.rest_joints(betas)[0].numpy().astype(np.float32)
+        self._top = float(vertices[:, 1].max() - vertices[:, 1].min())
+        self._mesh = self._scene.add_mesh_skinned(
+            f"{self._root}/mesh",
+            vertices=vertices,
+            faces=body.faces.astype(np.uint32),
+            bone_wxyzs=np.tile(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32), (len(rest), 1)),
+            bone_positions=rest,
+            skin_weights=top_skin_weights(body.weights.numpy()),
+            color=color,
+            opacity=SKELETON_OPACITY if skeleton else None,
+            position=self._offset,
+        )
+        if self._on_click is not None:
+            self._mesh.on_click(lambda _: self._on_click())  # type: ignore[misc]
+        self._label = self._scene.add_label(f"{self._root}/label", label, position=self._label_position(None),
+                                            anchor="bottom-center")
+        self.set_clip(clip, body=body, frame=frame, in_place=in_place, skeleton=skeleton, trajectory=trajectory)
+
+    def set_label(self, text: str) -> None:
+        if self._label is not None:
+            self._label.text = text
+
+    def set_clip(self, clip: MotionClip | None, *, body: BodyModel, frame: int, in_place: bool, skeleton: bool,
+                 trajectory: bool) -> None:
+        self._track = None if clip is None else bone_track(clip, body)
+        self._remove_overlays()
+        if self._track is not None:
+            self._trajectory = self._scene.add_spline_catmull_rom(
+                f"{self._root}/trajectory", self._ground_path(), color=self._color, thickness=0.02,
+                position=self._offset, visible=trajectory)
+            self._skeleton = self._scene.add_line_segments(
+                f"{self._root}/skeleton", self._bones(frame, in_place=in_place), colors=(30, 30, 30),
+                thickness=0.012, position=self._offset, visible=skeleton)
+        self.show(frame, in_place=in_place)
+
+    def set_offset(self, offset: np.ndarray) -> None:
+        self._offset = np.asarray(offset, dtype=np.float64)
+        for handle in (self._mesh, self._skeleton, self._trajectory):
+            if handle is not None:
+                handle.position = self._offset
+
+    def set_overlays(self, *, skeleton: bool, trajectory: bool) -> None:
+        if self._mesh is not None:
+            self._mesh.opacity = SKELETON_OPACITY if skeleton else None
+        if self._skeleton is not None:
+            self._skeleton.visible = skeleton
+        if self._trajectory is not None:
+            self._trajectory.visible = trajectory
+
+    def show(self, frame: int, *, in_place: bool) -> None:
+        """Pose the mesh at a timeline frame: 24 bone updates, plus the label and skeleton if shown."""
+        if self._mesh is None or self.uid is None:
+            return
+        if self._track is None:
+            if self._label is not None:
+                self._label.position = self._label_position(None)
+            return
+        wxyz, positions = self._track.frame(frame, in_place=in_place)
+        for bone, (quaternion, position) in zip(self._mesh.bones, zip(wxyz, positions, strict=True), strict=True):
+            bone.wxyz = quaternion
+            bone.position = position
+        if self._label is not None:
+            self._label.position = self._label_position(positions[0])
+        if self._skeleton is not None and self._skeleton.visible:
+            self._skeleton.points = self._bones(frame, in_place=in_place)
+
+    def hide(self) -> None:
+        self._remove_overlays()
+        for handle in (self._mesh, self._label):
+            if handle is not None:
+                handle.visible = False
+        self.uid = None
+        self._track = None
+
+    def _remove_overlays(self) -> None:
+        for handle in (self._skeleton, self._trajectory):
+            if handle is not None:
+                handle.remove()
+        self._skeleton = self._trajectory = None
+
+    def _label_position(self, pelvis: np.ndarray | None) -> np.ndarray:
+        ground = np.zeros(3) if pelvis is None else np.array([pelvis[0], pelvis[1], 0.0])
+        return self._offset + ground + np.array([0.0, 0.0, self._top + 0.15])
+
+    def _bones(self, frame: int, *, in_place: bool) -> np.ndarray:
+        assert self._track is not None
+        _, positions = self._track.frame(frame, in_place=in_place)
+        children = np.arange(1, len(self._track.parents))
+        return np.stack([positions[self._track.parents[children]], positions[children]], axis=1)
+
+    def _ground_path(self) -> np.ndarray:
+        assert self._track is not None
+        pelvis = self._track.positions[:, 0].astype(np.float64)
+        step = max(1, len(pelvis) // 100)
+        path = pelvis[::step].copy()
+        path[:, 2] = 0.01
+        if len(path) < 2:  # a spline needs two points; a one-frame clip stands still
+            path = np.concatenate([path, path + [0.0, 0.0, 0.001]])
+        return path
+
+
+def camera_pose(count: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(position, look_at) seeing a row of `count` bodies from the front, off-centre so that the control
+    panel (on the right, where world −x shows) hides none of them."""
+    width = max(count - 1, 0) * SPACING_M + 1.0
+    distance = max(3.6, (width + 1.2) / 1.05)  # about 1.05 m of view per metre away, left of the panel
+    shift = -0.2 * distance
+    return (shift, distance, 1.5), (shift, 0.0, 0.95)
+
+
+def frame_camera(client: viser.ClientHandle, count: int) -> None:
+    if client.camera.update_timestamp == 0.0:  # the browser has not reported its camera yet
+        return
+    position, look_at = camera_pose(count)
+    client.camera.position = position
+    client.camera.look_at = look_at
+
+
+def add_stage(scene: viser.SceneApi) -> None:
+    scene.set_up_direction("+z")
+    scene.add_grid("/ground", width=20.0, height=20.0, plane="xy", cell_size=0.5, section_size=1.0)
+
+
+def palette_color(index: int, *, used: Sequence[tuple[int, int, int]] = ()) -> tuple[int, int, int]:
+    """The first palette colour not in use, else one by index."""
+    for color in PALETTE:
+        if color not in used:
+            return color
+    return PALETTE[index % len(PALETTE)]

@@ -1,0 +1,390 @@
+"""The studio end to end: a real headless chromium against a studio started in-process on a free port.
+
+Each step is checked twice: on the server (the session's state: clips, shapes, bodies) and in the
+browser (screenshots of the 3D view that must change). The screenshots are kept in docs/images.
+Without chromium or Playwright the browser tests skip, unless ODORIKO_REQUIRE_BROWSER=1 (CI), where
+they fail instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import shutil
+import socket
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odoriko_core.body import BodyModel, Shape
+from odoriko_core.export import load_npz
+from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.pipeline import Odoriko
+from studio.scene import bone_track
+from studio.session import Session
+
+CHROMIUM = Path(os.environ.get("ODORIKO_CHROMIUM", "/usr/bin/chromium"))
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--disable-quic", "--no-first-run", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--use-gl=angle", "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]  # fmt: skip
+IMAGES = Path(__file__).resolve().parents[1] / "docs" / "images"
+VIEWPORT = {"width": 1280, "height": 800}
+SCENE_CLIP = {"x": 0, "y": 0, "width": 870, "height": 800}  # the 3D view left of the control panel
+TIMEOUT_S = 90.0
+
+
+# ---------------------------------------------------------------------------------------- no browser
+def test_bone_poses_match_forward_kinematics() -> None:
+    """The bone positions the browser skins with are the body model's own posed joints."""
+    body = BodyModel.load("female")
+    rng = np.random.default_rng(0)
+    clip = MotionClip(global_orient=rng.normal(size=(5, 3)), body_pose=rng.normal(scale=0.4, size=(5, 21, 3)),
+                      transl=rng.normal(size=(5, 3)), shape=Shape("female", betas=rng.normal(size=10)))
+    track = bone_track(clip, body)
+    np.testing.assert_allclose(track.positions, clip_joints(clip, body).numpy(), atol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(track.wxyz, axis=-1), 1.0, atol=1e-5)
+
+
+def test_one_body_regenerated_alone_matches_the_batch() -> None:
+    """The studio's noise rows make a slider edit's single-body call reproduce that body's motion in the
+    batch, locked noise or not, so only the shape differs."""
+    from studio.condition_panel import ConditionSpec
+    from studio.session import BodyState, noise_for
+
+    model = Odoriko.untrained()
+    bodies = [BodyState(uid=uid, shape=Shape(gender), color=(0, 0, 0), noise_seed=uid)
+              for uid, gender in enumerate(("female", "male"))]
+    for lock in (True, False):
+        spec = ConditionSpec(mode="text", text="a person waves", music=None, num_frames=30, steps=2, guidance=2.5,
+                             sampler="unipc", seed=7, lock_noise=lock)
+
+        def run(group: list[BodyState], spec: ConditionSpec = spec) -> list[MotionClip]:
+            return model.generate(text=spec.text, shapes=[body.shape for body in group], num_frames=30, steps=2,
+                                  noise=noise_for(spec, group))
+
+        batch, alone = run(bodies), run(bodies[1:])
+        np.testing.assert_allclose(alone[0].body_pose, batch[1].body_pose, atol=1e-3)
+
+
+# ----------------------------------------------------------------------------------------- fixtures
+def _browser_missing() -> str | None:
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return "Playwright is not installed (pip install playwright)"
+    if not CHROMIUM.is_file() and shutil.which(str(CHROMIUM)) is None:
+        return f"no chromium at {CHROMIUM} (apt-get install chromium, or set ODORIKO_CHROMIUM)"
+    return None
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[object]:
+    reason = _browser_missing()
+    if reason is not None:
+        if os.environ.get("ODORIKO_REQUIRE_BROWSER") == "1":
+            pytest.fail(f"ODORIKO_REQUIRE_BROWSER=1 but {reason}")
+        pytest.skip(reason)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        launched = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield launched
+        launched.close()
+
+
+@pytest.fixture(scope="module")
+def studio() -> Iterator[object]:
+    from studio.app import Studio
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    running = Studio(Odoriko.untrained(), untrained=True, host="127.0.0.1", port=port)
+    yield running
+    running.stop()
+
+
+@pytest.fixture(scope="module")
+def tab(browser, studio) -> Iterator[tuple[object, Session]]:  # noqa: ANN001
+    """One tab that the tests below continue in, in order, as one user would: opening a tab costs
+    seconds of software WebGL."""
+    page, session = open_tab(browser, studio)
+    yield page, session
+    page.context.close()
+
+
+def wait_until(condition: Callable[[], object], *, what: str, timeout: float = TIMEOUT_S) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+def open_tab(browser, studio, *, viewport: dict[str, int] = VIEWPORT) -> tuple[object, Session]:  # noqa: ANN001
+    """A new browser context (its own session) with the studio loaded, and that session."""
+    before = set(studio.sessions)
+    context = browser.new_context(viewport=viewport, accept_downloads=True)
+    page = context.new_page()
+    page.goto(studio.url)
+    page.get_by_role("button", name="Generate").wait_for(timeout=60_000)
+    wait_until(lambda: set(studio.sessions) - before, what="the tab's session")
+    (client_id,) = set(studio.sessions) - before
+    page.wait_for_timeout(1000)  # the first meshes reach the canvas
+    from playwright.sync_api import Error as PlaywrightError
+
+    with contextlib.suppress(PlaywrightError):  # the software-WebGL warning, if it shows within seconds
+        page.locator(".mantine-Notification-root button").first.click(timeout=5_000)
+    return page, studio.sessions[client_id]
+
+
+def row(page, label: str):  # noqa: ANN001, ANN201 - Playwright objects
+    """The row of a viser GUI control with this label: the label and its input side by side."""
+    text = page.locator("label").filter(has_text=re.compile(f"^{re.escape(label)}$")).first
+    return text.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
+
+
+def set_number(page, label: str, value: float) -> None:  # noqa: ANN001
+    """Type into the number box beside a slider, as a user would for an exact value."""
+    box = row(page, label).locator("input[type=text]")
+    box.fill(str(value))
+    box.press("Enter")
+
+
+def scene_shot(page, name: str) -> np.ndarray:  # noqa: ANN001
+    """Screenshot the whole page into docs/images and return the 3D view's pixels."""
+    from PIL import Image
+
+    IMAGES.mkdir(parents=True, exist_ok=True)
+    data = page.screenshot(path=str(IMAGES / f"studio_{name}.png"))
+    pixels = np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=np.int16)
+    return pixels[SCENE_CLIP["y"] : SCENE_CLIP["height"], SCENE_CLIP["x"] : SCENE_CLIP["width"]]
+
+
+def changed_fraction(first: np.ndarray, second: np.ndarray) -> float:
+    return float((np.abs(first - second).max(axis=-1) > 24).mean())
+
+
+def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
+    """Saturated pixels with a body colour's hue: shading changes brightness, not the channel ratios much."""
+    pixels = pixels.astype(np.float64) + 1.0
+    target = np.asarray(colour, dtype=np.float64) + 1.0
+    chroma = pixels / pixels.sum(axis=-1, keepdims=True) - target / target.sum()
+    saturated = pixels.max(axis=-1) - pixels.min(axis=-1) > 40  # not the grey floor, the sky or the labels
+    return int((saturated & (np.abs(chroma).max(axis=-1) < 0.05)).sum())
+
+
+def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
+    """Pause and type a frame. If the box already showed that number (it trails the clock by a message or
+    two), typing it changes nothing and sends nothing, so another number is typed first."""
+    if session.clock.playing:
+        page.get_by_role("button", name="Pause").click()
+        wait_until(lambda: not session.clock.playing, what="pause")
+    for attempt in range(3):
+        set_number(page, "Frame", frame)
+        try:
+            wait_until(lambda: session.clock.frame == frame, what=f"frame {frame}", timeout=5.0)
+            break
+        except AssertionError:
+            if attempt == 2:
+                raise
+            set_number(page, "Frame", frame + 1)
+    page.wait_for_timeout(500)
+
+
+# ------------------------------------------------------------------------------------------- browser
+def test_two_tabs_keep_their_own_state(tab, browser, studio) -> None:  # noqa: ANN001
+    """A second tab starts fresh; what either tab does leaves the other as it was. (First in the file: a
+    tab opened while another has been working for a while can take a minute to load in software WebGL.)"""
+    first, first_session = tab
+    second, second_session = open_tab(browser, studio, viewport={"width": 1000, "height": 700})
+    assert first_session is not second_session and second_session.condition is None
+
+    set_number(second, "Duration (s)", 2)
+    row(second, "Prompt").locator("input").fill("a person waves")
+    second.get_by_role("button", name="Generate").click()
+    wait_until(lambda: second_session.bodies[0].clip is not None and second_session.clock.playing,
+               what="the second tab's motion")
+    assert len(second_session.bodies) == 1 and second_session.condition.text == "a person waves"
+    assert first_session.condition is None and first_session.bodies[0].clip is None
+
+    first.get_by_role("tab", name="Bodies").click()
+    first.get_by_role("button", name="Add", exact=True).click()
+    wait_until(lambda: len(first_session.bodies) == 2, what="the first tab's new body")
+    assert len(second_session.bodies) == 1 and second_session.bodies[0].clip.num_frames == 40
+    first.get_by_role("button", name="Remove", exact=True).click()
+    wait_until(lambda: len(first_session.bodies) == 1, what="the first tab's body to go")
+    first.get_by_role("tab", name="Condition").click()
+    second.context.close()
+    wait_until(lambda: second_session.key not in studio.sessions, what="the closed tab's session to end")
+
+
+def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # noqa: ANN001
+    page, session = tab
+    scene_shot(page, "01_start")
+    assert session.bodies[0].clip is None
+
+    # A prompt and Generate give an animated body.
+    row(page, "Prompt").locator("input").fill("a person jumps in place twice")
+    set_number(page, "Duration (s)", 3)
+    page.get_by_text("View", exact=True).click()  # "In place" keeps the (untrained, wild) body in view
+    row(page, "In place").locator("input[type=checkbox]").check()
+    page.get_by_role("button", name="Generate").click()
+    wait_until(lambda: session.bodies[0].clip is not None, what="the generated motion")
+    clip = session.bodies[0].clip
+    assert clip.num_frames == 60 and clip.metadata["prompt"] == "a person jumps in place twice"
+    wait_until(lambda: session.clock.playing, what="playback")
+    pause_at(page, session, 5)
+    early = scene_shot(page, "02_generated_frame5")
+    pause_at(page, session, 45)
+    late = scene_shot(page, "03_generated_frame45")
+    assert changed_fraction(early, late) > 0.002, "two playback frames look the same"
+
+    # Dragging a β slider regenerates this body's motion under the same condition and noise.
+    page.get_by_role("tab", name="Bodies").click()
+    thumb = row(page, "β0 size").locator("[role=slider]")
+    box = thumb.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 60, box["y"] + box["height"] / 2, steps=6)
+    page.mouse.up()
+    wait_until(lambda: session.bodies[0].clip is not clip and session.bodies[0].clip.shape.betas[0] > 0.5,
+               what="the regenerated motion")
+    wait_until(lambda: session.latencies and not session.progress.visible, what="the last edit's motion")
+    edited = session.bodies[0].clip
+    assert edited.metadata["prompt"] == clip.metadata["prompt"] and edited.num_frames == clip.num_frames
+    assert not np.allclose(edited.body_pose, clip.body_pose)
+    pause_at(page, session, 45)
+    assert changed_fraction(late, scene_shot(page, "04_after_beta_edit")) > 0.002
+
+    # Add: a second body, in its own colour, under the same condition.
+    page.get_by_role("button", name="Add", exact=True).click()
+    wait_until(lambda: len(session.bodies) == 2 and session.bodies[1].clip is not None, what="the second body")
+    assert session.bodies[1].clip.metadata["prompt"] == clip.metadata["prompt"]
+    page.wait_for_timeout(1500)
+    two = scene_shot(page, "05_two_bodies")
+    assert coloured_pixels(two, session.bodies[1].color) > 150, "the second body is not visible"
+    assert coloured_pixels(two, session.bodies[0].color) > 150, "the first body is not visible"
+
+    # Export: the selected body as an AMASS-style npz that loads back.
+    page.get_by_role("tab", name="Export").click()
+    with page.expect_download(timeout=TIMEOUT_S * 1000) as download:
+        page.get_by_role("button", name="Download selected body").click()
+    saved = Path(download.value.path())
+    assert download.value.suggested_filename.endswith(".npz")
+    loaded = load_npz(saved)
+    assert isinstance(loaded, MotionClip) and loaded.num_frames == 60
+    assert loaded.shape == session.bodies[1].clip.shape
+    np.testing.assert_allclose(loaded.body_pose, session.bodies[1].clip.body_pose, atol=1e-6)
+
+    # Sweep: three bodies along β0 from the selected body, in ONE generate call (the README picture).
+    calls: list[int] = []
+    generate = studio.model.generate
+
+    def counting(**kwargs):  # noqa: ANN003, ANN202
+        calls.append(len(kwargs["shapes"]))
+        return generate(**kwargs)
+
+    monkeypatch.setattr(studio.model, "generate", counting)
+    page.get_by_role("tab", name="Bodies").click()
+    page.get_by_text("Sweep", exact=True).click()
+    page.get_by_role("button", name="Generate sweep").click()
+    wait_until(lambda: len(session.bodies) == 3 and all(body.clip is not None for body in session.bodies),
+               what="the sweep's three bodies")
+    assert calls == [3]
+    assert [body.shape.betas[0] for body in session.bodies] == pytest.approx([-2.0, 0.0, 2.0])
+    assert {body.shape.gender for body in session.bodies} == {"male"}  # the selected body's gender
+    pause_at(page, session, 20)
+    shot = scene_shot(page, "06_sweep_three_bodies")
+    for body in session.bodies:
+        assert coloured_pixels(shot, body.color) > 100, f"body {body.uid} is not visible"
+
+
+def beat_track(path: Path, *, seconds: float = 4.0, bpm: float = 120.0) -> Path:
+    """A tone with a noise burst on every beat: something with a tempo to dance to."""
+    import soundfile
+
+    rate = 22050
+    samples = 0.2 * np.sin(2 * np.pi * 220 * np.arange(int(seconds * rate)) / rate)
+    burst = np.random.default_rng(0).normal(scale=0.8, size=800)
+    for beat in np.arange(0.0, seconds, 60.0 / bpm):
+        start = int(beat * rate)
+        samples[start : start + burst.size] += burst[: samples.size - start]
+    soundfile.write(path, samples.astype(np.float32), rate)
+    return path
+
+
+def walking_keypoints(path: Path, *, frames: int = 40) -> Path:
+    """OpenPose-18 pixels of a stick figure swinging its arms, every joint seen."""
+    base = np.array([[0, -160], [0, -130], [-30, -130], [-45, -90], [-50, -50], [30, -130], [45, -90], [50, -50],
+                     [-20, -40], [-22, 20], [-24, 80], [20, -40], [22, 20], [24, 80], [-6, -166], [6, -166],
+                     [-12, -162], [12, -162]], dtype=np.float64) + [320.0, 240.0]
+    swing = np.sin(np.linspace(0.0, 4.0 * np.pi, frames))[:, None] * 25.0
+    points = np.repeat(base[None], frames, axis=0)
+    points[:, [4, 7], 1] += np.concatenate([swing, -swing], axis=1)
+    np.save(path, np.concatenate([points, np.ones((frames, 18, 1))], axis=-1))
+    return path
+
+
+def choose(page, label: str, option: str) -> None:  # noqa: ANN001
+    page.get_by_role("combobox", name=label).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
+    """Music: an unreadable file gets the encoder's own message; a song's beats show and the audio
+    reaches the browser. Keypoints: the estimated body joins the row with its gender probability."""
+    page, session = tab
+    page.get_by_role("tab", name="Condition").click()
+    choose(page, "Mode", "music")
+    upload = page.locator("input[type=file][accept='audio/*']")
+    broken = tmp_path / "broken.wav"
+    broken.write_bytes(b"not audio at all" * 64)
+    upload.set_input_files(broken)
+    page.get_by_text("Cannot read the audio file broken.wav").wait_for(timeout=TIMEOUT_S * 1000)
+
+    upload.set_input_files(beat_track(tmp_path / "beats.wav"))
+    wait_until(lambda: session.conditions.music is not None, what="the song's features")
+    assert session.conditions.music.name == "beats.wav" and len(session.conditions.music.beat_frames) >= 5
+    set_number(page, "Duration (s)", 3)
+    page.get_by_role("button", name="Generate").click()
+    wait_until(lambda: all(body.clip is not None and body.clip.metadata.get("music") == "beats.wav"
+                           for body in session.bodies), what="every body's dance")
+    assert {body.clip.num_frames for body in session.bodies} == {60}
+    wait_until(lambda: session.playback.beat_strip.visible, what="the beat strip")
+    assert "BPM" in session.playback.beat_strip.content
+    if session.music.available:  # the song plays in the browser (Playwright's clicks unlock audio), in step
+        def audio() -> dict:
+            return page.evaluate("() => (window.__VISER_AUDIO__?.engine?.debug() ?? [])[0] ?? {}")
+
+        wait_until(lambda: audio().get("playing") and audio().get("contextState") == "running",
+                   what="the song playing in the browser")
+        assert abs(audio()["position"] - session.clock.seconds) < 1.0
+        pause_at(page, session, 30)
+        wait_until(lambda: not audio().get("playing"), what="the song to pause with the bodies")
+    else:
+        page.get_by_text("Audio playback not available").wait_for()
+        pause_at(page, session, 30)
+    scene_shot(page, "07_music")
+
+    choose(page, "Mode", "video / keypoints")
+    page.locator("input[type=file][accept*='.npy']").set_input_files(walking_keypoints(tmp_path / "walk.npy"))
+    page.get_by_text("Ready to estimate from").wait_for(timeout=TIMEOUT_S * 1000)
+    count = len(session.bodies)
+    page.get_by_role("button", name="Estimate shape and motion").click()
+    wait_until(lambda: len(session.bodies) == count + 1 and session.bodies[-1].clip is not None,
+               what="the estimated body")
+    estimated = session.bodies[-1]
+    assert estimated.male_probability is not None and estimated.clip.num_frames == 40
+    assert estimated.shape.gender == ("male" if estimated.male_probability >= 0.5 else "female")
+    assert session.selected == estimated.uid
+    pause_at(page, session, 20)
+    scene_shot(page, "08_estimated_body")
