@@ -26,7 +26,6 @@ from odoriko_core.body.shape import Shape
 from odoriko_core.data.resample import TimeGrid, y_up_to_z_up
 from odoriko_core.data.safe_pickle import load_pickle
 from odoriko_core.data.sample import (
-    SKIPPABLE_ERRORS,
     DatasetFileError,
     DatasetLoader,
     DatasetSample,
@@ -109,16 +108,9 @@ class AistPP(DatasetLoader):
             if sequence in self.ignored:
                 self._exclude(path, "in AIST++'s ignore list")
                 continue
-            try:
-                sample = self._read(path)
-            except SKIPPABLE_ERRORS as error:
-                self._skip(path, error)
-                continue
-            if sample.clip.num_frames < self.min_frames:
-                self._exclude(path, f"{sample.clip.num_frames} frames < min_frames {self.min_frames}")
-                continue
-            self._warn_if_not_upright(sample.clip, path)
-            yield sample
+            sample = self._read_checked(path, self._read, min_frames=self.min_frames)
+            if sample is not None:
+                yield sample
 
     def _read(self, path: Path) -> DatasetSample:
         match = SEQUENCE_NAME.match(path.stem)

@@ -13,7 +13,7 @@ import pickle
 import zipfile
 import zlib
 from abc import ABC, abstractmethod
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -128,6 +128,21 @@ class DatasetLoader(ABC):
     def _exclude(self, path: Path, reason: str) -> None:
         self._log.debug("excluding %s: %s", path, reason)
         self.excluded.append(SkippedItem(Path(path), reason))
+
+    def _read_checked(
+        self, path: Path, read: Callable[[Path], DatasetSample], *, min_frames: int
+    ) -> DatasetSample | None:
+        """`read(path)`, or None with the reason recorded: a broken file is skipped, a short clip excluded."""
+        try:
+            sample = read(path)
+        except SKIPPABLE_ERRORS as error:
+            self._skip(path, error)
+            return None
+        if sample.clip.num_frames < min_frames:
+            self._exclude(path, f"{sample.clip.num_frames} frames < min_frames {min_frames}")
+            return None
+        self._warn_if_not_upright(sample.clip, path)
+        return sample
 
     def _warn_if_not_upright(self, clip: MotionClip, path: Path) -> None:
         """A wrong up-axis assumption shows as a body lying or standing on its head for the whole clip."""
