@@ -253,6 +253,27 @@ def test_music_waveform_crop_and_resampling(music_encoder: MusicEncoder, tmp_pat
     _assert_beats(cropped.extras["beat_frames"], times[(times > 0.9) & (times < 4.9)], offset_s=0.9)
 
 
+def test_music_crop_matches_the_whole_track_at_the_same_frames(music_encoder: MusicEncoder, tmp_path: Path) -> None:
+    """Training slices the whole track's features; inference encodes a crop. Analysed alone, a crop loses
+    its first beats to librosa's trimming, so the encoder analyses up to CONTEXT_S before it as well."""
+    samples, _ = _click_track()
+    path = tmp_path / "clicks.wav"
+    soundfile.write(path, samples, 44100)
+    whole = music_encoder.encode(path)
+    offset_frames = 42  # 2.1 s, between two clicks
+    cropped = music_encoder.encode(path, offset_s=offset_frames / 20, duration_s=4.0)
+    window = whole.tokens[offset_frames : offset_frames + 80]
+    assert cropped.tokens.shape == window.shape
+    beat, onset = 34, 33
+    assert torch.equal(cropped.tokens[:, beat], window[:, beat])
+    assert torch.equal(cropped.tokens[:, onset], window[:, onset])
+    in_crop = whole.extras["beat_frames"][(whole.extras["beat_frames"] >= offset_frames)]
+    assert list(cropped.extras["beat_frames"]) == [f - offset_frames for f in in_crop if f < offset_frames + 80]
+    assert abs(cropped.extras["beat_frames"][0] - 8) <= 1  # the crop's first click (2.5 s) is a beat
+    assert torch.allclose(cropped.tokens[:, :33], window[:, :33], atol=0.05, rtol=0.02)
+    assert torch.allclose(cropped.global_feature, cropped.tokens.mean(dim=0))
+
+
 def test_music_rejects_bad_audio(music_encoder: MusicEncoder, tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.wav"
     garbage.write_bytes(b"this is not audio at all" * 100)

@@ -8,6 +8,8 @@ frame is exactly one 20 fps motion frame; frame t is centred at t / 20 s.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 from pathlib import Path
 
@@ -26,6 +28,11 @@ N_MFCC = 20
 N_CHROMA = 12
 FEATURE_DIM = 1 + N_MFCC + N_CHROMA + 1 + 1
 _SILENCE = 1e-4  # peak amplitude below -80 dBFS: nothing to dance to
+CONTEXT_S = 5.0
+"""Audio before a crop's offset that is analysed with it and then dropped. librosa's beat tracker trims
+the first beats of whatever it is given, and onset and chroma need a few frames to settle, so a crop
+analysed on its own would lose the beats of its first second and differ from the same frames of the
+whole track, which is what training reads."""
 
 assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS
 
@@ -58,10 +65,12 @@ def load_audio(
     offset_s: float = 0.0,
     duration_s: float | None = None,
     max_duration_s: float | None = None,
+    context_s: float = 0.0,
 ) -> tuple[np.ndarray, int]:
     """Samples (N, channels) float32 and their rate, read with libsndfile (wav, flac, ogg, mp3, aiff, …).
 
-    Only the crop is decoded, and a crop longer than `max_duration_s` is refused before decoding.
+    Only the crop, preceded by at most `context_s` seconds (``offset_s`` permitting), is decoded, and a
+    crop longer than `max_duration_s` is refused before decoding.
     """
     import soundfile
 
@@ -75,8 +84,9 @@ def load_audio(
             span = (bounds.stop - bounds.start) / audio.samplerate
             if max_duration_s is not None and span > max_duration_s:
                 raise ConditionInputError(_too_long(name, span, max_duration_s))
-            audio.seek(bounds.start)
-            return audio.read(bounds.stop - bounds.start, dtype="float32", always_2d=True), audio.samplerate
+            start = max(0, bounds.start - int(round(context_s * audio.samplerate)))
+            audio.seek(start)
+            return audio.read(bounds.stop - start, dtype="float32", always_2d=True), audio.samplerate
     except soundfile.LibsndfileError as error:
         raise ConditionInputError(
             f"Cannot read the audio file {name}: {error.error_string}. Use wav, flac, ogg or mp3."
@@ -100,17 +110,24 @@ class MusicEncoder:
     def encode(
         self, path: str | os.PathLike[str], /, *, offset_s: float = 0.0, duration_s: float | None = None
     ) -> EncodedCondition:
-        """Features of the file, optionally of the `duration_s` seconds starting at `offset_s`."""
+        """Features of the file, optionally of the `duration_s` seconds starting at `offset_s`: the same
+        numbers the whole track has at those frames (up to `CONTEXT_S` before the crop is analysed too)."""
+        context_s = math.floor(min(offset_s, CONTEXT_S) * MOTION_FPS) / MOTION_FPS if offset_s > 0 else 0.0
         samples, sample_rate = load_audio(
-            path, offset_s=offset_s, duration_s=duration_s, max_duration_s=self.max_duration_s
+            path, offset_s=offset_s, duration_s=duration_s, max_duration_s=self.max_duration_s, context_s=context_s
         )
-        return self.encode_waveform(samples, sample_rate, name=Path(path).name)
+        return self.encode_waveform(samples, sample_rate, name=Path(path).name, context_s=context_s)
 
     def encode_waveform(
-        self, samples: np.ndarray, sample_rate: int, /, *, name: str = "the audio"
+        self, samples: np.ndarray, sample_rate: int, /, *, name: str = "the audio", context_s: float = 0.0
     ) -> EncodedCondition:
-        """Features of samples shaped (N,) or (N, channels), soundfile's layout."""
+        """Features of samples shaped (N,) or (N, channels), soundfile's layout. The first `context_s`
+        seconds (a whole number of frames) are analysed but not returned."""
         import librosa
+
+        context_frames = round(context_s * MOTION_FPS)
+        if context_s < 0 or abs(context_frames - context_s * MOTION_FPS) > 1e-6:
+            raise ValueError(f"context_s must be a whole number of {MOTION_FPS:g} fps frames, got {context_s}")
 
         samples = np.asarray(samples, dtype=np.float32)
         if samples.ndim not in (1, 2) or samples.size == 0:
@@ -120,18 +137,37 @@ class MusicEncoder:
         if sample_rate <= 0:
             raise ConditionInputError(f"{name} has an invalid sample rate {sample_rate}.")
         mono = samples if samples.ndim == 1 else samples.mean(axis=1)
-        duration = mono.shape[0] / sample_rate
+        duration = mono.shape[0] / sample_rate - context_s
         if duration < self.min_duration_s:
             raise ConditionInputError(
                 f"{name} is {duration:.2f} s long; at least {self.min_duration_s:.1f} s of music is needed."
             )
         if duration > self.max_duration_s:
             raise ConditionInputError(_too_long(name, duration, self.max_duration_s))
-        if np.max(np.abs(mono)) < _SILENCE:
+        if np.max(np.abs(mono[round(context_s * sample_rate) :])) < _SILENCE:
             raise ConditionInputError(f"{name} is silent.")
         if sample_rate != SAMPLE_RATE:
             mono = librosa.resample(mono, orig_sr=sample_rate, target_sr=SAMPLE_RATE)
-        return _edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name)
+        return _drop_frames(_edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name), context_frames)
+
+
+def _drop_frames(encoded: EncodedCondition, frames: int) -> EncodedCondition:
+    """`encoded` without its first `frames` frames, the beat and onset lists shifted to match."""
+    if frames == 0:
+        return encoded
+    tokens = encoded.tokens[frames:]
+    extras = dict(encoded.extras)
+    for key in ("beat_frames", "onset_frames"):
+        kept = extras[key][extras[key] >= frames] - frames
+        kept.setflags(write=False)
+        extras[key] = kept
+    times = extras["beat_times_s"] - frames / MOTION_FPS
+    times = times[np.round(times * MOTION_FPS) >= 0]
+    times.setflags(write=False)
+    extras.update(beat_times_s=times, duration_s=extras["duration_s"] - frames / MOTION_FPS)
+    return dataclasses.replace(
+        encoded, tokens=tokens, mask=encoded.mask[frames:], global_feature=tokens.mean(dim=0), extras=extras
+    )
 
 
 def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:

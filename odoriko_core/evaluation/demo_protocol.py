@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from odoriko_core.body import Shape
+from odoriko_core.body.build import BETA_NAMES
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.data.corpus.contact_sheet import SheetRow, render
 from odoriko_core.data.corpus.generate import ALL_FAMILIES, HELDOUT_FRACTION, clip_rng, generate_clip
@@ -51,10 +52,10 @@ class ProtocolConfig:
     first_index: int = 100_000
     """First corpus index to scan; the training corpus used indices below its size."""
     scan_limit: int = 6000
-    walks: int = 16
-    jumps: int = 12
-    dances: int = 12
-    estimations: int = 24
+    walks: int = 32
+    jumps: int = 16
+    dances: int = 16
+    estimations: int = 64
     training_indices: int = 2400
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
     steps: int = 25
@@ -274,18 +275,26 @@ def estimation(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -
         result = model.estimate(keypoints=sample.keypoints_2d, steps=config.steps, seed=sample.index)
         truth = sample.clip.shape
         correct.append(result.shape.gender == truth.gender)
-        errors.append(np.abs(result.shape.betas_array() - truth.betas_array()).mean())
+        errors.append(np.abs(result.shape.betas_array() - truth.betas_array()))
         baseline_correct.append(majority == truth.gender)
-        baseline_errors.append(np.abs(mean_betas - truth.betas_array()).mean())
+        baseline_errors.append(np.abs(mean_betas - truth.betas_array()))
+    per_beta, baseline_per_beta = np.mean(errors, axis=0), np.mean(baseline_errors, axis=0)
     return [
         f"{len(conditions.any)} held-out clips, keypoints projected through the corpus's random cameras "
         "with detector noise.",
         "",
         "| estimator | gender accuracy | β mean absolute error |",
         "|---|---|---|",
-        f"| Odoriko estimator | {np.mean(correct):.3f} | {np.mean(errors):.3f} |",
+        f"| Odoriko estimator | {np.mean(correct):.3f} | {per_beta.mean():.3f} |",
         f"| training mean (majority gender {majority}, mean β) | {np.mean(baseline_correct):.3f} | "
-        f"{np.mean(baseline_errors):.3f} |",
+        f"{baseline_per_beta.mean():.3f} |",
+        "",
+        "Per β component (mean absolute error; the bundled body's names):",
+        "",
+        "| | " + " | ".join(f"β{i} {name}" for i, name in enumerate(BETA_NAMES)) + " |",
+        "|---|" + "---:|" * len(BETA_NAMES),
+        "| Odoriko estimator | " + " | ".join(f"{value:.2f}" for value in per_beta) + " |",
+        "| training mean | " + " | ".join(f"{value:.2f}" for value in baseline_per_beta) + " |",
     ]
 
 
