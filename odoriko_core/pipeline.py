@@ -53,6 +53,7 @@ logger = logging.getLogger(__name__)
 MAX_BODIES = 8
 MAX_FRAMES = int(60 * MOTION_FPS)
 WINDOW_OVERLAP = 40
+"""Frames a generation window shares with the previous one (inpainted from it)."""
 ProgressCallback = Callable[[float], None]
 
 
@@ -65,13 +66,12 @@ class EstimationResult:
     """ĝ: the gender classifier's probability of male, averaged over the denoising trajectory."""
 
 
-def _window_starts(num_frames: int) -> list[int]:
-    """Window starts covering `num_frames`, consecutive windows sharing WINDOW_OVERLAP frames."""
-    if num_frames <= MAX_WINDOW_FRAMES:
+def _window_starts(num_frames: int, *, window: int = MAX_WINDOW_FRAMES, overlap: int = WINDOW_OVERLAP) -> list[int]:
+    """Starts of `window`-frame windows covering `num_frames`, consecutive windows sharing `overlap` frames."""
+    if num_frames <= window:
         return [0]
-    stride = MAX_WINDOW_FRAMES - WINDOW_OVERLAP
-    starts = list(range(0, num_frames - MAX_WINDOW_FRAMES, stride))
-    return [*starts, num_frames - MAX_WINDOW_FRAMES] if starts[-1] != num_frames - MAX_WINDOW_FRAMES else starts
+    starts = list(range(0, num_frames - window, window - overlap))
+    return [*starts, num_frames - window] if starts[-1] != num_frames - window else starts
 
 
 def _window_progress(progress: ProgressCallback | None, window: int, windows: int) -> Callable[[int, int], None] | None:
@@ -173,6 +173,14 @@ class Odoriko:
         if self._text_encoder is None:  # loading MiniLM costs a second; music-only use never pays it
             self._text_encoder = TextEncoder(max_tokens=self.config.generator.max_text_tokens)
         return self._text_encoder
+
+    @property
+    def estimation_window(self) -> int:
+        """Frames per estimation window: the longest window the estimator was trained on, as recorded in
+        the checkpoint (the demo run trains on 16–64 frames); longer windows are attention lengths it
+        never saw. A checkpoint without that record uses the generator's 196."""
+        train_config = self.checkpoint.metadata.get("train_config", {})
+        return int(min(train_config.get("estimation_max_frames", MAX_WINDOW_FRAMES), MAX_WINDOW_FRAMES))
 
     def body(self, gender: str) -> BodyModel:
         if gender not in self._bodies:
@@ -360,10 +368,11 @@ class Odoriko:
         noise = torch.randn(1, num_frames, ESTIMATION_MOTION_DIM, generator=generator)
         output = torch.zeros(1, num_frames, ESTIMATION_MOTION_DIM)
         male_probability, betas, weight = 0.0, torch.zeros(10), 0
-        starts = _window_starts(num_frames)
+        window = self.estimation_window
+        starts = _window_starts(num_frames, window=window, overlap=window // 4)
         with self._lock:
             for number, start in enumerate(starts):
-                stop = min(start + MAX_WINDOW_FRAMES, num_frames)
+                stop = min(start + window, num_frames)
                 conditions = ConditionBatch.create(keypoints=encoded.tokens[None, start:stop])
                 denoiser: Callable[[Tensor, Tensor], DenoiserOutput] = GuidedDenoiser(
                     self.model.estimator,
@@ -373,7 +382,7 @@ class Odoriko:
                     scale=ESTIMATION_GUIDANCE_SCALE,
                 )
                 if number > 0:
-                    denoiser = _Inpainted(denoiser, output[:, start : starts[number - 1] + MAX_WINDOW_FRAMES])
+                    denoiser = _Inpainted(denoiser, output[:, start : starts[number - 1] + window])
                 result = sample(
                     denoiser,
                     (1, stop - start, ESTIMATION_MOTION_DIM),

@@ -77,6 +77,21 @@ def test_estimate_returns_a_shape_and_a_motion(model: Odoriko) -> None:
     assert result.shape.gender in ("female", "male") and len(result.shape.betas) == 10
 
 
+def test_estimation_windows_are_as_long_as_the_trained_ones(model: Odoriko, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A checkpoint trained on ≤ 32-frame windows estimates a 100-frame clip in overlapping 32-frame windows."""
+    assert model.estimation_window == MAX_WINDOW_FRAMES  # no training record: the generator's window
+    monkeypatch.setitem(model.checkpoint.metadata, "train_config", {"estimation_max_frames": 32})
+    lengths: list[int] = []
+    hook = model.model.estimator.register_forward_hook(lambda _module, args, _out: lengths.append(args[0].shape[1]))
+    pixels = np.random.default_rng(1).uniform(100, 900, (100, 18, 2))
+    try:
+        keypoints = np.concatenate([pixels, np.ones((100, 18, 1))], -1)
+        result = model.estimate(keypoints=keypoints, steps=2)
+    finally:
+        hook.remove()
+    assert result.clip.num_frames == 100 and set(lengths) == {32} and len(lengths) == 2 * 4  # starts 0, 24, 48, 68
+
+
 def test_bad_requests_raise_clear_errors(model: Odoriko, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="text prompt, music"):
         model.generate(shapes=[Shape()])

@@ -51,7 +51,7 @@ class ProtocolConfig:
     corpus_seed: int = 0
     first_index: int = 100_000
     """First corpus index to scan; the training corpus used indices below its size."""
-    scan_limit: int = 6000
+    scan_limit: int = 12_000
     walks: int = 32
     jumps: int = 16
     dances: int = 16
