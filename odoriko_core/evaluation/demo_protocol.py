@@ -56,7 +56,7 @@ class ProtocolConfig:
     jumps: int = 16
     dances: int = 16
     estimations: int = 64
-    training_indices: int = 2400
+    training_indices: int = 4000
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
     steps: int = 25
 
@@ -252,6 +252,8 @@ def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> lis
                 (beat_hit_rate(motion_beats, sample.beat_frames), beat_align_score(motion_beats, sample.beat_frames))
             )
     truth = [beat_hit_rate(kinematic_beats(_joints(model, s.clip)[:, :22]), s.beat_frames) for s in conditions.dances]
+    # Motion beats on every frame: the hit rate of beats placed without regard to the music.
+    chance = [beat_hit_rate(np.arange(s.clip.num_frames), s.beat_frames) for s in conditions.dances]
     rows = [
         f"{len(conditions.dances)} held-out dances; music beats from librosa; motion beats = minima of mean "
         "joint speed; a hit is within ±2 frames (0.1 s).",
@@ -259,6 +261,7 @@ def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> lis
         "| condition | motion beats near music beats | Beat Align Score |",
         "|---|---|---|",
         f"| corpus dances (ground truth) | {np.mean(truth):.3f} | |",
+        f"| chance (motion beats placed at random) | {np.mean(chance):.3f} | |",
     ]
     for source, values in scores.items():
         hits, bas = np.mean(values, axis=0)
