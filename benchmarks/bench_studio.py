@@ -4,9 +4,10 @@ A studio with the demo checkpoint runs in-process; headless chromium (software W
 opens it, generates a prompt, then types `--edits` new β0 values into the slider's number box, waiting
 for each edit's motion before the next. The session measures each edit from the server receiving the
 value to the new clip's meshes being sent, debounce (0.25 s) included. The generate call alone is timed
-on the same model for comparison (the studio's default of 25 steps).
+on the same model for comparison (the studio's default of 25 steps). With `--screenshot`, a three-body
+β0 sweep (−2, 0, +2) is then generated and the page saved there (the README's picture).
 
-    python -m benchmarks.bench_studio --edits 8
+    python -m benchmarks.bench_studio --edits 8 --screenshot docs/images/studio_readme_three_bodies.png
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ import os
 import socket
 import statistics
 import time
+from pathlib import Path
 
 import torch
 
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
-from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, row, set_number, wait_until
+from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, pause_at, row, set_number, wait_until
 
 
 def _free_port() -> int:
@@ -36,6 +38,7 @@ def main() -> None:
     parser.add_argument("--edits", type=int, default=8)
     parser.add_argument("--seconds", type=float, default=5.0, help="clip duration")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--screenshot", type=Path, default=None, help="save the page with a three-body sweep here")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     from playwright.sync_api import sync_playwright
@@ -63,6 +66,17 @@ def main() -> None:
                 set_number(page, "β0 size", round(-2.0 + 4.0 * (edit % 5) / 4, 2) + 0.1 * (edit // 5))
                 wait_until(lambda before=before: len(session.latencies) > before, what=f"edit {edit}'s motion")
             latencies, steps = session.latencies[: args.edits], session.condition.steps
+            if args.screenshot is not None:
+                page.get_by_text("Sweep", exact=True).click()
+                page.get_by_role("button", name="Generate sweep").click()
+                wait_until(lambda: len(session.bodies) == 3 and all(b.clip is not None for b in session.bodies),
+                           what="the sweep")
+                pause_at(page, session, frames * 3 // 5)
+                for close in page.locator(".mantine-Notification-root button").all():  # e.g. the WebGL warning
+                    close.click()
+                page.mouse.move(10, 790)  # no tooltip in the picture
+                page.wait_for_timeout(500)
+                page.screenshot(path=str(args.screenshot))
             browser.close()
     finally:
         running.stop()
