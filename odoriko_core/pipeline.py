@@ -63,7 +63,8 @@ class EstimationResult:
     """The motion on the estimated body, in the canonical world frame."""
     shape: Shape
     male_probability: float
-    """ĝ: the gender classifier's probability of male, averaged over the denoising trajectory."""
+    """ĝ: the gender classifier's probability of male at the first denoising step (pure-noise motion input),
+    averaged over the windows by length."""
 
 
 def _window_starts(num_frames: int, *, window: int = MAX_WINDOW_FRAMES, overlap: int = WINDOW_OVERLAP) -> list[int]:

@@ -233,8 +233,9 @@ def test_shared_noise_gives_identical_samples(model: ShapeAwareMotionTransformer
 
 
 @pytest.mark.filterwarnings("ignore:__array__ implementation:DeprecationWarning")
-def test_shape_estimates_are_averaged_over_the_trajectory() -> None:
-    """A denoiser whose logits/β depend on t: the result is the mean over the visited timesteps."""
+def test_shape_estimate_is_the_first_steps_on_pure_noise() -> None:
+    """A denoiser whose logits/β depend on t: the result is its output at the first step, t = T − 1 (where
+    training supervises the shape heads), for every sampler and step count."""
 
     def fake(x_t: torch.Tensor, timesteps: torch.Tensor) -> DenoiserOutput:
         t = timesteps.float()
@@ -246,9 +247,9 @@ def test_shape_estimates_are_averaged_over_the_trajectory() -> None:
         visited = make_scheduler(sampler, schedule=SCHEDULE)
         visited.set_timesteps(steps)
         t = visited.timesteps.double()
-        assert len(t) == steps
-        torch.testing.assert_close(out.male_prob, torch.sigmoid(t / 10).mean().float().expand(3))
-        torch.testing.assert_close(out.betas, t.mean().float().expand(3, 10))
+        assert len(t) == steps and t[0] == SCHEDULE.num_train_timesteps - 1
+        torch.testing.assert_close(out.male_prob, torch.sigmoid(t[0] / 10).float().expand(3))
+        torch.testing.assert_close(out.betas, t[0].float().expand(3, 10))
     assert sample(gaussian_denoiser, (2, 1, 1), steps=5, generator=torch.Generator()).male_prob is None
 
 

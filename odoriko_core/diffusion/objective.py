@@ -9,7 +9,7 @@ from torch import Tensor
 from odoriko_core.model.inputs import ShapeBatch, ShapeMode
 from odoriko_core.model.outputs import DenoiserOutput
 
-__all__ = ["diffusion_loss"]
+__all__ = ["diffusion_loss", "shape_loss"]
 
 
 def diffusion_loss(
@@ -38,20 +38,33 @@ def diffusion_loss(
     squared = torch.where(mask, (prediction.x0.float() - x0.float()) ** 2, 0.0)
     per_sample = squared.sum(dim=(1, 2)) / mask.sum(dim=(1, 2)).clamp_min(1)
 
+    shape_terms = shape_loss(prediction, shape=shape, lambda_betas=lambda_betas, lambda_gender=lambda_gender)
+    return {
+        "diffusion": per_sample.mean(),
+        "betas": shape_terms["betas"],
+        "gender": shape_terms["gender"],
+        "total": per_sample.mean() + shape_terms["total"],
+    }
+
+
+def shape_loss(
+    prediction: DenoiserOutput, *, shape: ShapeBatch, lambda_betas: float = 0.1, lambda_gender: float = 0.1
+) -> dict[str, Tensor]:
+    """λ_β‖β − β̂‖² + λ_g·CE(g, ĝ) per ESTIMATE sample (0 for the others), averaged over the batch as
+    ``total``; ``betas`` and ``gender`` are the unweighted means over the ESTIMATE samples (0 if none)."""
     estimate = shape.mode == ShapeMode.ESTIMATE
     if prediction.gender_logits is None or prediction.betas is None:
         if bool(estimate.any()):
             raise ValueError("ESTIMATE samples need a denoiser with shape heads")
-        zero = per_sample.new_zeros(())
-        return {"diffusion": per_sample.mean(), "betas": zero, "gender": zero, "total": per_sample.mean()}
+        zero = prediction.x0.new_zeros((), dtype=torch.float32)
+        return {"betas": zero, "gender": zero, "total": zero}
     betas_error = torch.where(estimate, ((prediction.betas.float() - shape.betas.float()) ** 2).sum(dim=-1), 0.0)
     gender_error = torch.where(
         estimate, F.cross_entropy(prediction.gender_logits.float(), shape.gender, reduction="none"), 0.0
     )
     count = estimate.sum().clamp_min(1)
     return {
-        "diffusion": per_sample.mean(),
         "betas": betas_error.sum() / count,
         "gender": gender_error.sum() / count,
-        "total": (per_sample + lambda_betas * betas_error + lambda_gender * gender_error).mean(),
+        "total": (lambda_betas * betas_error + lambda_gender * gender_error).mean(),
     }

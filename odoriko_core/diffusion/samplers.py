@@ -37,14 +37,20 @@ Denoiser = Callable[[Tensor, Tensor], DenoiserOutput]
 
 @dataclass(frozen=True)
 class SampleResult:
-    """Final x0 and, when the denoiser has shape heads, shape estimates averaged over all steps."""
+    """Final x0 and, when the denoiser has shape heads, their estimate at the first step.
+
+    The first step sees x_T, pure noise (ᾱ ≈ 1e−6), so its shape estimate rests on the conditions (the
+    keypoints) alone, which is how training supervises the heads. Later steps see a partly denoised motion
+    that already carries a body's kinematics, and averaging them in (the paper's trajectory mean) lets
+    the heads echo the motion prior instead of the keypoints; see docs/training.md.
+    """
 
     x0: Tensor
     """(B, T, D)."""
     male_prob: Tensor | None = None
-    """(B,) mean over the trajectory of softmax(gender_logits)[:, MALE]."""
+    """(B,) softmax(gender_logits)[:, MALE] at the first step."""
     betas: Tensor | None = None
-    """(B, num_betas) mean over the trajectory of the predicted β."""
+    """(B, num_betas) the predicted β at the first step."""
 
 
 def make_scheduler(name: SamplerName, *, schedule: CosineSchedule) -> SchedulerMixin:
@@ -105,20 +111,13 @@ def sample(
         # diffusers' UniPC calls np.array on a torch tensor, which NumPy 2 flags; harmless here.
         warnings.filterwarnings("ignore", message="__array__ implementation", category=DeprecationWarning)
         scheduler.set_timesteps(steps, device=x.device)
-    male_prob_sum: Tensor | None = None
-    betas_sum: Tensor | None = None
+    male_prob: Tensor | None = None
+    betas: Tensor | None = None
     for index, t in enumerate(scheduler.timesteps):
         out = denoiser(x, t.expand(shape[0]))
-        if out.gender_logits is not None and out.betas is not None:
-            male_prob = out.gender_logits.float().softmax(dim=-1)[:, 1]
-            male_prob_sum = male_prob if male_prob_sum is None else male_prob_sum + male_prob
-            betas_sum = out.betas.float() if betas_sum is None else betas_sum + out.betas.float()
+        if index == 0 and out.gender_logits is not None and out.betas is not None:
+            male_prob, betas = out.gender_logits.float().softmax(dim=-1)[:, 1], out.betas.float()
         x = scheduler.step(out.x0.to(x.dtype), t, x).prev_sample
         if on_step is not None:
             on_step(index + 1, len(scheduler.timesteps))
-    num = len(scheduler.timesteps)
-    return SampleResult(
-        x0=x,
-        male_prob=None if male_prob_sum is None else male_prob_sum / num,
-        betas=None if betas_sum is None else betas_sum / num,
-    )
+    return SampleResult(x0=x, male_prob=male_prob, betas=betas)

@@ -23,7 +23,7 @@ from torch import Tensor, nn
 
 from odoriko_core.checkpoint import Checkpoint, save_checkpoint
 from odoriko_core.diffusion.guidance import condition_dropout
-from odoriko_core.diffusion.objective import diffusion_loss
+from odoriko_core.diffusion.objective import diffusion_loss, shape_loss
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.io import atomic_path
 from odoriko_core.model.config import OdorikoConfig
@@ -85,13 +85,28 @@ class TrainingObjective(nn.Module):
         self.schedule = schedule
 
     def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
+        """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`)."""
         timesteps = self.schedule.sample_timesteps(batch.x0.shape[0], generator=generator).to(batch.x0.device)
         noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
         x_t = self.schedule.q_sample(batch.x0, timesteps, noise=noise)
         prediction = network(
             x_t, timesteps, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
         )
-        return diffusion_loss(prediction, x0=batch.x0, frame_mask=batch.frame_mask, shape=batch.shape)
+        return diffusion_loss(
+            prediction, x0=batch.x0, frame_mask=batch.frame_mask, shape=batch.shape, lambda_betas=0, lambda_gender=0
+        )
+
+    def _shape_readout(self, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
+        """Shape losses at the sampler's first step: t = T−1 on pure noise, so the estimate can rest on the
+        keypoints only. At smaller t, x_t keeps enough of the true motion (whose root height and gait
+        follow the body) for the heads to read the shape off it, which no sample offers at inference."""
+        size = batch.x0.shape[0]
+        noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
+        last = torch.full((size,), self.schedule.num_train_timesteps - 1, device=batch.x0.device)
+        prediction = self.model.estimator(
+            noise, last, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
+        )
+        return shape_loss(prediction, shape=batch.shape)
 
     def forward(
         self, generation: Batch | None, estimation: Batch | None, generator: torch.Generator
@@ -104,8 +119,9 @@ class TrainingObjective(nn.Module):
             total = total + loss["total"]
         if estimation is not None:
             loss = self._loss(self.model.estimator, estimation, generator)
-            terms.update(estimation=loss["diffusion"], betas=loss["betas"], gender=loss["gender"])
-            total = total + loss["total"]
+            readout = self._shape_readout(estimation, generator)
+            terms.update(estimation=loss["diffusion"], betas=readout["betas"], gender=readout["gender"])
+            total = total + loss["total"] + readout["total"]
         terms["total"] = total
         return terms
 
