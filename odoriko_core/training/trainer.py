@@ -52,6 +52,9 @@ class TrainConfig:
     grad_clip: float = 1.0
     condition_drop_probability: float = 0.1
     placeholder_probability: float = 0.1
+    shape_loss_weight: float = 1.0
+    """λ_β = λ_g for the shape heads, trained on the pure-noise readout pass only. The paper's 0.1 left the
+    gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
     estimation_min_frames: int = 16
     estimation_max_frames: int = 64
     """The paper trains estimation on 16-frame windows; longer ones let β be read off more of the motion."""
@@ -79,10 +82,11 @@ class History:
 class TrainingObjective(nn.Module):
     """Both networks' losses in one forward, so DDP sees one module and one backward."""
 
-    def __init__(self, model: OdorikoModel, schedule: CosineSchedule) -> None:
+    def __init__(self, model: OdorikoModel, schedule: CosineSchedule, *, shape_loss_weight: float) -> None:
         super().__init__()
         self.model = model
         self.schedule = schedule
+        self.shape_loss_weight = shape_loss_weight
 
     def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
         """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`)."""
@@ -106,7 +110,8 @@ class TrainingObjective(nn.Module):
         prediction = self.model.estimator(
             noise, last, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
         )
-        return shape_loss(prediction, shape=batch.shape)
+        weight = self.shape_loss_weight
+        return shape_loss(prediction, shape=batch.shape, lambda_betas=weight, lambda_gender=weight)
 
     def forward(
         self, generation: Batch | None, estimation: Batch | None, generator: torch.Generator
@@ -153,7 +158,9 @@ class Trainer:
         self.device = torch.device(device)
         self.model = OdorikoModel(model_config).to(self.device)
         self.ema = {name: p.detach().clone() for name, p in self.model.named_parameters()}
-        self.objective: nn.Module = TrainingObjective(self.model, CosineSchedule())
+        self.objective: nn.Module = TrainingObjective(
+            self.model, CosineSchedule(), shape_loss_weight=train_config.shape_loss_weight
+        )
         self.rank, self.world_size = _distributed()
         if self.world_size > 1:
             # A batch without music (or without a dropped sample) leaves that adapter (or null embedding)
