@@ -61,7 +61,8 @@ class ProtocolConfig:
     steps: int = 25
 
 
-def _heldout(config: ProtocolConfig) -> Iterator[CorpusSample]:
+def heldout_samples(config: ProtocolConfig) -> Iterator[CorpusSample]:
+    """Held-out corpus clips (split "heldout", index ≥ `first_index`) in index order."""
     for index in range(config.first_index, config.first_index + config.scan_limit):
         # The split is the first draw of a clip's stream, so held-out indices are found without generating.
         if clip_rng(config.corpus_seed, index).random() < HELDOUT_FRACTION:
@@ -79,7 +80,7 @@ class Conditions:
 
 def collect(config: ProtocolConfig) -> Conditions:
     found = Conditions(by_family={}, walks=[], jumps=[], dances=[], any=[])
-    for sample in _heldout(config):
+    for sample in heldout_samples(config):
         families = sample.families
         if len(families) == 1 and families[0] not in found.by_family:
             found.by_family[families[0]] = sample
