@@ -1,6 +1,8 @@
 """Draw a run's loss curves (from training_state.json) to a PNG, and print where they plateaued.
 
-    python benchmarks/plot_training.py runs/demo docs/images/training_loss.png
+    python benchmarks/plot_training.py runs/demo docs/images/training_loss.png [STEP ...]
+
+Each STEP draws a dashed vertical line: where a resumed run changed its data or objective.
 
 Plain PIL, so the plot needs nothing beyond the project's dependencies. A curve has plateaued where its
 moving average last improved by more than 5 % over the following 20 % of the run.
@@ -35,7 +37,7 @@ def plateau_step(steps: np.ndarray, values: np.ndarray) -> int:
     return int(steps[-1])
 
 
-def draw(history: dict, out: Path) -> list[str]:
+def draw(history: dict, out: Path, *, marks: list[int] = ()) -> list[str]:
     steps = np.asarray(history["steps"], dtype=float)
     image = Image.new("RGB", SIZE, "white")
     pen = ImageDraw.Draw(image)
@@ -55,6 +57,11 @@ def draw(history: dict, out: Path) -> list[str]:
             _, y = point(steps[0], exponent)
             pen.line([MARGIN, y, MARGIN + width, y], fill=(225, 225, 225))
             pen.text((8, y - 6), f"1e{exponent}", fill=(0, 0, 0))
+    for mark in marks:
+        x, _ = point(mark, low)
+        for y in range(MARGIN, MARGIN + height, 8):
+            pen.line([x, y, x, y + 4], fill=(120, 120, 120))
+        pen.text((x + 3, MARGIN + height - 14), str(mark), fill=(90, 90, 90))
     pen.text((MARGIN, SIZE[1] - MARGIN + 10), f"step {int(steps[0])}", fill=(0, 0, 0))
     pen.text((MARGIN + width - 80, SIZE[1] - MARGIN + 10), f"step {int(steps[-1])}", fill=(0, 0, 0))
     notes = []
@@ -70,11 +77,11 @@ def draw(history: dict, out: Path) -> list[str]:
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 2:
+    if len(argv) < 2:
         print(__doc__)
         return 2
     meta = json.loads((Path(argv[0]) / "training_state.json").read_text())
-    for line in draw(meta["history"], Path(argv[1])):
+    for line in draw(meta["history"], Path(argv[1]), marks=[int(step) for step in argv[2:]]):
         print(line)
     history = meta["history"]
     print(f"steps {meta['step']}, wall time {history['seconds'][-1] / 3600:.2f} h")
