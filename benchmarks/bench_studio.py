@@ -67,11 +67,13 @@ def main() -> None:
                 wait_until(lambda before=before: len(session.latencies) > before, what=f"edit {edit}'s motion")
             latencies, steps = session.latencies[: args.edits], session.condition.steps
             if args.screenshot is not None:
+                page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
+                row(page, "In place").locator("input[type=checkbox]").check()
                 page.get_by_text("Sweep", exact=True).click()
                 page.get_by_role("button", name="Generate sweep").click()
                 wait_until(lambda: len(session.bodies) == 3 and all(b.clip is not None for b in session.bodies),
                            what="the sweep")
-                pause_at(page, session, frames * 3 // 5)
+                pause_at(page, session, frames // 2)
                 for close in page.locator(".mantine-Notification-root button").all():  # e.g. the WebGL warning
                     close.click()
                 page.mouse.move(10, 790)  # no tooltip in the picture
