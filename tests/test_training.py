@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import os
 import signal
@@ -49,6 +50,18 @@ def test_batches_pad_with_masks_and_keep_shapes(data) -> None:
     estimation = estimation_batch(data, [2, 3], generator=generator, min_frames=16)
     assert estimation.x0.shape[-1] == 142 and estimation.conditions.keypoints.shape[-1] == 54
     assert estimation.shape.mode.tolist() == [1, 1]
+
+
+def test_shape_losses_cannot_read_the_true_motion(data, tmp_path: Path) -> None:
+    """The shape heads are supervised on a pure-noise readout: the same keypoints and shapes with a
+    different true motion give the same shape losses (the x0 loss, which must see it, differs)."""
+    trainer = make_trainer(data, tmp_path)
+    trainer.model.eval()  # no dropout, so the two passes differ only by their inputs
+    batch = estimation_batch(data, [2, 3], generator=torch.Generator().manual_seed(0), min_frames=16)
+    other = dataclasses.replace(batch, x0=torch.randn(batch.x0.shape, generator=torch.Generator().manual_seed(1)))
+    first, second = (trainer.objective(None, b, torch.Generator().manual_seed(5)) for b in (batch, other))
+    assert torch.equal(first["betas"], second["betas"]) and torch.equal(first["gender"], second["gender"])
+    assert not torch.equal(first["estimation"], second["estimation"])
 
 
 def test_training_lowers_the_loss_and_saves_a_loadable_checkpoint(data, tmp_path: Path) -> None:
