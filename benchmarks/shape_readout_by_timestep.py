@@ -4,8 +4,8 @@ readout at each timestep t, from pure-noise motion and the keypoints of held-out
 At t = T − 1 the motion input is noise, so whatever the heads know there comes from the keypoints. A
 model whose heads were trained at every t (the paper's recipe) can score well in training by reading
 the shape off the noised true motion at small t, and then shows no skill at t = T − 1; that is what this
-script measured on the 3,200-step demo run (docs/training.md). For scale, it also scores one hand-made
-keypoint feature: the median 2D hip-width / shoulder-width ratio, split at its median over the clips.
+script measured on the 3,200-step demo run (docs/training.md). For scale, it also scores one of the
+estimator's proportion features alone: the clip's 2D hip / shoulder width ratio, split at its median.
 
     python benchmarks/shape_readout_by_timestep.py --checkpoint runs/demo/checkpoint --clips 48
 """
@@ -19,22 +19,8 @@ import torch
 
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
 from odoriko_core.model.inputs import ConditionBatch, ShapeBatch
+from odoriko_core.model.proportions import keypoint_proportions
 from odoriko_core.pipeline import Odoriko
-from odoriko_core.skeleton import OPENPOSE18_NAMES
-
-_JOINT = {name: index for index, name in enumerate(OPENPOSE18_NAMES)}
-
-
-def hip_shoulder_ratio(keypoints: np.ndarray, *, min_confidence: float = 0.1) -> float:
-    """Median over frames (T, 18, 3) where both hips and shoulders are seen of 2D hip / shoulder width."""
-    def width(left: str, right: str) -> np.ndarray:
-        return np.linalg.norm(keypoints[:, _JOINT[left], :2] - keypoints[:, _JOINT[right], :2], axis=-1)
-
-    joints = [_JOINT[name] for name in ("left_hip", "right_hip", "left_shoulder", "right_shoulder")]
-    seen = (keypoints[:, joints, 2] > min_confidence).all(axis=1)
-    shoulders, hips = width("left_shoulder", "right_shoulder")[seen], width("left_hip", "right_hip")[seen]
-    wide = shoulders > 5.0  # pixels: a side view leaves no width to divide by
-    return float(np.median(hips[wide] / shoulders[wide])) if wide.any() else float("nan")
 
 
 def main() -> None:
@@ -57,18 +43,19 @@ def main() -> None:
     print("|---:|---:|---:|")
     majority = max(truth_male.mean(), 1 - truth_male.mean())
     print(f"| (majority gender / β = 0) | {majority:.3f} | {np.abs(truth_betas).mean():.3f} |")
-    ratios = np.array([hip_shoulder_ratio(s.keypoints_2d) for s in samples])
-    valid = np.isfinite(ratios)
-    by_ratio = np.mean((ratios[valid] < np.median(ratios[valid])) == truth_male[valid])
-    print(f"| (hip / shoulder width ratio < its median ⇒ male, {valid.sum()} clips) | {by_ratio:.3f} | |")
+    tokens = [model.keypoint_encoder.encode_array(s.keypoints_2d).tokens for s in samples]
+    ratios = np.array(
+        [float(keypoint_proportions(t[None], torch.ones(1, t.shape[0], dtype=torch.bool))[0, -1]) for t in tokens]
+    )
+    by_ratio = np.mean((ratios < np.median(ratios)) == truth_male)
+    print(f"| (hip / shoulder width ratio < its median ⇒ male) | {by_ratio:.3f} | |")
     with torch.no_grad():
         for t in args.timesteps:
             male, betas = [], []
-            for sample in samples:
-                tokens = model.keypoint_encoder.encode_array(sample.keypoints_2d).tokens
+            for clip_tokens in tokens:
                 probabilities, estimates = [], []
-                for start in range(0, max(tokens.shape[0] - window, 0) + 1, window // 2):
-                    keypoints = tokens[None, start : start + window]
+                for start in range(0, max(clip_tokens.shape[0] - window, 0) + 1, window // 2):
+                    keypoints = clip_tokens[None, start : start + window]
                     frames = keypoints.shape[1]
                     out = estimator(
                         torch.randn(1, frames, estimator.config.motion_dim, generator=noise),

@@ -4,7 +4,7 @@
     <dir>/model.safetensors            inference weights (the EMA weights when trained)
     <dir>/stats_generation.safetensors  mean/std of the 136-d generation features
     <dir>/stats_estimation.safetensors  mean/std of the 142-d estimation features
-    <dir>/stats_music.safetensors       mean/std of the 35-d music features
+    <dir>/stats_music.safetensors       mean/std of the 37-d music features
 
 The directory is written to a temporary sibling and renamed into place, so a crash mid-save never
 leaves a half-written checkpoint where a good one was.

@@ -90,6 +90,7 @@ def _train(args: argparse.Namespace) -> int:
     import torch
 
     from odoriko_core.body import BodyModel
+    from odoriko_core.checkpoint import load_checkpoint
     from odoriko_core.conditions import TextEncoder
     from odoriko_core.model.config import OdorikoConfig
     from odoriko_core.training import TrainConfig, Trainer, init_distributed, prepare
@@ -149,6 +150,9 @@ def _train(args: argparse.Namespace) -> int:
     )
     if trainer.resume():
         print(f"resuming {args.out} at step {trainer.step}")
+    elif args.init_from is not None:
+        fresh = trainer.warm_start(load_checkpoint(Path(args.init_from)))
+        print(f"starting from the weights of {args.init_from}; initialised afresh: {', '.join(fresh) or 'none'}")
     trainer.fit()
     return 0
 
@@ -258,6 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--lr", type=float, default=1e-4)
     train.add_argument("--ema-decay", type=float, default=0.9999)
     train.add_argument("--seed", type=int, default=0)
+    train.add_argument(
+        "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"
+    )
     train.add_argument("--save-every", type=int, default=500)
     train.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
     train.add_argument("--cpu", action="store_true", help="train on the CPU even when a GPU is present")

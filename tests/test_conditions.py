@@ -27,6 +27,7 @@ from odoriko_core.conditions import (
     resample_keypoints,
     stack_conditions,
 )
+from odoriko_core.conditions.music import beat_phase
 from odoriko_core.conditions.video import MISSING_DETECTOR_MESSAGE
 from odoriko_core.skeleton import OPENPOSE18_NAMES
 
@@ -232,7 +233,7 @@ def test_music_beats_and_tempo_on_a_click_track(
     encoded = music_encoder.encode(path)
     assert isinstance(music_encoder, ConditionEncoder)
     assert encoded.modality == "music" and encoded.frame_rate == 20
-    assert encoded.tokens.shape == (int(SECONDS * 20), 35) and encoded.mask.all()
+    assert encoded.tokens.shape == (int(SECONDS * 20), 37) and encoded.mask.all()
     assert torch.all(torch.isfinite(encoded.tokens))
     assert torch.allclose(encoded.global_feature, encoded.tokens.mean(dim=0))
     assert abs(encoded.extras["tempo_bpm"] - BPM) < 2.0
@@ -240,16 +241,34 @@ def test_music_beats_and_tempo_on_a_click_track(
     assert np.flatnonzero(encoded.tokens[:, 34].numpy()).tolist() == list(encoded.extras["beat_frames"])
     onsets = encoded.tokens[:, 33].numpy()
     assert np.all([onsets[max(0, f - 1) : f + 2].any() for f in encoded.extras["beat_frames"]])
+    # The phase channels complete a turn per beat: (cos, sin) = (1, 0) at each tracked beat time, and the
+    # angle advances by 2π / (beat period in frames) from one frame to the next.
+    phase = np.arctan2(encoded.tokens[:, 36].numpy(), encoded.tokens[:, 35].numpy())
+    beat_times = encoded.extras["beat_times_s"]
+    nearest = np.round(beat_times * 20).astype(int)
+    offsets = 2 * np.pi * (nearest / 20 - beat_times) / (60.0 / BPM)
+    assert np.allclose(np.angle(np.exp(1j * (phase[nearest] - offsets))), 0.0, atol=0.05)
+    step = np.angle(np.exp(1j * np.diff(phase)))
+    assert np.allclose(step, 2 * np.pi / (20 * 60.0 / BPM), atol=0.1)
+
+
+def test_beat_phase_interpolates_and_extrapolates() -> None:
+    beats = np.array([1.0, 1.5, 2.5])  # uneven: 0.5 s then 1 s; mean period 0.75 s
+    phase = beat_phase(80, beats)
+    assert phase[20] == pytest.approx(0.0) and phase[30] == pytest.approx(1.0) and phase[40] == pytest.approx(1.5)
+    assert phase[0] == pytest.approx(-1.0 / 0.75) and phase[65] == pytest.approx(2 + 0.75 / 0.75)
+    with pytest.raises(ValueError, match="two beats"):
+        beat_phase(10, np.array([0.5]))
 
 
 def test_music_waveform_crop_and_resampling(music_encoder: MusicEncoder, tmp_path: Path) -> None:
     samples, times = _click_track(sample_rate=22050)
     mono = music_encoder.encode_waveform(samples[:, 0], 22050)
-    assert mono.tokens.shape == (160, 35)
+    assert mono.tokens.shape == (160, 37)
     path = tmp_path / "clicks.wav"
     soundfile.write(path, samples, 22050)
     cropped = music_encoder.encode(path, offset_s=0.9, duration_s=4.0)
-    assert cropped.tokens.shape == (80, 35) and cropped.extras["duration_s"] == pytest.approx(4.0)
+    assert cropped.tokens.shape == (80, 37) and cropped.extras["duration_s"] == pytest.approx(4.0)
     _assert_beats(cropped.extras["beat_frames"], times[(times > 0.9) & (times < 4.9)], offset_s=0.9)
 
 
@@ -271,6 +290,7 @@ def test_music_crop_matches_the_whole_track_at_the_same_frames(music_encoder: Mu
     assert list(cropped.extras["beat_frames"]) == [f - offset_frames for f in in_crop if f < offset_frames + 80]
     assert abs(cropped.extras["beat_frames"][0] - 8) <= 1  # the crop's first click (2.5 s) is a beat
     assert torch.allclose(cropped.tokens[:, :33], window[:, :33], atol=0.05, rtol=0.02)
+    assert torch.allclose(cropped.tokens[:, 35:], window[:, 35:], atol=0.05)  # beat phase
     assert torch.allclose(cropped.global_feature, cropped.tokens.mean(dim=0))
 
 

@@ -91,6 +91,33 @@ def test_resume_continues_exactly(data, tmp_path: Path) -> None:
     assert straight.history.losses["total"] == resumed.history.losses["total"]
 
 
+def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) -> None:
+    """A run on a config with a wider music input starts from a trained run: every tensor that fits is
+    copied (model and EMA), the reshaped music adapter keeps its fresh initialisation and is reported."""
+    trained = make_trainer(data, tmp_path / "trained")
+    trained.fit(until=2, show_progress=False)
+    source = trained.inference_checkpoint()
+    wider = dataclasses.replace(
+        TINY_MODEL, generator=dataclasses.replace(TINY_MODEL.generator, music_dim=TINY_MODEL.generator.music_dim + 3)
+    )
+    started = Trainer(
+        data,
+        model_config=wider,
+        train_config=TINY_TRAINING,
+        out_dir=tmp_path / "new",
+        body_model_id="odoriko-procedural-v1",
+    )
+    fresh = started.warm_start(source)
+    assert fresh == ["generator.conditions.music.adapter.0.weight", "generator.conditions.music.pooled.weight"]
+    for name, value in started.model.state_dict().items():
+        if name not in fresh:
+            assert torch.equal(value, source.state_dict[name]), name
+            assert name not in started.ema or torch.equal(started.ema[name], value)
+    started.fit(until=1, show_progress=False)
+    with pytest.raises(ValueError, match="before training"):
+        started.warm_start(source)
+
+
 RUN_SCRIPT = textwrap.dedent(
     """
     import sys

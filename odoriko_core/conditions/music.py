@@ -1,9 +1,15 @@
-"""Music → EDGE's 35-d librosa baseline features at the motion frame rate, plus beats and tempo.
+"""Music → EDGE's 35-d librosa baseline features plus the beat phase, at the motion frame rate.
 
 The paper uses Jukebox features, which are not obtainable here (5B parameters); EDGE's own baseline is
 the replacement: onset envelope (1), 20 MFCC (20), 12 chroma CENS (12), onset-peak one-hot (1) and beat
-one-hot (1). Audio is resampled to 20480 Hz and analysed with a hop of 1024 samples, so that one analysis
-frame is exactly one 20 fps motion frame; frame t is centred at t / 20 s.
+one-hot (1). Two channels are added, cos and sin of 2π·φ(t), where the beat phase φ counts beats and
+runs linearly between the tracked beat times. A beat one-hot says where a beat is only on that frame,
+so to know how far a frame is into its beat the network must attend to the flags around it; the demo
+generator trained for 4,200 steps without learning that, and danced half a beat off the music. The
+phase puts the answer on every frame, which is what choreography is a function of.
+
+Audio is resampled to 20480 Hz and analysed with a hop of 1024 samples, so that one analysis frame is
+exactly one 20 fps motion frame; frame t is centred at t / 20 s.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ HOP_LENGTH = 1024
 _BEAT_HOP_LENGTH = HOP_LENGTH // 4
 N_MFCC = 20
 N_CHROMA = 12
-FEATURE_DIM = 1 + N_MFCC + N_CHROMA + 1 + 1
+FEATURE_DIM = 1 + N_MFCC + N_CHROMA + 1 + 1 + 2
 _SILENCE = 1e-4  # peak amplitude below -80 dBFS: nothing to dance to
 CONTEXT_S = 5.0
 """Audio before a crop's offset that is analysed with it and then dropped. librosa's beat tracker trims
@@ -41,9 +47,7 @@ def _too_long(name: str, duration: float, limit: float) -> str:
     return f"{name} is {duration:.0f} s long; at most {limit:.0f} s are accepted: crop it."
 
 
-def _crop_bounds(
-    total: int, sample_rate: float, offset_s: float, duration_s: float | None, name: str
-) -> slice:
+def _crop_bounds(total: int, sample_rate: float, offset_s: float, duration_s: float | None, name: str) -> slice:
     if total == 0:
         raise ConditionInputError(f"{name} has no audio samples.")
     if offset_s < 0:
@@ -94,7 +98,7 @@ def load_audio(
 
 
 class MusicEncoder:
-    """Audio → `EncodedCondition` with (T, 35) features at 20 fps, T = duration × 20, an all-True mask,
+    """Audio → `EncodedCondition` with (T, 37) features at 20 fps, T = duration × 20, an all-True mask,
     the temporal mean as the global feature, and `extras` holding beat frames, beat times and tempo."""
 
     modality = "music"
@@ -170,6 +174,20 @@ def _drop_frames(encoded: EncodedCondition, frames: int) -> EncodedCondition:
     )
 
 
+def beat_phase(num_frames: int, beat_times_s: np.ndarray) -> np.ndarray:
+    """φ(t) at frame times t / 20 s: the beat count, linear between beat times and extrapolated at their
+    mean period beyond them."""
+    if beat_times_s.shape[0] < 2:
+        raise ValueError("the beat phase needs at least two beats")
+    times = np.arange(num_frames) / MOTION_FPS
+    period = float(np.mean(np.diff(beat_times_s)))
+    count = np.arange(beat_times_s.shape[0], dtype=np.float64)
+    inside = np.interp(times, beat_times_s, count)
+    before = (times - beat_times_s[0]) / period
+    after = count[-1] + (times - beat_times_s[-1]) / period
+    return np.where(times < beat_times_s[0], before, np.where(times > beat_times_s[-1], after, inside))
+
+
 def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
     """EDGE's baseline feature recipe on mono samples at SAMPLE_RATE."""
     import librosa
@@ -198,6 +216,10 @@ def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
     peak_onehot[onset_frames] = 1.0
     beat_onehot = np.zeros(n_frames, dtype=np.float32)
     beat_onehot[beat_frames] = 1.0
+    phase_channels = np.zeros((n_frames, 2))  # fewer than two beats: no tempo to follow
+    if beat_times.shape[0] >= 2:
+        phase = 2.0 * np.pi * beat_phase(n_frames, beat_times)
+        phase_channels = np.stack([np.cos(phase), np.sin(phase)], axis=1)
     features = np.concatenate(
         [
             envelope[:n_frames, None],
@@ -205,6 +227,7 @@ def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
             chroma.T[:n_frames],
             peak_onehot[:, None],
             beat_onehot[:, None],
+            phase_channels,
         ],
         axis=1,
     ).astype(np.float32)

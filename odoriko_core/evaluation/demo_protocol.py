@@ -51,11 +51,14 @@ class ProtocolConfig:
     corpus_seed: int = 0
     first_index: int = 100_000
     """First corpus index to scan; the training corpus used indices below its size."""
-    scan_limit: int = 12_000
-    walks: int = 32
-    jumps: int = 16
-    dances: int = 16
-    estimations: int = 64
+    scan_limit: int = 30_000
+    """Scanning stops earlier, once every quota below is met."""
+    walks: int = 96
+    """Split by gender, 32 walks left about 16 clips per mean, too few to separate a shape effect from
+    the spread of the generated gaits."""
+    jumps: int = 32
+    dances: int = 24
+    estimations: int = 96
     training_indices: int = 4000
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
     steps: int = 25

@@ -1,7 +1,7 @@
 """Model configurations: the SAMT generator, the lightweight estimation module, and the pair.
 
 Defaults are the paper's (appendix A, Table "Transformer architecture details") with this project's
-encoders (DESIGN.md): MiniLM text (384-d tokens and sentence embedding), librosa music (35-d),
+encoders (DESIGN.md): MiniLM text (384-d tokens and sentence embedding), librosa music (37-d),
 OpenPose-18 keypoints (54-d). ``demo`` is the interactive CPU model shipped with the studio.
 """
 
@@ -47,8 +47,8 @@ class SAMTConfig:
     """Token states of the text encoder (all-MiniLM-L6-v2: 384; T5-Base: 768)."""
     text_global_dim: int = 384
     """Sentence embedding (pooled MiniLM: 384; CLIP ViT-B: 512)."""
-    music_dim: int = 35
-    """librosa features at the motion frame rate (EDGE's baseline set)."""
+    music_dim: int = 37
+    """librosa features at the motion frame rate: EDGE's baseline set and the beat phase (cos, sin)."""
     keypoint_dim: int = 54
     """18 OpenPose joints × (x, y, confidence)."""
     max_frames: int = 196

@@ -2,7 +2,9 @@
 
 It is a smaller refinement-only SAMT: no text, so no multimodal half; the keypoint adapter is added to
 the motion tokens, the pooled keypoints form the global condition, and an estimation token is decoded
-to gender logits and β̂. It reuses the generator's blocks, adapters and heads.
+to gender logits and β̂. It reuses the generator's blocks, adapters and heads. The estimation token
+starts from the window's 2D body proportions (`proportions.py`), a departure from the paper explained
+there.
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ from odoriko_core.model.blocks import RefinementBlock
 from odoriko_core.model.conditioning import AlignedModality
 from odoriko_core.model.config import EstimatorConfig
 from odoriko_core.model.inputs import ConditionBatch, ShapeBatch, ShapeMode, check_denoiser_inputs
-from odoriko_core.model.layers import AdaLNSingle, MotionEmbedding, MotionHead, TimestepEmbedder
+from odoriko_core.model.layers import AdaLNSingle, MLPAdapter, MotionEmbedding, MotionHead, TimestepEmbedder
 from odoriko_core.model.outputs import DenoiserOutput
+from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
 from odoriko_core.model.shape_tokens import ShapeHead
 
 __all__ = ["EstimationModule"]
@@ -36,6 +39,7 @@ class EstimationModule(nn.Module):
         self.timestep = TimestepEmbedder(dim)
         self.keypoints = AlignedModality(config.keypoint_dim, dim)
         self.estimate = nn.Parameter(torch.randn(dim) * 0.02)
+        self.proportions = MLPAdapter(NUM_PROPORTIONS, dim)
         self.modulation = AdaLNSingle(dim)
         self.blocks = nn.ModuleList(
             RefinementBlock(dim, config.ff_dim, num_heads=config.num_heads, dropout=config.dropout)
@@ -63,7 +67,8 @@ class EstimationModule(nn.Module):
         cond = self.timestep(timesteps) + pooled
         mod = self.modulation(cond)
         motion = self.motion_in(x_t) + frames
-        prefix = torch.stack([cond, self.estimate.expand_as(cond)], dim=1).to(motion.dtype)
+        estimate = self.estimate + self.proportions(keypoint_proportions(conditions.keypoints, frame_mask))
+        prefix = torch.stack([cond, estimate.to(cond.dtype)], dim=1).to(motion.dtype)
         h = torch.cat([prefix, motion], dim=1)
         key_mask = torch.cat([frame_mask.new_ones(frame_mask.shape[0], 2), frame_mask], dim=1)
         for block in self.blocks:

@@ -17,7 +17,7 @@ from torch import Tensor
 
 from odoriko_core.body import BodyModel
 from odoriko_core.conditions.keypoints import KeypointEncoder
-from odoriko_core.conditions.music import MusicEncoder
+from odoriko_core.conditions.music import FEATURE_DIM, MusicEncoder
 from odoriko_core.conditions.text import TextEncoder
 from odoriko_core.data.sample import DatasetSample
 from odoriko_core.model.inputs import Gender
@@ -46,7 +46,7 @@ class PreparedSample:
 class PreparedData:
     samples: list[PreparedSample]
     captions: list[tuple[Tensor, Tensor]]  # (tokens (L, D) float16, global (G,))
-    music: list[Tensor]  # (T, 35) per track
+    music: list[Tensor]  # (T, FEATURE_DIM) per track
     generation_stats: MotionStats
     estimation_stats: MotionStats
     music_stats: MotionStats
@@ -122,7 +122,9 @@ def prepare(
         else MotionStats(mean=torch.zeros(142), std=torch.ones(142))
     )
     music_stats = (
-        MotionStats.from_features(torch.cat(music)) if music else MotionStats(mean=torch.zeros(35), std=torch.ones(35))
+        MotionStats.from_features(torch.cat(music))
+        if music
+        else MotionStats(mean=torch.zeros(FEATURE_DIM), std=torch.ones(FEATURE_DIM))
     )
     counts = {task: sum(s.task == task for s in prepared) for task in TASKS}
     logger.info(

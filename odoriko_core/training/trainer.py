@@ -301,6 +301,21 @@ class Trainer:
         with atomic_path(self.out_dir / "training_state.json") as temporary:
             temporary.write_text(json.dumps(meta) + "\n")
 
+    def warm_start(self, checkpoint: Checkpoint) -> list[str]:
+        """Start a new run from a trained checkpoint's weights, e.g. after a config change that widened an
+        input: every tensor whose name and shape match is copied into the model and its EMA, the rest keep
+        their initialisation, and those names are returned. Step, optimizer and history start afresh."""
+        if self.step:
+            raise ValueError("warm_start must come before training; to continue a run use resume()")
+        own = self.model.state_dict()
+        loaded = {k: v for k, v in checkpoint.state_dict.items() if k in own and own[k].shape == v.shape}
+        self.model.load_state_dict({**own, **{k: v.to(self.device) for k, v in loaded.items()}}, strict=True)
+        for name in self.ema:
+            self.ema[name] = dict(self.model.named_parameters())[name].detach().clone()
+        fresh = sorted(set(own) - set(loaded))
+        logger.info("warm start: %d tensors loaded, %d initialised afresh %s", len(loaded), len(fresh), fresh)
+        return fresh
+
     def resume(self) -> bool:
         """Continue from out_dir's saved state if there is one; returns whether it did."""
         state_path = self.out_dir / "training_state.safetensors"
