@@ -1,8 +1,11 @@
 """Draw a run's loss curves (from training_state.json) to a PNG, and print where they plateaued.
 
     python benchmarks/plot_training.py runs/demo docs/images/training_loss.png [STEP ...]
+    python benchmarks/plot_training.py runs/demo+runs/demo2 docs/images/training_loss.png [STEP ...]
 
-Each STEP draws a dashed vertical line: where a resumed run changed its data or objective.
+Each STEP draws a dashed vertical line: where a resumed run changed its data or objective. Runs joined
+with "+" are drawn as one: each later run (warm-started from the one before, `--init-from`) continues
+the step count and the wall time where the earlier one stopped.
 
 Plain PIL, so the plot needs nothing beyond the project's dependencies. A curve has plateaued where its
 moving average last improved by more than 5 % over the following 20 % of the run.
@@ -76,15 +79,30 @@ def draw(history: dict, out: Path, *, marks: list[int] = ()) -> list[str]:
     return notes
 
 
+def chained_history(runs: list[Path]) -> dict:
+    """The histories of runs that each started from the one before, on one step and time axis."""
+    history: dict = {"steps": [], "seconds": [], "losses": {}}
+    step_offset, time_offset = 0, 0.0
+    for run in runs:
+        meta = json.loads((run / "training_state.json").read_text())
+        part = meta["history"]
+        history["steps"] += [step + step_offset for step in part["steps"]]
+        history["seconds"] += [seconds + time_offset for seconds in part["seconds"]]
+        for name, values in part["losses"].items():
+            history["losses"].setdefault(name, []).extend(values)
+        step_offset += int(meta["step"])
+        time_offset = history["seconds"][-1]
+    return history
+
+
 def main(argv: list[str]) -> int:
     if len(argv) < 2:
         print(__doc__)
         return 2
-    meta = json.loads((Path(argv[0]) / "training_state.json").read_text())
-    for line in draw(meta["history"], Path(argv[1]), marks=[int(step) for step in argv[2:]]):
+    history = chained_history([Path(run) for run in argv[0].split("+")])
+    for line in draw(history, Path(argv[1]), marks=[int(step) for step in argv[2:]]):
         print(line)
-    history = meta["history"]
-    print(f"steps {meta['step']}, wall time {history['seconds'][-1] / 3600:.2f} h")
+    print(f"steps {history['steps'][-1]}, wall time {history['seconds'][-1] / 3600:.2f} h")
     return 0
 
 

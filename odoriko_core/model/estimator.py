@@ -39,7 +39,11 @@ class EstimationModule(nn.Module):
         self.timestep = TimestepEmbedder(dim)
         self.keypoints = AlignedModality(config.keypoint_dim, dim)
         self.estimate = nn.Parameter(torch.randn(dim) * 0.02)
-        self.proportions = MLPAdapter(NUM_PROPORTIONS, dim)
+        # The ratios differ between bodies by a few hundredths around typical values from 0.2 (hip width)
+        # to 0.66 (shin); standardised across the features, those differences reach the adapter ~6x larger.
+        self.proportions = nn.Sequential(
+            nn.LayerNorm(NUM_PROPORTIONS, elementwise_affine=False), MLPAdapter(NUM_PROPORTIONS, dim)
+        )
         self.modulation = AdaLNSingle(dim)
         self.blocks = nn.ModuleList(
             RefinementBlock(dim, config.ff_dim, num_heads=config.num_heads, dropout=config.dropout)

@@ -310,8 +310,7 @@ class Trainer:
         own = self.model.state_dict()
         loaded = {k: v for k, v in checkpoint.state_dict.items() if k in own and own[k].shape == v.shape}
         self.model.load_state_dict({**own, **{k: v.to(self.device) for k, v in loaded.items()}}, strict=True)
-        for name in self.ema:
-            self.ema[name] = dict(self.model.named_parameters())[name].detach().clone()
+        self.ema = {name: p.detach().clone() for name, p in self.model.named_parameters()}
         fresh = sorted(set(own) - set(loaded))
         logger.info("warm start: %d tensors loaded, %d initialised afresh %s", len(loaded), len(fresh), fresh)
         return fresh
