@@ -225,7 +225,7 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         f"| jump height absolute error vs corpus (m, mean) | 0 | {np.mean(jump_errors['true shape']):.3f} | "
         f"{np.mean(jump_errors['canonical shape']):.3f} |"
     )
-    for name in ("HEA", "HSA", "MCD"):
+    for name in ("stride", "HEA", "HSA", "MCD"):
         rows.append(
             f"| {name} female / male ratio | "
             + " | ".join(f"{_ratio(stats[source][name]):.3f}" for source in ("corpus", "true shape", "canonical shape"))
