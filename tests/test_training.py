@@ -52,6 +52,32 @@ def test_batches_pad_with_masks_and_keep_shapes(data) -> None:
     assert estimation.shape.mode.tolist() == [1, 1]
 
 
+
+def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
+    """A sample with music and captions loses its caption with `music_only_probability`; text-only
+    samples always keep theirs."""
+    from odoriko_core.motion.normalization import MotionStats
+
+    dance = dataclasses.replace(data.samples[0], task="m2d", music_track=0, music_offset=0)
+    with_music = dataclasses.replace(
+        data,
+        samples=[dance, data.samples[1]],
+        music=[torch.randn(200, 37)],
+        music_stats=MotionStats(mean=torch.zeros(37), std=torch.ones(37)),
+    )
+    for probability, expected in ((0.0, [True, True]), (1.0, [False, True])):
+        batch = generation_batch(
+            with_music, [0, 1], generator=torch.Generator().manual_seed(0), music_only_probability=probability
+        )
+        assert batch.conditions.has_text.tolist() == expected and batch.conditions.has_music.tolist() == [True, False]
+    mixed = [
+        generation_batch(with_music, [0], generator=torch.Generator().manual_seed(seed), music_only_probability=0.5)
+        for seed in range(40)
+    ]
+    dropped = sum(batch.conditions.text_tokens is None for batch in mixed)
+    assert 8 <= dropped <= 32  # about half of 40
+
+
 def test_shape_losses_cannot_read_the_true_motion(data, tmp_path: Path) -> None:
     """The shape heads are supervised on a pure-noise readout: the same keypoints and shapes with a
     different true motion give the same shape losses (the x0 loss, which must see it, differs)."""

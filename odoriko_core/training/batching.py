@@ -58,23 +58,29 @@ def generation_batch(
     *,
     generator: torch.Generator,
     placeholder_probability: float = 0.1,
+    music_only_probability: float = 0.0,
     max_frames: int = MAX_WINDOW_FRAMES,
 ) -> Batch:
     """Text-to-motion and music-to-dance samples, possibly mixed, for the generator.
 
     A known shape is replaced by the placeholder token with `placeholder_probability`, so that token
-    learns the shape-agnostic prior that neutral bodies and shape-unknown datasets use.
+    learns the shape-agnostic prior that neutral bodies and shape-unknown datasets use. A sample with
+    both music and a caption keeps only the music with `music_only_probability`: dancing to a track with
+    no prompt is how the studio and the evaluation ask for a dance, and a model that always had the
+    caption beside the music never learned that case.
     """
     samples = [data.samples[i] for i in indices]
+    music_only = torch.rand(len(samples), generator=generator) < music_only_probability
     motions, music, tokens, globals_, lengths = [], [], [], [], []
     has_text, has_music = [], []
-    for sample in samples:
+    for sample, drop_caption in zip(samples, music_only.tolist(), strict=True):
         length = min(sample.motion.shape[0], max_frames)
         start = _crop(sample.motion.shape[0], length, generator)
         motions.append(data.generation_stats.normalize(sample.motion[start : start + length]))
         lengths.append(length)
-        has_text.append(bool(sample.caption_ids))
-        if sample.caption_ids:
+        captioned = bool(sample.caption_ids) and not (drop_caption and sample.music_track is not None)
+        has_text.append(captioned)
+        if captioned:
             token_rows, global_row = data.captions[sample.caption_ids[_randint(len(sample.caption_ids), generator)]]
             tokens.append(token_rows.float())
             globals_.append(global_row)

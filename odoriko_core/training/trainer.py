@@ -52,6 +52,8 @@ class TrainConfig:
     grad_clip: float = 1.0
     condition_drop_probability: float = 0.1
     placeholder_probability: float = 0.1
+    music_only_probability: float = 0.5
+    """A captioned dance trains without its caption this often (see `generation_batch`)."""
     shape_loss_weight: float = 1.0
     """λ_β = λ_g for the shape heads, trained on the pure-noise readout pass only. The paper's 0.1 left the
     gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
@@ -201,7 +203,11 @@ class Trainer:
         if self.generation_pool and self.config.batch_size:
             indices = self._share(self.generation_pool, self.config.batch_size, generator)
             generation = generation_batch(
-                self.data, indices, generator=generator, placeholder_probability=self.config.placeholder_probability
+                self.data,
+                indices,
+                generator=generator,
+                placeholder_probability=self.config.placeholder_probability,
+                music_only_probability=self.config.music_only_probability,
             )
             generation = Batch(
                 x0=generation.x0,
