@@ -298,3 +298,21 @@ def test_a_run_ending_in_a_short_stance_still_chains_into_a_jump() -> None:
     sample = generate_clip(1083, seed=0)
     assert sample.families == ("run", "jump_forward")
     assert sample.clip.num_frames == sample.action_spans[-1][1]
+
+
+def test_a_dance_window_always_holds_a_beat(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A track whose beats all sit in its last fifth: most windows would be beatless (which used to crash
+    the dance generator deep in its beat interpolation); the window is redrawn until it holds one."""
+    from dataclasses import replace
+
+    from odoriko_core.data.corpus import generate
+    from odoriko_core.data.corpus.subject import sample_shape
+
+    real = catalogue()[0]
+    late = replace(real, frames=1000, beat_frames=np.arange(800, 1000, 10), librosa_bpm=real.label_bpm)
+    monkeypatch.setattr(generate, "catalogue", lambda: [late])
+    rng = np.random.default_rng(0)
+    subject = make_subject(sample_shape(rng))
+    for _ in range(3):
+        segment, _, offset, beats = generate._dance(rng, subject, 80, MOTION_FPS)
+        assert len(beats) > 0 and offset + 80 > 800 and segment.num_frames == 80

@@ -101,10 +101,12 @@ def _plan(rng: np.random.Generator, frames: int, fps: float) -> tuple[list[str],
 def _dance(rng: np.random.Generator, subject: Subject, frames: int, fps: float) -> tuple[Segment, str, int, np.ndarray]:
     tracks = catalogue()
     chosen = tracks[int(rng.integers(len(tracks)))]
-    offset = int(rng.integers(0, chosen.frames - frames + 1))
-    window = slice(offset, offset + frames)
     dance_beats = chosen.dance_beats()
-    beats = dance_beats[(dance_beats >= window.start) & (dance_beats < window.stop)] - offset
+    beats = np.zeros(0, dtype=np.int64)
+    while len(beats) == 0:  # a window in a beatless stretch (an intro, a break) has nothing to dance to
+        offset = int(rng.integers(0, chosen.frames - frames + 1))
+        window = slice(offset, offset + frames)
+        beats = dance_beats[(dance_beats >= window.start) & (dance_beats < window.stop)] - offset
     period = float(np.median(np.diff(dance_beats)))
     segment = dance(rng, subject, frames=frames, fps=fps, beats=beats, bpm=60.0 * fps / period)
     all_beats = chosen.beat_frames
