@@ -14,6 +14,7 @@ from safetensors.torch import load_file
 from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 
 from odoriko_core.conditions import TextEncoder
+from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.training import Trainer, prepare
 from odoriko_core.training.batching import estimation_batch, generation_batch
@@ -56,8 +57,6 @@ def test_batches_pad_with_masks_and_keep_shapes(data) -> None:
 def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
     """A sample with music and captions loses its caption with `music_only_probability`; text-only
     samples always keep theirs."""
-    from odoriko_core.motion.normalization import MotionStats
-
     dance = dataclasses.replace(data.samples[0], task="m2d", music_track=0, music_offset=0)
     with_music = dataclasses.replace(
         data,
@@ -149,6 +148,7 @@ RUN_SCRIPT = textwrap.dedent(
     import sys
     from pathlib import Path
     from odoriko_core.conditions import TextEncoder
+from odoriko_core.motion.normalization import MotionStats
     from odoriko_core.training import Trainer, init_distributed, prepare
     from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 

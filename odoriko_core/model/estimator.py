@@ -39,8 +39,9 @@ class EstimationModule(nn.Module):
         self.timestep = TimestepEmbedder(dim)
         self.keypoints = AlignedModality(config.keypoint_dim, dim)
         self.estimate = nn.Parameter(torch.randn(dim) * 0.02)
-        # The ratios differ between bodies by a few hundredths around typical values from 0.2 (hip width)
-        # to 0.66 (shin); standardised across the features, those differences reach the adapter ~6x larger.
+        # The ratios differ far less between bodies than between segments (hip width is a small fraction of
+        # the torso, a shin most of it); standardised across the features, the bodies' differences reach
+        # the adapter at the scale of its other inputs instead of as small offsets on fixed levels.
         self.proportions = nn.Sequential(
             nn.LayerNorm(NUM_PROPORTIONS, elementwise_affine=False), MLPAdapter(NUM_PROPORTIONS, dim)
         )
@@ -72,7 +73,7 @@ class EstimationModule(nn.Module):
         mod = self.modulation(cond)
         motion = self.motion_in(x_t) + frames
         estimate = self.estimate + self.proportions(keypoint_proportions(conditions.keypoints, frame_mask))
-        prefix = torch.stack([cond, estimate.to(cond.dtype)], dim=1).to(motion.dtype)
+        prefix = torch.stack([cond, estimate], dim=1).to(motion.dtype)
         h = torch.cat([prefix, motion], dim=1)
         key_mask = torch.cat([frame_mask.new_ones(frame_mask.shape[0], 2), frame_mask], dim=1)
         for block in self.blocks:

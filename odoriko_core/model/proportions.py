@@ -38,6 +38,8 @@ SEGMENTS: tuple[tuple[str, str], ...] = (
 """Each segment is divided by the torso (neck to mid-hip); the widths are also divided by each other."""
 
 NUM_PROPORTIONS = len(SEGMENTS) + 1
+_FIRST = torch.tensor([_J[a] for a, _ in SEGMENTS])
+_SECOND = torch.tensor([_J[b] for _, b in SEGMENTS])
 _MAX_RATIO = 4.0
 
 
@@ -57,10 +59,8 @@ def keypoint_proportions(keypoints: Tensor, frame_mask: Tensor) -> Tensor:
         raise ValueError(f"keypoints must be (B, T, 54) with a (B, T) mask, got {tuple(keypoints.shape)}")
     joints = keypoints.float().unflatten(-1, (NUM_OPENPOSE_JOINTS, 3))
     xy, seen = joints[..., :2], (joints[..., 2] > 0) & frame_mask[..., None]
-    first = torch.tensor([_J[a] for a, _ in SEGMENTS])
-    second = torch.tensor([_J[b] for _, b in SEGMENTS])
-    lengths = (xy[:, :, first] - xy[:, :, second]).norm(dim=-1)
-    segment_seen = seen[:, :, first] & seen[:, :, second]
+    lengths = (xy[:, :, _FIRST] - xy[:, :, _SECOND]).norm(dim=-1)
+    segment_seen = seen[:, :, _FIRST] & seen[:, :, _SECOND]
 
     hips = (_J["right_hip"], _J["left_hip"])
     mid_hip = xy[:, :, hips].mean(dim=2)
