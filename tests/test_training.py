@@ -148,7 +148,6 @@ RUN_SCRIPT = textwrap.dedent(
     import sys
     from pathlib import Path
     from odoriko_core.conditions import TextEncoder
-from odoriko_core.motion.normalization import MotionStats
     from odoriko_core.training import Trainer, init_distributed, prepare
     from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 
