@@ -131,6 +131,8 @@ def _train(args: argparse.Namespace) -> int:
         seed=args.seed,
         save_every=args.save_every,
         estimation_max_frames=args.estimation_max_frames,
+        velocity_loss_weight=args.velocity_loss_weight,
+        dance_fraction=args.dance_fraction,
     )
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -262,6 +264,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--lr", type=float, default=1e-4)
     train.add_argument("--ema-decay", type=float, default=0.9999)
     train.add_argument("--seed", type=int, default=0)
+    train.add_argument(
+        "--velocity-loss-weight", type=float, default=0.0, help="MDM's velocity term (default 0, the paper's loss)"
+    )
+    train.add_argument(
+        "--dance-fraction", type=float, default=None, help="share of dances per generation batch (default: the data's)"
+    )
     train.add_argument(
         "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"
     )

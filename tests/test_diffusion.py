@@ -253,6 +253,26 @@ def test_shape_estimate_is_the_first_steps_on_pure_noise() -> None:
     assert sample(gaussian_denoiser, (2, 1, 1), steps=5, generator=torch.Generator()).male_prob is None
 
 
+def test_velocity_term_charges_a_blip_and_not_a_constant_offset() -> None:
+    """Golden values: a one-frame error of 1 on 3 features costs 3 in x0 and 6 in velocity (the two frame
+    pairs around it), over 30 entries and 27 pairs in the 10-frame clip, 24 and 21 in the 8-frame one; a
+    constant error costs nothing in velocity."""
+    x0 = torch.zeros(2, 10, 3)
+    shape = ShapeBatch.condition(torch.zeros(2, dtype=torch.long), torch.zeros(2, 10))
+    frame_mask = torch.ones(2, 10, dtype=torch.bool)
+    blip, offset = x0.clone(), x0 + 1.0
+    blip[:, 4] = 1.0
+    blip[1, 8:] = 1e6  # padding, beside a valid frame, must not count
+    frame_mask[1, 8:] = False
+    for prediction, diffusion, velocity in ((blip, (3 / 30 + 3 / 24) / 2, (6 / 27 + 6 / 21) / 2), (offset, 1.0, 0.0)):
+        losses = diffusion_loss(
+            DenoiserOutput(x0=prediction), x0=x0, frame_mask=frame_mask, shape=shape, lambda_velocity=2.0
+        )
+        assert losses["diffusion"].item() == pytest.approx(diffusion)
+        assert losses["velocity"].item() == pytest.approx(velocity)
+        assert losses["total"].item() == pytest.approx(diffusion + 2.0 * velocity)
+
+
 def test_loss_masks_padding_and_weights_shape_terms() -> None:
     g = torch.Generator().manual_seed(0)
     x0 = torch.randn(3, 6, 4, generator=g)

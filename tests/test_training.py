@@ -53,7 +53,6 @@ def test_batches_pad_with_masks_and_keep_shapes(data) -> None:
     assert estimation.shape.mode.tolist() == [1, 1]
 
 
-
 def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
     """A sample with music and captions loses its caption with `music_only_probability`; text-only
     samples always keep theirs."""
@@ -75,6 +74,41 @@ def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
     ]
     dropped = sum(batch.conditions.text_tokens is None for batch in mixed)
     assert 8 <= dropped <= 32  # about half of 40
+
+
+def test_dance_fraction_sets_the_share_of_dances_per_batch(data, tmp_path: Path) -> None:
+    """With `dance_fraction` each generation slot is a dance with that probability, whatever the data's own
+    mix (here 2 dances of 6 samples); without it the draw is uniform over all of them."""
+    dances = [dataclasses.replace(data.samples[i], task="m2d", music_track=0, music_offset=0) for i in (0, 1)]
+    with_music = dataclasses.replace(
+        data,
+        samples=dances + data.samples[2:],
+        music=[torch.randn(200, 37)],
+        music_stats=MotionStats(mean=torch.zeros(37), std=torch.ones(37)),
+    )
+
+    def share_of_dances(fraction: float | None) -> float:
+        config = dataclasses.replace(TINY_TRAINING, batch_size=50, dance_fraction=fraction)
+        trainer = Trainer(
+            with_music, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="procedural"
+        )
+        drawn = [i for seed in range(8) for i in trainer._generation_share(torch.Generator().manual_seed(seed))]
+        assert len(drawn) == 400 and set(drawn) <= set(range(6))
+        return sum(i in (0, 1) for i in drawn) / len(drawn)
+
+    assert share_of_dances(1.0) == 1.0 and share_of_dances(0.0) == 0.0
+    assert 0.7 <= share_of_dances(0.8) <= 0.9
+    assert 0.25 <= share_of_dances(None) <= 0.42  # 2 of 6
+    with pytest.raises(ValueError, match="needs m2d samples"):
+        Trainer(
+            data,
+            model_config=TINY_MODEL,
+            train_config=dataclasses.replace(TINY_TRAINING, dance_fraction=0.3),
+            out_dir=tmp_path,
+            body_model_id="procedural",
+        )
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        share_of_dances(1.5)
 
 
 def test_shape_losses_cannot_read_the_true_motion(data, tmp_path: Path) -> None:

@@ -1,4 +1,11 @@
-"""The training objective (paper Sec. 3.4): masked x0 L2 plus shape supervision in ESTIMATE mode."""
+"""The training objective (paper Sec. 3.4): masked x0 L2 plus shape supervision in ESTIMATE mode, and
+optionally MDM's velocity term (Tevet et al. 2023, Eq. 3) on the features' frame-to-frame change.
+
+The velocity term is not in the paper. The demo generator, trained on x0 L2 alone, added a one-frame
+blip to the pose wherever the music has an impulse (beat and onset flags, the onset envelope), and
+guidance amplified it: its dances were nearly three times as jerky as the corpus and sped up on the
+beat instead of settling on it (docs/training.md). x0 L2 charges a blip of size e once, e²; the
+velocity term charges it again on both sides, which a smooth error barely pays."""
 
 from __future__ import annotations
 
@@ -21,29 +28,37 @@ def diffusion_loss(
     feature_mask: Tensor | None = None,
     lambda_betas: float = 0.1,
     lambda_gender: float = 0.1,
+    lambda_velocity: float = 0.0,
 ) -> dict[str, Tensor]:
     """Loss terms for one batch.
 
-    Per sample: L = mean over valid (frame, feature) entries of (x0 − x̂0)², plus, for ESTIMATE samples
-    only, λ_β‖β − β̂‖² + λ_g·CE(g, ĝ) (λ = 0 in CONDITION / PLACEHOLDER mode, as in the paper).
+    Per sample: L = mean over valid (frame, feature) entries of (x0 − x̂0)², plus λ_v times the mean over
+    valid consecutive frame pairs of (Δx0 − Δx̂0)², Δ the change to the next frame, plus, for ESTIMATE
+    samples only, λ_β‖β − β̂‖² + λ_g·CE(g, ĝ) (λ = 0 in CONDITION / PLACEHOLDER mode, as in the paper).
     ``total`` is the batch mean of that per-sample sum, so every sample weighs the same whatever its
-    length. ``betas`` and ``gender`` are the unweighted means over the ESTIMATE samples (0 if none), for
-    logging. ``feature_mask`` (B, D) or (D,) bool excludes features a dataset does not supply.
+    length. ``velocity`` is the unweighted batch mean of its term, and ``betas`` and ``gender`` the
+    unweighted means over the ESTIMATE samples (0 if none), for logging. ``feature_mask`` (B, D) or (D,)
+    bool excludes features a dataset does not supply.
     """
     if prediction.x0.shape != x0.shape or frame_mask.shape != x0.shape[:2]:
         raise ValueError("prediction, target and frame_mask shapes disagree")
     mask = frame_mask[..., None].expand_as(x0)
     if feature_mask is not None:
         mask = mask & (feature_mask if feature_mask.dim() == 2 else feature_mask[None])[:, None, :]
-    squared = torch.where(mask, (prediction.x0.float() - x0.float()) ** 2, 0.0)
+    error = prediction.x0.float() - x0.float()
+    squared = torch.where(mask, error**2, 0.0)
     per_sample = squared.sum(dim=(1, 2)) / mask.sum(dim=(1, 2)).clamp_min(1)
+    pair_mask = mask[:, 1:] & mask[:, :-1]
+    velocity_squared = torch.where(pair_mask, (error[:, 1:] - error[:, :-1]) ** 2, 0.0)
+    velocity = velocity_squared.sum(dim=(1, 2)) / pair_mask.sum(dim=(1, 2)).clamp_min(1)
 
     shape_terms = shape_loss(prediction, shape=shape, lambda_betas=lambda_betas, lambda_gender=lambda_gender)
     return {
         "diffusion": per_sample.mean(),
+        "velocity": velocity.mean(),
         "betas": shape_terms["betas"],
         "gender": shape_terms["gender"],
-        "total": per_sample.mean() + shape_terms["total"],
+        "total": (per_sample + lambda_velocity * velocity).mean() + shape_terms["total"],
     }
 
 

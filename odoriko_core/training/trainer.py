@@ -57,6 +57,11 @@ class TrainConfig:
     shape_loss_weight: float = 1.0
     """λ_β = λ_g for the shape heads, trained on the pure-noise readout pass only. The paper's 0.1 left the
     gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
+    velocity_loss_weight: float = 0.0
+    """λ_v of MDM's velocity term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
+    dance_fraction: float | None = None
+    """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
+    m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
     estimation_min_frames: int = 16
     estimation_max_frames: int = 64
     """The paper trains estimation on 16-frame windows; longer ones let β be read off more of the motion."""
@@ -84,11 +89,14 @@ class History:
 class TrainingObjective(nn.Module):
     """Both networks' losses in one forward, so DDP sees one module and one backward."""
 
-    def __init__(self, model: OdorikoModel, schedule: CosineSchedule, *, shape_loss_weight: float) -> None:
+    def __init__(
+        self, model: OdorikoModel, schedule: CosineSchedule, *, shape_loss_weight: float, velocity_loss_weight: float
+    ) -> None:
         super().__init__()
         self.model = model
         self.schedule = schedule
         self.shape_loss_weight = shape_loss_weight
+        self.velocity_loss_weight = velocity_loss_weight
 
     def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
         """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`)."""
@@ -99,7 +107,13 @@ class TrainingObjective(nn.Module):
             x_t, timesteps, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
         )
         return diffusion_loss(
-            prediction, x0=batch.x0, frame_mask=batch.frame_mask, shape=batch.shape, lambda_betas=0, lambda_gender=0
+            prediction,
+            x0=batch.x0,
+            frame_mask=batch.frame_mask,
+            shape=batch.shape,
+            lambda_betas=0,
+            lambda_gender=0,
+            lambda_velocity=self.velocity_loss_weight,
         )
 
     def _shape_readout(self, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
@@ -122,7 +136,7 @@ class TrainingObjective(nn.Module):
         total = torch.zeros((), device=next(self.model.parameters()).device)
         if generation is not None:
             loss = self._loss(self.model.generator, generation, generator)
-            terms["generation"] = loss["diffusion"]
+            terms.update(generation=loss["diffusion"], generation_velocity=loss["velocity"])
             total = total + loss["total"]
         if estimation is not None:
             loss = self._loss(self.model.estimator, estimation, generator)
@@ -161,7 +175,10 @@ class Trainer:
         self.model = OdorikoModel(model_config).to(self.device)
         self.ema = {name: p.detach().clone() for name, p in self.model.named_parameters()}
         self.objective: nn.Module = TrainingObjective(
-            self.model, CosineSchedule(), shape_loss_weight=train_config.shape_loss_weight
+            self.model,
+            CosineSchedule(),
+            shape_loss_weight=train_config.shape_loss_weight,
+            velocity_loss_weight=train_config.velocity_loss_weight,
         )
         self.rank, self.world_size = _distributed()
         if self.world_size > 1:
@@ -181,6 +198,14 @@ class Trainer:
         self.step = 0
         self.history = History()
         self.generation_pool = data.indices("t2m") + data.indices("m2d")
+        self.task_pools = (data.indices("t2m"), data.indices("m2d"))
+        fraction = train_config.dance_fraction
+        if fraction is not None:
+            if not 0.0 <= fraction <= 1.0:
+                raise ValueError(f"dance_fraction must be in [0, 1], got {fraction}")
+            for pool, needed, task in zip(self.task_pools, (fraction < 1, fraction > 0), ("t2m", "m2d"), strict=True):
+                if needed and not pool:
+                    raise ValueError(f"dance_fraction {fraction} needs {task} samples, and the data has none")
         self.estimation_pool = data.estimation_indices() if train_config.estimation_batch_size > 0 else []
         for name, size in (
             ("batch_size", train_config.batch_size),
@@ -193,15 +218,28 @@ class Trainer:
     def _share(self, pool: list[int], size: int, generator: torch.Generator) -> list[int]:
         """This rank's share of a global batch drawn (with replacement) from `pool`."""
         drawn = torch.randint(len(pool), (size,), generator=generator).tolist()
-        per_rank = size // self.world_size
-        return [pool[i] for i in drawn[self.rank * per_rank : (self.rank + 1) * per_rank]]
+        return self._rank_slice([pool[i] for i in drawn])
+
+    def _generation_share(self, generator: torch.Generator) -> list[int]:
+        """This rank's share of a global generation batch, each slot a dance with `dance_fraction`."""
+        size, fraction = self.config.batch_size, self.config.dance_fraction
+        if fraction is None:
+            return self._share(self.generation_pool, size, generator)
+        dances = (torch.rand(size, generator=generator) < fraction).tolist()
+        slots = torch.rand(size, generator=generator).tolist()  # uniform position within the chosen pool
+        pools = [self.task_pools[dance] for dance in dances]
+        return self._rank_slice([pool[int(slot * len(pool))] for pool, slot in zip(pools, slots, strict=True)])
+
+    def _rank_slice(self, drawn: list[int]) -> list[int]:
+        per_rank = len(drawn) // self.world_size
+        return drawn[self.rank * per_rank : (self.rank + 1) * per_rank]
 
     def train_step(self) -> dict[str, float]:
         generator = _step_generator(self.config.seed, self.step)
         torch.manual_seed(self.config.seed * 1_000_003 + self.step + self.rank)  # dropout layers
         generation = estimation = None
         if self.generation_pool and self.config.batch_size:
-            indices = self._share(self.generation_pool, self.config.batch_size, generator)
+            indices = self._generation_share(generator)
             generation = generation_batch(
                 self.data,
                 indices,
