@@ -20,6 +20,7 @@ import torch
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
 from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, collect
+from odoriko_core.evaluation.kinematics import mean_joint_acceleration
 from odoriko_core.motion import clip_joints
 from odoriko_core.pipeline import Odoriko
 
@@ -56,7 +57,7 @@ def main() -> None:
             joints = clip_joints(motion, model.body(motion.shape.gender)).numpy()[:, :22]
             beats = kinematic_beats(joints)
             totals += [beat_hit_rate(beats + lag, sample.beat_frames, tolerance=1) for lag in LAGS]
-            jerk.append(100 * np.linalg.norm(np.diff(joints, n=2, axis=0), axis=-1).mean())
+            jerk.append(100 * mean_joint_acceleration(joints))
     periods = [float(np.median(np.diff(sample.beat_frames))) for sample in dances]
     print(
         f"{len(dances)} held-out dances, music beat period {np.median(periods):.0f} frames (median); "

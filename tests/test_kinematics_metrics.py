@@ -10,6 +10,7 @@ from odoriko_core.evaluation.kinematics import (
     heading_frame,
     hip_ellipse_amplitude,
     hip_semi_major_axis,
+    mean_joint_acceleration,
     mediolateral_com_displacement,
 )
 
@@ -35,6 +36,14 @@ def _with_hip_path(vertical: np.ndarray, forward: np.ndarray, lateral: np.ndarra
     joints = _body(len(vertical))
     offset = np.stack((np.zeros_like(vertical) if lateral is None else lateral, forward, vertical), axis=1)
     return joints + offset[:, None]
+
+
+def test_mean_joint_acceleration_is_zero_at_constant_velocity_and_sees_a_blip() -> None:
+    steady = _body(20) + np.arange(20)[:, None, None] * np.array([0.0, 0.05, 0.0])
+    assert mean_joint_acceleration(steady) == pytest.approx(0.0, abs=1e-12)
+    blip = steady.copy()
+    blip[10, :, 2] += 0.01  # every joint 1 cm up on one frame: second differences 1, −2, 1 cm on 3 of 18
+    assert mean_joint_acceleration(blip) == pytest.approx(0.04 / 18)
 
 
 def test_heading_frame_turns_the_mean_facing_to_plus_y() -> None:

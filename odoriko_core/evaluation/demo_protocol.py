@@ -38,6 +38,7 @@ from odoriko_core.evaluation.kinematics import (
     gait_parameters,
     hip_ellipse_amplitude,
     hip_semi_major_axis,
+    mean_joint_acceleration,
     mediolateral_com_displacement,
 )
 from odoriko_core.motion import MotionClip, clip_joints
@@ -243,33 +244,43 @@ def _correlation(a: list[float], b: list[float]) -> float:
 
 
 def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
-    scores: dict[str, list[tuple[float, float]]] = {"real music": [], "shuffled music": []}
+    scores: dict[str, list[tuple[float, float, float]]] = {"real music": [], "shuffled music": []}
     generator = np.random.default_rng(config.corpus_seed)
     for sample in conditions.dances:
         music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
         order = torch.as_tensor(generator.permutation(music.length))
         shuffled = dataclasses.replace(music, tokens=music.tokens[order], extras={})
         for source, condition in (("real music", music), ("shuffled music", shuffled)):
-            clip = _generate(model, sample, [sample.clip.shape], config, music=condition)[0]
-            motion_beats = kinematic_beats(_joints(model, clip)[:, :22])
+            joints = _joints(model, _generate(model, sample, [sample.clip.shape], config, music=condition)[0])[:, :22]
+            motion_beats = kinematic_beats(joints)
             scores[source].append(
-                (beat_hit_rate(motion_beats, sample.beat_frames), beat_align_score(motion_beats, sample.beat_frames))
+                (
+                    beat_hit_rate(motion_beats, sample.beat_frames),
+                    beat_align_score(motion_beats, sample.beat_frames),
+                    100 * mean_joint_acceleration(joints),
+                )
             )
-    truth = [beat_hit_rate(kinematic_beats(_joints(model, s.clip)[:, :22]), s.beat_frames) for s in conditions.dances]
+    truth_joints = [_joints(model, s.clip)[:, :22] for s in conditions.dances]
+    truth = [
+        beat_hit_rate(kinematic_beats(joints), s.beat_frames)
+        for joints, s in zip(truth_joints, conditions.dances, strict=True)
+    ]
+    truth_jitter = np.mean([100 * mean_joint_acceleration(j) for j in truth_joints])
     # Motion beats on every frame: the hit rate of beats placed without regard to the music.
     chance = [beat_hit_rate(np.arange(s.clip.num_frames), s.beat_frames) for s in conditions.dances]
     rows = [
         f"{len(conditions.dances)} held-out dances; music beats from librosa; motion beats = minima of mean "
-        "joint speed; a hit is within ±2 frames (0.1 s).",
+        "joint speed; a hit is within ±2 frames (0.1 s). Jitter is the mean joint acceleration: spurious "
+        "speed minima from a jerky motion land anywhere.",
         "",
-        "| condition | motion beats near music beats | Beat Align Score |",
-        "|---|---|---|",
-        f"| corpus dances (ground truth) | {np.mean(truth):.3f} | |",
-        f"| chance (motion beats placed at random) | {np.mean(chance):.3f} | |",
+        "| condition | motion beats near music beats | Beat Align Score | jitter (cm/frame²) |",
+        "|---|---|---|---|",
+        f"| corpus dances (ground truth) | {np.mean(truth):.3f} | | {truth_jitter:.2f} |",
+        f"| chance (motion beats placed at random) | {np.mean(chance):.3f} | | |",
     ]
     for source, values in scores.items():
-        hits, bas = np.mean(values, axis=0)
-        rows.append(f"| generated, {source} | {hits:.3f} | {bas:.3f} |")
+        hits, bas, jitter = np.mean(values, axis=0)
+        rows.append(f"| generated, {source} | {hits:.3f} | {bas:.3f} | {jitter:.2f} |")
     return rows
 
 

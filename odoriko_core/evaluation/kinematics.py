@@ -10,6 +10,7 @@ mediolateral, y anteroposterior and z vertical, and the paper's [h_y, h_z] is ou
 - HSA (hip sagittal semi-major axis): √λ₁ of that trajectory's covariance.
 - MCD (mediolateral centre-of-mass displacement): peak-to-peak of the linearly detrended mediolateral
   coordinate of the mean of the 22 joints; Hsue & Su 2014.
+- Jitter: the mean joint acceleration, |x(t+1) − 2x(t) + x(t−1)|, a smoothness check on generated motion.
 
 For locomotion the anteroposterior coordinate carries the walk's forward progression, which would
 swamp the ellipse; `detrend=True` removes its least-squares line first (the treadmill frame of
@@ -89,6 +90,12 @@ class GaitParameters:
     stride_length: float  # m, between successive plants of the same foot
     speed: float  # m/s, pelvis over the ground
     step_width: float  # m, mediolateral distance between the ankles at their plants
+
+
+def mean_joint_acceleration(joints: np.ndarray) -> float:
+    """Mean over frames and joints of the second difference's length, in metres per frame²."""
+    joints = _check(joints)
+    return float(np.linalg.norm(np.diff(joints, n=2, axis=0), axis=-1).mean())
 
 
 def foot_plants(joints: np.ndarray, *, fps: float, joint: int, band: float = 0.02) -> np.ndarray:
