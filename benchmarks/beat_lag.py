@@ -6,6 +6,9 @@ phase peaks elsewhere (a motion beat at frame b hits the music beat at b + lag).
 music K frames early (motion frame f hears music frame f + K): if the generated peak moves by K, the
 phase comes from the music and not from somewhere else. `--guidance` sets the classifier-free scale.
 
+A second table folds the mean joint speed over the beat: eight bins of the beat phase (0 = on the
+beat), each relative to the clip's mean speed. The corpus slows into the beat and moves between beats.
+
     python benchmarks/beat_lag.py --dances 12 [--shift 3] [--guidance 1]
 """
 
@@ -17,6 +20,7 @@ import dataclasses
 import numpy as np
 import torch
 
+from odoriko_core.conditions.music import beat_phase
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
 from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, collect
@@ -25,6 +29,17 @@ from odoriko_core.motion import clip_joints
 from odoriko_core.pipeline import Odoriko
 
 LAGS = range(-6, 7)
+PHASE_BINS = 8
+
+
+def speed_over_the_beat(joints: np.ndarray, beat_times_s: np.ndarray) -> np.ndarray:
+    """Mean joint speed in each beat-phase bin, over the clip's mean speed (PHASE_BINS,)."""
+    speed = np.linalg.norm(np.diff(joints, axis=0), axis=-1).mean(axis=1)
+    # Speed between frames t and t + 1 belongs to the phase at t + 1/2.
+    phase = beat_phase(len(joints), beat_times_s)
+    bins = np.floor(((phase[:-1] + phase[1:]) / 2 % 1.0) * PHASE_BINS).astype(int)
+    profile = np.array([speed[bins == b].mean() if np.any(bins == b) else np.nan for b in range(PHASE_BINS)])
+    return profile / speed.mean()
 
 
 def main() -> None:
@@ -42,8 +57,10 @@ def main() -> None:
     generated, corpus = np.zeros(len(LAGS)), np.zeros(len(LAGS))
     generated_jerk: list[float] = []
     corpus_jerk: list[float] = []
+    profiles: dict[str, list[np.ndarray]] = {"generated": [], "corpus": []}
     for sample in dances:
         music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
+        beat_times_s = music.extras["beat_times_s"]
         heard = torch.clamp(torch.arange(music.length) + args.shift, 0, music.length - 1)
         music = dataclasses.replace(music, tokens=music.tokens[heard], extras={})
         (clip,) = model.generate(
@@ -53,8 +70,12 @@ def main() -> None:
             seed=sample.index,
             guidance=args.guidance,
         )
-        for totals, jerk, motion in ((generated, generated_jerk, clip), (corpus, corpus_jerk, sample.clip)):
+        for name, totals, jerk, motion in (
+            ("generated", generated, generated_jerk, clip),
+            ("corpus", corpus, corpus_jerk, sample.clip),
+        ):
             joints = clip_joints(motion, model.body(motion.shape.gender)).numpy()[:, :22]
+            profiles[name].append(speed_over_the_beat(joints, beat_times_s))
             beats = kinematic_beats(joints)
             totals += [beat_hit_rate(beats + lag, sample.beat_frames, tolerance=1) for lag in LAGS]
             jerk.append(100 * mean_joint_acceleration(joints))
@@ -71,6 +92,11 @@ def main() -> None:
         f"mean joint acceleration (cm/frame², a jitter measure): generated {np.mean(generated_jerk):.2f}, "
         f"corpus {np.mean(corpus_jerk):.2f}"
     )
+    print("\nmean joint speed over the beat (phase bins, relative to each clip's mean speed)")
+    print("| beat phase | " + " | ".join(f"{b}/{PHASE_BINS}" for b in range(PHASE_BINS)) + " |")
+    print("|---|" + "---:|" * PHASE_BINS)
+    for name, rows in profiles.items():
+        print(f"| {name} | " + " | ".join(f"{value:.2f}" for value in np.nanmean(rows, axis=0)) + " |")
 
 
 if __name__ == "__main__":
