@@ -197,8 +197,8 @@ class Trainer:
         )
         self.step = 0
         self.history = History()
-        self.generation_pool = data.indices("t2m") + data.indices("m2d")
         self.task_pools = (data.indices("t2m"), data.indices("m2d"))
+        self.generation_pool = self.task_pools[0] + self.task_pools[1]
         fraction = train_config.dance_fraction
         if fraction is not None:
             if not 0.0 <= fraction <= 1.0:
