@@ -22,7 +22,7 @@ import torch
 
 from odoriko_core.conditions.music import beat_phase
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
-from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
+from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats, mean_joint_speed
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, collect
 from odoriko_core.evaluation.kinematics import mean_joint_acceleration
 from odoriko_core.motion import clip_joints
@@ -34,7 +34,7 @@ PHASE_BINS = 8
 
 def speed_over_the_beat(joints: np.ndarray, beat_times_s: np.ndarray) -> np.ndarray:
     """Mean joint speed in each beat-phase bin, over the clip's mean speed (PHASE_BINS,)."""
-    speed = np.linalg.norm(np.diff(joints, axis=0), axis=-1).mean(axis=1)
+    speed = mean_joint_speed(joints)
     # Speed between frames t and t + 1 belongs to the phase at t + 1/2.
     phase = beat_phase(len(joints), beat_times_s)
     bins = np.floor(((phase[:-1] + phase[1:]) / 2 % 1.0) * PHASE_BINS).astype(int)
@@ -54,10 +54,10 @@ def main() -> None:
 
     model = Odoriko.from_pretrained(args.checkpoint)
     dances = collect(ProtocolConfig(walks=0, jumps=0, dances=args.dances, estimations=0)).dances
-    generated, corpus = np.zeros(len(LAGS)), np.zeros(len(LAGS))
-    generated_jerk: list[float] = []
-    corpus_jerk: list[float] = []
-    profiles: dict[str, list[np.ndarray]] = {"generated": [], "corpus": []}
+    sources = ("generated", "corpus")
+    hits = {name: np.zeros(len(LAGS)) for name in sources}
+    jitter: dict[str, list[float]] = {name: [] for name in sources}
+    profiles: dict[str, list[np.ndarray]] = {name: [] for name in sources}
     for sample in dances:
         music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
         beat_times_s = music.extras["beat_times_s"]
@@ -70,15 +70,12 @@ def main() -> None:
             seed=sample.index,
             guidance=args.guidance,
         )
-        for name, totals, jerk, motion in (
-            ("generated", generated, generated_jerk, clip),
-            ("corpus", corpus, corpus_jerk, sample.clip),
-        ):
+        for name, motion in zip(sources, (clip, sample.clip), strict=True):
             joints = clip_joints(motion, model.body(motion.shape.gender)).numpy()[:, :22]
             profiles[name].append(speed_over_the_beat(joints, beat_times_s))
             beats = kinematic_beats(joints)
-            totals += [beat_hit_rate(beats + lag, sample.beat_frames, tolerance=1) for lag in LAGS]
-            jerk.append(100 * mean_joint_acceleration(joints))
+            hits[name] += [beat_hit_rate(beats + lag, sample.beat_frames, tolerance=1) for lag in LAGS]
+            jitter[name].append(100 * mean_joint_acceleration(joints))
     periods = [float(np.median(np.diff(sample.beat_frames))) for sample in dances]
     print(
         f"{len(dances)} held-out dances, music beat period {np.median(periods):.0f} frames (median); "
@@ -86,11 +83,11 @@ def main() -> None:
     )
     print("| lag (frames) | " + " | ".join(str(lag) for lag in LAGS) + " |")
     print("|---|" + "---:|" * len(LAGS))
-    for name, totals in (("generated", generated), ("corpus", corpus)):
+    for name, totals in hits.items():
         print(f"| {name} | " + " | ".join(f"{value / len(dances):.2f}" for value in totals) + " |")
     print(
-        f"mean joint acceleration (cm/frame², a jitter measure): generated {np.mean(generated_jerk):.2f}, "
-        f"corpus {np.mean(corpus_jerk):.2f}"
+        f"mean joint acceleration (cm/frame², a jitter measure): generated {np.mean(jitter['generated']):.2f}, "
+        f"corpus {np.mean(jitter['corpus']):.2f}"
     )
     print("\nmean joint speed over the beat (phase bins, relative to each clip's mean speed)")
     print("| beat phase | " + " | ".join(f"{b}/{PHASE_BINS}" for b in range(PHASE_BINS)) + " |")

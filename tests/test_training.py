@@ -53,16 +53,24 @@ def test_batches_pad_with_masks_and_keep_shapes(data) -> None:
     assert estimation.shape.mode.tolist() == [1, 1]
 
 
-def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
-    """A sample with music and captions loses its caption with `music_only_probability`; text-only
-    samples always keep theirs."""
-    dance = dataclasses.replace(data.samples[0], task="m2d", music_track=0, music_offset=0)
-    with_music = dataclasses.replace(
+def with_dances(data, dance_indices: tuple[int, ...]):
+    """`data` with those samples turned into dances on one random 200-frame track."""
+    samples = [
+        dataclasses.replace(sample, task="m2d", music_track=0, music_offset=0) if i in dance_indices else sample
+        for i, sample in enumerate(data.samples)
+    ]
+    return dataclasses.replace(
         data,
-        samples=[dance, data.samples[1]],
+        samples=samples,
         music=[torch.randn(200, 37)],
         music_stats=MotionStats(mean=torch.zeros(37), std=torch.ones(37)),
     )
+
+
+def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
+    """A sample with music and captions loses its caption with `music_only_probability`; text-only
+    samples always keep theirs."""
+    with_music = with_dances(data, (0,))
     for probability, expected in ((0.0, [True, True]), (1.0, [False, True])):
         batch = generation_batch(
             with_music, [0, 1], generator=torch.Generator().manual_seed(0), music_only_probability=probability
@@ -79,13 +87,7 @@ def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
 def test_dance_fraction_sets_the_share_of_dances_per_batch(data, tmp_path: Path) -> None:
     """With `dance_fraction` each generation slot is a dance with that probability, whatever the data's own
     mix (here 2 dances of 6 samples); without it the draw is uniform over all of them."""
-    dances = [dataclasses.replace(data.samples[i], task="m2d", music_track=0, music_offset=0) for i in (0, 1)]
-    with_music = dataclasses.replace(
-        data,
-        samples=dances + data.samples[2:],
-        music=[torch.randn(200, 37)],
-        music_stats=MotionStats(mean=torch.zeros(37), std=torch.ones(37)),
-    )
+    with_music = with_dances(data, (0, 1))
 
     def share_of_dances(fraction: float | None) -> float:
         config = dataclasses.replace(TINY_TRAINING, batch_size=50, dance_fraction=fraction)

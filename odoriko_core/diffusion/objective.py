@@ -1,11 +1,11 @@
 """The training objective (paper Sec. 3.4): masked x0 L2 plus shape supervision in ESTIMATE mode, and
 optionally MDM's velocity term (Tevet et al. 2023, Eq. 3) on the features' frame-to-frame change.
 
-The velocity term is not in the paper. The demo generator, trained on x0 L2 alone, added a one-frame
-blip to the pose wherever the music has an impulse (beat and onset flags, the onset envelope), and
-guidance amplified it: its dances were nearly three times as jerky as the corpus and sped up on the
-beat instead of settling on it (docs/training.md). x0 L2 charges a blip of size e once, e²; the
-velocity term charges it again on both sides, which a smooth error barely pays."""
+The velocity term is not in the paper. The demo generator, trained on x0 L2 alone, made dances nearly
+three times as jerky as the corpus that sped up around the beat frames instead of settling on them: a
+short bump that temporal smoothing removes, driven in part by the one-frame beat and onset flags of the
+music features and amplified by guidance (docs/training.md). x0 L2 charges a blip of size e once, e²;
+the velocity term charges it again on both sides, which a smooth error barely pays."""
 
 from __future__ import annotations
 

@@ -11,13 +11,17 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.signal import argrelextrema
 
 
-def kinematic_beats(joints: np.ndarray, *, smoothing: float = 1.0) -> np.ndarray:
-    """Frames where the mean joint speed (joints (T, J, 3)) has a local minimum."""
+def mean_joint_speed(joints: np.ndarray) -> np.ndarray:
+    """(T − 1,) mean over joints of the distance each moves from frame t to t + 1 (joints (T, J, 3))."""
     joints = np.asarray(joints, dtype=np.float64)
     if joints.ndim != 3 or joints.shape[0] < 3:
         raise ValueError(f"joints must be (T >= 3, J, 3), got {joints.shape}")
-    speed = np.linalg.norm(np.diff(joints, axis=0), axis=-1).mean(axis=1)
-    speed = gaussian_filter1d(speed, smoothing)
+    return np.linalg.norm(np.diff(joints, axis=0), axis=-1).mean(axis=1)
+
+
+def kinematic_beats(joints: np.ndarray, *, smoothing: float = 1.0) -> np.ndarray:
+    """Frames where the mean joint speed (joints (T, J, 3)) has a local minimum."""
+    speed = gaussian_filter1d(mean_joint_speed(joints), smoothing)
     return argrelextrema(speed, np.less, order=2)[0] + 1
 
 
