@@ -27,7 +27,7 @@ from odoriko_core.conditions import (
     resample_keypoints,
     stack_conditions,
 )
-from odoriko_core.conditions.music import beat_phase
+from odoriko_core.conditions.music import beat_frames_of, beat_phase
 from odoriko_core.conditions.video import MISSING_DETECTOR_MESSAGE
 from odoriko_core.skeleton import OPENPOSE18_NAMES
 
@@ -272,26 +272,43 @@ def test_music_waveform_crop_and_resampling(music_encoder: MusicEncoder, tmp_pat
     _assert_beats(cropped.extras["beat_frames"], times[(times > 0.9) & (times < 4.9)], offset_s=0.9)
 
 
-def test_music_crop_matches_the_whole_track_at_the_same_frames(music_encoder: MusicEncoder, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("offset_frames", "frames"), [(42, 80), (103, 57)])
+def test_music_crop_matches_the_whole_track_at_the_same_frames(
+    music_encoder: MusicEncoder, tmp_path: Path, offset_frames: int, frames: int
+) -> None:
     """Training slices the whole track's features; inference encodes a crop. Analysed alone, a crop loses
-    its first beats to librosa's trimming, so the encoder analyses up to CONTEXT_S before it as well."""
-    samples, _ = _click_track()
+    its first beats to librosa's trimming, so the encoder analyses up to CONTEXT_S before it as well. At
+    103 frames (to the end of the file) that analysis starts on an odd frame of the file (3), where
+    rounding in the crop's own frame count would move every beat that falls between two frames; the
+    clicks are delayed by a quarter frame so that every beat does."""
+    samples, times = _click_track()
+    samples, times = np.roll(samples, round(44100 / 80), axis=0), times + 1 / 80
     path = tmp_path / "clicks.wav"
     soundfile.write(path, samples, 44100)
     whole = music_encoder.encode(path)
-    offset_frames = 42  # 2.1 s, between two clicks
-    cropped = music_encoder.encode(path, offset_s=offset_frames / 20, duration_s=4.0)
-    window = whole.tokens[offset_frames : offset_frames + 80]
+    cropped = music_encoder.encode(path, offset_s=offset_frames / 20, duration_s=frames / 20)
+    window = whole.tokens[offset_frames : offset_frames + frames]
     assert cropped.tokens.shape == window.shape
     beat, onset = 34, 33
     assert torch.equal(cropped.tokens[:, beat], window[:, beat])
     assert torch.equal(cropped.tokens[:, onset], window[:, onset])
     in_crop = whole.extras["beat_frames"][(whole.extras["beat_frames"] >= offset_frames)]
-    assert list(cropped.extras["beat_frames"]) == [f - offset_frames for f in in_crop if f < offset_frames + 80]
-    assert abs(cropped.extras["beat_frames"][0] - 8) <= 1  # the crop's first click (2.5 s) is a beat
+    assert list(cropped.extras["beat_frames"]) == [f - offset_frames for f in in_crop if f < offset_frames + frames]
+    first_click = times[times > offset_frames / 20][0]  # the crop's first click is a beat
+    assert abs(cropped.extras["beat_frames"][0] - round(first_click * 20 - offset_frames)) <= 1
     assert torch.allclose(cropped.tokens[:, :33], window[:, :33], atol=0.05, rtol=0.02)
     assert torch.allclose(cropped.tokens[:, 35:], window[:, 35:], atol=0.05)  # beat phase
     assert torch.allclose(cropped.global_feature, cropped.tokens.mean(dim=0))
+
+
+def test_beat_frames_round_ties_in_the_whole_files_frame_count() -> None:
+    """Beat times on the tracker's quarter-frame grid, a quarter of them exactly between two frames: the
+    frames of a crop starting `start` frames in, counted from the file's start, are the whole file's."""
+    times = (np.arange(40) * 0.25 + 0.5) / 20 + 1e-12  # float error either side of the ties must not matter
+    whole = beat_frames_of(times)
+    assert whole[:10].tolist() == [0, 1, 1, 1, 2, 2, 2, 2, 2, 3]  # 0.5, 1.5 and 2.5 round half to even
+    for start in (1, 2, 7):
+        assert (beat_frames_of(times - start / 20, frame_origin=start) + start).tolist() == whole.tolist()
 
 
 def test_music_rejects_bad_audio(music_encoder: MusicEncoder, tmp_path: Path) -> None:

@@ -40,7 +40,7 @@ the first beats of whatever it is given, and onset and chroma need a few frames 
 analysed on its own would lose the beats of its first second and differ from the same frames of the
 whole track, which is what training reads."""
 
-assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS
+assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS and HOP_LENGTH // _BEAT_HOP_LENGTH == 4
 
 
 def _too_long(name: str, duration: float, limit: float) -> str:
@@ -120,13 +120,26 @@ class MusicEncoder:
         samples, sample_rate = load_audio(
             path, offset_s=offset_s, duration_s=duration_s, max_duration_s=self.max_duration_s, context_s=context_s
         )
-        return self.encode_waveform(samples, sample_rate, name=Path(path).name, context_s=context_s)
+        start_frames = (offset_s - context_s) * MOTION_FPS
+        frame_origin = round(start_frames) if abs(start_frames - round(start_frames)) < 1e-6 else 0
+        return self.encode_waveform(
+            samples, sample_rate, name=Path(path).name, context_s=context_s, frame_origin=frame_origin
+        )
 
     def encode_waveform(
-        self, samples: np.ndarray, sample_rate: int, /, *, name: str = "the audio", context_s: float = 0.0
+        self,
+        samples: np.ndarray,
+        sample_rate: int,
+        /,
+        *,
+        name: str = "the audio",
+        context_s: float = 0.0,
+        frame_origin: int = 0,
     ) -> EncodedCondition:
         """Features of samples shaped (N,) or (N, channels), soundfile's layout. The first `context_s`
-        seconds (a whole number of frames) are analysed but not returned."""
+        seconds (a whole number of frames) are analysed but not returned. `frame_origin` is the frame of
+        the whole file at which `samples` start, so that a beat time halfway between two frames rounds
+        to the frame the whole file's analysis gives it."""
         import librosa
 
         context_frames = round(context_s * MOTION_FPS)
@@ -152,10 +165,20 @@ class MusicEncoder:
             raise ConditionInputError(f"{name} is silent.")
         if sample_rate != SAMPLE_RATE:
             mono = librosa.resample(mono, orig_sr=sample_rate, target_sr=SAMPLE_RATE)
-        return _drop_frames(_edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name), context_frames)
+        features = _edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name, frame_origin=frame_origin)
+        return _drop_frames(features, context_frames, frame_origin=frame_origin)
 
 
-def _drop_frames(encoded: EncodedCondition, frames: int) -> EncodedCondition:
+def beat_frames_of(times_s: np.ndarray, *, frame_origin: int = 0) -> np.ndarray:
+    """The 20 fps frame nearest to each beat time, ties rounded half to even in the frame count that
+    starts `frame_origin` frames earlier. Beat times lie on the tracker's grid of quarter frames, so a
+    quarter of them fall exactly between two frames; snapping to that grid and rounding in the whole
+    file's frame count puts a crop's beats on the frames the whole track's analysis gives them."""
+    quarters = np.round(np.asarray(times_s, dtype=np.float64) * MOTION_FPS * 4) / 4
+    return (np.round(quarters + frame_origin) - frame_origin).astype(np.int64)
+
+
+def _drop_frames(encoded: EncodedCondition, frames: int, *, frame_origin: int) -> EncodedCondition:
     """`encoded` without its first `frames` frames, the beat and onset lists shifted to match."""
     if frames == 0:
         return encoded
@@ -166,7 +189,7 @@ def _drop_frames(encoded: EncodedCondition, frames: int) -> EncodedCondition:
         kept.setflags(write=False)
         extras[key] = kept
     times = extras["beat_times_s"] - frames / MOTION_FPS
-    times = times[np.round(times * MOTION_FPS) >= 0]
+    times = times[beat_frames_of(times, frame_origin=frame_origin + frames) >= 0]
     times.setflags(write=False)
     extras.update(beat_times_s=times, duration_s=extras["duration_s"] - frames / MOTION_FPS)
     return dataclasses.replace(
@@ -188,7 +211,7 @@ def beat_phase(num_frames: int, beat_times_s: np.ndarray) -> np.ndarray:
     return np.where(times < beat_times_s[0], before, np.where(times > beat_times_s[-1], after, inside))
 
 
-def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
+def _edge_features(y: np.ndarray, *, name: str, frame_origin: int) -> EncodedCondition:
     """EDGE's baseline feature recipe on mono samples at SAMPLE_RATE."""
     import librosa
 
@@ -206,8 +229,8 @@ def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
         tightness=100,
         units="time",
     )
-    beat_times = beat_times[np.round(beat_times * MOTION_FPS) < n_frames]
-    beat_frames = np.unique(np.round(beat_times * MOTION_FPS).astype(np.int64))
+    beat_times = beat_times[beat_frames_of(beat_times, frame_origin=frame_origin) < n_frames]
+    beat_frames = np.unique(beat_frames_of(beat_times, frame_origin=frame_origin))
     if beat_times.shape[0] >= 4:  # a line through the tracked beats is finer than the tempogram's lag grid
         tempo = 60.0 / np.polyfit(np.arange(beat_times.shape[0]), beat_times, 1)[0]
 
