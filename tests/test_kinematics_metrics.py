@@ -12,6 +12,7 @@ from odoriko_core.evaluation.kinematics import (
     hip_semi_major_axis,
     mean_joint_acceleration,
     mediolateral_com_displacement,
+    treadmill_frame,
 )
 
 FPS = 20.0
@@ -84,18 +85,42 @@ def test_metrics_do_not_depend_on_the_walking_direction() -> None:
         0.02 * np.cos(4 * np.pi * t), 1.2 * t + 0.01 * np.sin(4 * np.pi * t), 0.02 * np.sin(2 * np.pi * t)
     )
     turned = _rotate(joints, 2.3) + np.array([3.0, -1.0, 0.0])
-    for metric in (hip_ellipse_amplitude, hip_semi_major_axis):
-        assert metric(turned, detrend=True) == pytest.approx(metric(joints, detrend=True), rel=1e-9)
+    for metric in (hip_ellipse_amplitude, hip_semi_major_axis, mediolateral_com_displacement):
+        assert metric(treadmill_frame(turned)) == pytest.approx(metric(treadmill_frame(joints)), rel=1e-9)
     assert mediolateral_com_displacement(turned) == pytest.approx(mediolateral_com_displacement(joints), rel=1e-9)
 
 
-def test_detrend_removes_forward_progression() -> None:
+def _bob(t: np.ndarray) -> np.ndarray:
+    return 0.02 * np.cos(4 * np.pi * t)  # 2 Hz: the step frequency of a 120 steps/min walk
+
+
+def test_treadmill_frame_removes_a_straight_progression() -> None:
     t = np.arange(240) / FPS
-    bob = 0.02 * np.cos(4 * np.pi * t)
-    walking = _with_hip_path(bob, 1.2 * t)
-    in_place = _with_hip_path(bob, np.zeros_like(t))
-    assert hip_semi_major_axis(walking, detrend=True) == pytest.approx(hip_semi_major_axis(in_place), rel=1e-6)
+    walking = _with_hip_path(_bob(t), 1.2 * t)
+    in_place = _with_hip_path(_bob(t), np.zeros_like(t))
     assert hip_semi_major_axis(walking) > 10 * hip_semi_major_axis(in_place)
+    assert hip_semi_major_axis(treadmill_frame(walking)) == pytest.approx(
+        hip_semi_major_axis(treadmill_frame(in_place)), rel=1e-9
+    )
+    # The smoother keeps next to nothing of a 2 Hz bob: it comes through all but 0.1 %.
+    assert hip_semi_major_axis(treadmill_frame(walking)) == pytest.approx(hip_semi_major_axis(in_place), rel=5e-3)
+
+
+def test_treadmill_frame_follows_a_curved_path() -> None:
+    """A walker on a 3 m circle, facing along it, bobbing and swaying: the linear heading frame sees the
+    curve (metres), the treadmill frame the same bob and sway as on a straight line."""
+    t = np.arange(240) / FPS
+    angle = 1.2 * t / 3.0
+    curved = np.empty((len(t), 22, 3))
+    for frame, (theta, time) in enumerate(zip(angle, t, strict=True)):
+        body = _with_hip_path(_bob(time)[None], np.zeros(1), 0.02 * np.sin(2 * np.pi * time)[None])
+        curved[frame] = _rotate(body, theta)[0] + np.array([3.0 * np.cos(theta), 3.0 * np.sin(theta), 0.0])
+    straight = _with_hip_path(_bob(t), 1.2 * t, 0.02 * np.sin(2 * np.pi * t))
+    for metric in (hip_ellipse_amplitude, hip_semi_major_axis, mediolateral_com_displacement):
+        assert metric(treadmill_frame(curved)) == pytest.approx(metric(treadmill_frame(straight)), rel=0.03)
+    assert hip_semi_major_axis(curved) > 0.5 and mediolateral_com_displacement(curved) > 0.5
+    with pytest.raises(ValueError, match="sigma"):
+        treadmill_frame(straight, sigma=0.0)
 
 
 def test_gait_parameters_of_a_synthetic_stepper() -> None:

@@ -40,6 +40,7 @@ from odoriko_core.evaluation.kinematics import (
     hip_semi_major_axis,
     mean_joint_acceleration,
     mediolateral_com_displacement,
+    treadmill_frame,
 )
 from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.pipeline import Odoriko
@@ -161,11 +162,12 @@ def _gait(joints: np.ndarray) -> dict[str, float]:
         stride = gait_parameters(joints, fps=20.0).stride_length
     except ValueError:  # fewer than two plants of a foot: no stride to measure
         stride = float("nan")
+    walker = treadmill_frame(joints)  # curved walks and generated ones that wander: take out the path
     return {
         "stride": stride,
-        "HEA": hip_ellipse_amplitude(joints),
-        "HSA": hip_semi_major_axis(joints),
-        "MCD": mediolateral_com_displacement(joints),
+        "HEA": hip_ellipse_amplitude(walker),
+        "HSA": hip_semi_major_axis(walker),
+        "MCD": mediolateral_com_displacement(walker),
     }
 
 

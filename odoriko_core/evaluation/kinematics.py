@@ -12,9 +12,10 @@ mediolateral, y anteroposterior and z vertical, and the paper's [h_y, h_z] is ou
   coordinate of the mean of the 22 joints; Hsue & Su 2014.
 - Jitter: the mean joint acceleration, |x(t+1) − 2x(t) + x(t−1)|, a smoothness check on generated motion.
 
-For locomotion the anteroposterior coordinate carries the walk's forward progression, which would
-swamp the ellipse; `detrend=True` removes its least-squares line first (the treadmill frame of
-Troje's walkers). The paper's dances are in place and use the plain definition (`detrend=False`).
+For locomotion the hip's path carries the walk's progression, metres against an ellipse of a few
+centimetres. `treadmill_frame` takes it out first — Troje's walkers are filmed on a treadmill — by
+following the path, so a walk that curves is measured like a straight one. The paper's dances are in
+place and use the plain definition.
 """
 
 from __future__ import annotations
@@ -51,25 +52,63 @@ def heading_frame(joints: np.ndarray) -> np.ndarray:
     return joints @ rotation.T
 
 
-def _sagittal_hip(joints: np.ndarray, detrend: bool) -> np.ndarray:
+def _local_quadratic(values: np.ndarray, sigma: float) -> np.ndarray:
+    """Each frame's value of a quadratic fitted by least squares to the frames within 4σ, weighted by a
+    Gaussian of `sigma` frames around it: a low-pass that follows a curve's bend (a plain average would
+    cut it) and needs no padding at the ends, where the fit simply has one side."""
+    half = int(4 * sigma)
+    offset = np.arange(-half, half + 1, dtype=np.float64)
+    neighbours = np.arange(len(values))[:, None] + np.arange(-half, half + 1)[None, :]  # (T, W)
+    inside = (neighbours >= 0) & (neighbours < len(values))
+    weights = np.exp(-0.5 * (offset / sigma) ** 2)[None, :] * inside
+    design = np.stack((np.ones_like(offset), offset / sigma, (offset / sigma) ** 2), axis=-1)  # (W, 3)
+    normal = np.einsum("tw,wi,wj->tij", weights, design, design)
+    moments = np.einsum("tw,wi,twd->tid", weights, design, values[np.clip(neighbours, 0, len(values) - 1)])
+    return np.linalg.solve(normal, moments)[:, 0]
+
+
+def treadmill_frame(joints: np.ndarray, *, sigma: float = 15.0) -> np.ndarray:
+    """Joints relative to where the body is and faces on average around each frame.
+
+    Every frame is translated by the smoothed hip centre and turned about z by the smoothed facing
+    direction, so what is left is the body's motion about its own progression, straight or curved. The
+    smoother is a Gaussian-weighted local quadratic; at the default σ of 15 frames (0.75 s at 20 fps)
+    it follows the progression and the bends of a path and keeps under 1 % of anything at a walk's
+    stride frequency (0.8 Hz and up) or faster, so the oscillations HEA, HSA and MCD measure stay whole
+    whatever the cadence.
+    """
+    joints = _check(joints)
+    if not sigma > 0:
+        raise ValueError(f"sigma must be a positive number of frames, got {sigma}")
+    across = joints[:, LEFT_HIP, :2] - joints[:, RIGHT_HIP, :2]
+    facing = np.stack((across[:, 1], -across[:, 0]), axis=1)  # (left − right) × ẑ
+    hip_centre = 0.5 * (joints[:, LEFT_HIP] + joints[:, RIGHT_HIP])
+    smooth = _local_quadratic(np.concatenate((hip_centre, facing), axis=1), sigma)
+    centre, facing = smooth[:, :3], smooth[:, 3:]
+    yaw = np.arctan2(-facing[:, 0], facing[:, 1])
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    rotation = np.zeros((len(yaw), 3, 3))
+    rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 1, 0], rotation[:, 1, 1] = cos, sin, -sin, cos
+    rotation[:, 2, 2] = 1.0
+    return np.einsum("tij,tkj->tki", rotation, joints - centre[:, None])
+
+
+def _sagittal_hip(joints: np.ndarray) -> np.ndarray:
     framed = heading_frame(joints)
     hip = 0.5 * (framed[:, LEFT_HIP] + framed[:, RIGHT_HIP])
-    vertical, anteroposterior = hip[:, 2], hip[:, 1]
-    if detrend:
-        anteroposterior = _linear_detrend(anteroposterior)
-    sagittal = np.stack((vertical, anteroposterior), axis=1)
+    sagittal = np.stack((hip[:, 2], hip[:, 1]), axis=1)  # (vertical, anteroposterior)
     return sagittal - sagittal.mean(axis=0)
 
 
-def hip_ellipse_amplitude(joints: np.ndarray, *, detrend: bool = False) -> float:
+def hip_ellipse_amplitude(joints: np.ndarray) -> float:
     """HEA: sample standard deviation of the hip centre's sagittal radius about its mean (metres)."""
-    radius = np.linalg.norm(_sagittal_hip(joints, detrend), axis=1)
+    radius = np.linalg.norm(_sagittal_hip(joints), axis=1)
     return float(np.std(radius, ddof=1))
 
 
-def hip_semi_major_axis(joints: np.ndarray, *, detrend: bool = False) -> float:
+def hip_semi_major_axis(joints: np.ndarray) -> float:
     """HSA: √(largest eigenvalue) of the centred sagittal hip trajectory's covariance (metres)."""
-    centred = _sagittal_hip(joints, detrend)
+    centred = _sagittal_hip(joints)
     covariance = centred.T @ centred / (len(centred) - 1)
     return float(np.sqrt(np.linalg.eigvalsh(covariance)[-1]))
 

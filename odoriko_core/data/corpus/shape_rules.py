@@ -24,6 +24,7 @@ from odoriko_core.evaluation.kinematics import (
     hip_ellipse_amplitude,
     hip_semi_major_axis,
     mediolateral_com_displacement,
+    treadmill_frame,
 )
 from odoriko_core.motion import MOTION_FPS
 
@@ -149,25 +150,26 @@ def measure() -> list[RuleResult]:
         )
     female, male = _beta("female"), _beta("male")
     walk_f, walk_m = _steady(walk_joints(female)), _steady(walk_joints(male))
+    treadmill_f, treadmill_m = treadmill_frame(walk_f), treadmill_frame(walk_m)
     f, m = female.style, male.style
     results += [
         RuleResult(
-            "R5 HEA (walk, detrended)",
+            "R5 HEA (walk, treadmill frame)",
             "female / male, β = 0",
             float("nan"),
-            hip_ellipse_amplitude(walk_f, detrend=True) / hip_ellipse_amplitude(walk_m, detrend=True),
+            hip_ellipse_amplitude(treadmill_f) / hip_ellipse_amplitude(treadmill_m),
         ),
         RuleResult(
-            "R5 HSA (walk, detrended)",
+            "R5 HSA (walk, treadmill frame)",
             "female / male, β = 0",
             float("nan"),
-            hip_semi_major_axis(walk_f, detrend=True) / hip_semi_major_axis(walk_m, detrend=True),
+            hip_semi_major_axis(treadmill_f) / hip_semi_major_axis(treadmill_m),
         ),
         RuleResult(
-            "R4 MCD (walk)",
+            "R4 MCD (walk, treadmill frame)",
             "female / male, β = 0",
             f.ml_sway / m.ml_sway,
-            mediolateral_com_displacement(walk_f) / mediolateral_com_displacement(walk_m),
+            mediolateral_com_displacement(treadmill_f) / mediolateral_com_displacement(treadmill_m),
         ),
         RuleResult(
             "R8 jump height", "female / male, β = 0", f.jump_scale / m.jump_scale, jump_apex(female) / jump_apex(male)
