@@ -208,7 +208,8 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         return values["female"] + values["male"]
 
     rows = [
-        f"Walks: {len(conditions.walks)} held-out clips; jumps: {len(conditions.jumps)}.",
+        f"Walks: {len(conditions.walks)} held-out clips; jumps: {len(conditions.jumps)}. HEA, HSA and MCD are "
+        "measured in the treadmill frame, which takes out each walk's path.",
         "",
         "| measure | corpus (ground truth) | generated, true shape | generated, canonical shape |",
         "|---|---|---|---|",
