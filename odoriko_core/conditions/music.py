@@ -40,7 +40,7 @@ the first beats of whatever it is given, and onset and chroma need a few frames 
 analysed on its own would lose the beats of its first second and differ from the same frames of the
 whole track, which is what training reads."""
 
-assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS and HOP_LENGTH // _BEAT_HOP_LENGTH == 4
+assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS
 
 
 def _too_long(name: str, duration: float, limit: float) -> str:
@@ -174,8 +174,9 @@ def beat_frames_of(times_s: np.ndarray, *, frame_origin: int = 0) -> np.ndarray:
     starts `frame_origin` frames earlier. Beat times lie on the tracker's grid of quarter frames, so a
     quarter of them fall exactly between two frames; snapping to that grid and rounding in the whole
     file's frame count puts a crop's beats on the frames the whole track's analysis gives them."""
-    quarters = np.round(np.asarray(times_s, dtype=np.float64) * MOTION_FPS * 4) / 4
-    return (np.round(quarters + frame_origin) - frame_origin).astype(np.int64)
+    grid = HOP_LENGTH // _BEAT_HOP_LENGTH  # tracker steps per frame
+    snapped = np.round(np.asarray(times_s, dtype=np.float64) * MOTION_FPS * grid) / grid
+    return (np.round(snapped + frame_origin) - frame_origin).astype(np.int64)
 
 
 def _drop_frames(encoded: EncodedCondition, frames: int, *, frame_origin: int) -> EncodedCondition:
@@ -229,8 +230,9 @@ def _edge_features(y: np.ndarray, *, name: str, frame_origin: int) -> EncodedCon
         tightness=100,
         units="time",
     )
-    beat_times = beat_times[beat_frames_of(beat_times, frame_origin=frame_origin) < n_frames]
-    beat_frames = np.unique(beat_frames_of(beat_times, frame_origin=frame_origin))
+    frames = beat_frames_of(beat_times, frame_origin=frame_origin)
+    beat_times = beat_times[frames < n_frames]
+    beat_frames = np.unique(frames[frames < n_frames])
     if beat_times.shape[0] >= 4:  # a line through the tracked beats is finer than the tempogram's lag grid
         tempo = 60.0 / np.polyfit(np.arange(beat_times.shape[0]), beat_times, 1)[0]
 

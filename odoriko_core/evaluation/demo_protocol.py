@@ -185,12 +185,11 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
         gender = sample.clip.shape.gender
         truth = _gait(_joints(model, sample.clip))
-        for source, clip in (
-            ("corpus", sample.clip),
-            ("true shape", true_clip),
-            ("canonical shape", canonical_clip.with_shape(sample.clip.shape)),
+        for source, measured in (
+            ("corpus", truth),
+            ("true shape", _gait(_joints(model, true_clip))),
+            ("canonical shape", _gait(_joints(model, canonical_clip.with_shape(sample.clip.shape)))),
         ):
-            measured = _gait(_joints(model, clip))
             for name, value in measured.items():
                 stats[source][name][gender].append(value)
             stats[source]["stride_error"][gender].append(abs(measured["stride"] - truth["stride"]) / truth["stride"])

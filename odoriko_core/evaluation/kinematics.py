@@ -40,16 +40,26 @@ def _linear_detrend(values: np.ndarray) -> np.ndarray:
     return values - (slope * t + intercept)
 
 
+def _facing(joints: np.ndarray) -> np.ndarray:
+    """(T, 2) horizontal facing direction per frame: (left hip − right hip) × ẑ, unnormalised."""
+    across = joints[:, LEFT_HIP, :2] - joints[:, RIGHT_HIP, :2]  # points to the body's left
+    return np.stack((across[:, 1], -across[:, 0]), axis=1)
+
+
+def _turn_to_plus_y(facing: np.ndarray) -> np.ndarray:
+    """Rotations about z, (..., 3, 3), that turn horizontal directions `facing` (..., 2) onto +y."""
+    yaw = np.arctan2(-facing[..., 0], facing[..., 1])
+    cos, sin = np.cos(yaw), np.sin(yaw)
+    rotation = np.zeros((*yaw.shape, 3, 3))
+    rotation[..., 0, 0], rotation[..., 0, 1], rotation[..., 1, 0], rotation[..., 1, 1] = cos, sin, -sin, cos
+    rotation[..., 2, 2] = 1.0
+    return rotation
+
+
 def heading_frame(joints: np.ndarray) -> np.ndarray:
     """Rotate (T, 22, 3) joints about z so the clip's mean facing (hip axis × up) points along +y."""
     joints = _check(joints)
-    across = joints[:, LEFT_HIP, :2] - joints[:, RIGHT_HIP, :2]  # points to the body's left
-    forward = np.stack((across[:, 1], -across[:, 0]), axis=1)  # (left − right) × ẑ
-    mean = forward.sum(axis=0)
-    yaw = np.arctan2(-mean[0], mean[1])
-    cos, sin = np.cos(-yaw), np.sin(-yaw)
-    rotation = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])
-    return joints @ rotation.T
+    return joints @ _turn_to_plus_y(_facing(joints).sum(axis=0)).T
 
 
 def _local_quadratic(values: np.ndarray, sigma: float) -> np.ndarray:
@@ -80,17 +90,10 @@ def treadmill_frame(joints: np.ndarray, *, sigma: float = 15.0) -> np.ndarray:
     joints = _check(joints)
     if not sigma > 0:
         raise ValueError(f"sigma must be a positive number of frames, got {sigma}")
-    across = joints[:, LEFT_HIP, :2] - joints[:, RIGHT_HIP, :2]
-    facing = np.stack((across[:, 1], -across[:, 0]), axis=1)  # (left − right) × ẑ
     hip_centre = 0.5 * (joints[:, LEFT_HIP] + joints[:, RIGHT_HIP])
-    smooth = _local_quadratic(np.concatenate((hip_centre, facing), axis=1), sigma)
+    smooth = _local_quadratic(np.concatenate((hip_centre, _facing(joints)), axis=1), sigma)
     centre, facing = smooth[:, :3], smooth[:, 3:]
-    yaw = np.arctan2(-facing[:, 0], facing[:, 1])
-    cos, sin = np.cos(yaw), np.sin(yaw)
-    rotation = np.zeros((len(yaw), 3, 3))
-    rotation[:, 0, 0], rotation[:, 0, 1], rotation[:, 1, 0], rotation[:, 1, 1] = cos, sin, -sin, cos
-    rotation[:, 2, 2] = 1.0
-    return np.einsum("tij,tkj->tki", rotation, joints - centre[:, None])
+    return np.einsum("tij,tkj->tki", _turn_to_plus_y(facing), joints - centre[:, None])
 
 
 def _sagittal_hip(joints: np.ndarray) -> np.ndarray:
