@@ -133,6 +133,7 @@ def _train(args: argparse.Namespace) -> int:
         estimation_max_frames=args.estimation_max_frames,
         velocity_loss_weight=args.velocity_loss_weight,
         dance_fraction=args.dance_fraction,
+        music_high_noise_probability=args.music_high_noise_probability,
     )
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -269,6 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.add_argument(
         "--dance-fraction", type=float, default=None, help="share of dances per generation batch (default: the data's)"
+    )
+    train.add_argument(
+        "--music-high-noise-probability",
+        type=float,
+        default=0.0,
+        help="how often a dance trains at the upper half of the noise levels (default 0, uniform)",
     )
     train.add_argument(
         "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"

@@ -113,6 +113,30 @@ def test_dance_fraction_sets_the_share_of_dances_per_batch(data, tmp_path: Path)
         share_of_dances(1.5)
 
 
+def test_music_samples_can_train_at_high_noise(data, tmp_path: Path) -> None:
+    """With `music_high_noise_probability` a dance's timestep moves to the schedule's upper half that
+    often; text samples keep the uniform draw, and probability 0 draws exactly what the schedule does."""
+    batch = generation_batch(with_dances(data, (0, 1)), list(range(6)), generator=torch.Generator().manual_seed(0))
+    assert batch.conditions.has_music.tolist() == [True, True, False, False, False, False]
+
+    def timesteps(probability: float) -> torch.Tensor:
+        config = dataclasses.replace(TINY_TRAINING, music_high_noise_probability=probability)
+        trainer = Trainer(data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="p")
+        return torch.stack([trainer.objective._timesteps(batch, torch.Generator().manual_seed(s)) for s in range(300)])
+
+    schedule = make_trainer(data, tmp_path).objective.schedule
+    half = schedule.num_train_timesteps // 2
+    seeds = [torch.Generator().manual_seed(s) for s in range(300)]
+    uniform = torch.stack([schedule.sample_timesteps(6, generator=generator) for generator in seeds])
+    assert torch.equal(timesteps(0.0), uniform)
+    always, sometimes = timesteps(1.0), timesteps(0.5)
+    assert bool((always[:, :2] >= half).all()) and always[:, :2].unique().numel() == half
+    assert torch.equal(always[:, 2:], uniform[:, 2:])
+    assert 0.65 <= (sometimes[:, :2] >= half).float().mean() <= 0.85  # 1/2 + 1/2 · 1/2
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        timesteps(1.2)
+
+
 def test_shape_losses_cannot_read_the_true_motion(data, tmp_path: Path) -> None:
     """The shape heads are supervised on a pure-noise readout: the same keypoints and shapes with a
     different true motion give the same shape losses (the x0 loss, which must see it, differs)."""

@@ -59,6 +59,11 @@ class TrainConfig:
     gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
     velocity_loss_weight: float = 0.0
     """λ_v of MDM's velocity term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
+    music_high_noise_probability: float = 0.0
+    """A generation sample with music draws its timestep from the upper half of the schedule this often
+    (0 is the paper's uniform draw). A sampled dance's timing is settled in the first, noisiest steps,
+    where x_t no longer shows the beat and only the music can; at lower t the noisy input still carries
+    the target's timing, so uniform draws spend most of a dance's loss where the music is not needed."""
     dance_fraction: float | None = None
     """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
     m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
@@ -90,17 +95,38 @@ class TrainingObjective(nn.Module):
     """Both networks' losses in one forward, so DDP sees one module and one backward."""
 
     def __init__(
-        self, model: OdorikoModel, schedule: CosineSchedule, *, shape_loss_weight: float, velocity_loss_weight: float
+        self,
+        model: OdorikoModel,
+        schedule: CosineSchedule,
+        *,
+        shape_loss_weight: float,
+        velocity_loss_weight: float,
+        music_high_noise_probability: float = 0.0,
     ) -> None:
         super().__init__()
+        if not 0.0 <= music_high_noise_probability <= 1.0:
+            raise ValueError(f"music_high_noise_probability must be in [0, 1], got {music_high_noise_probability}")
         self.model = model
         self.schedule = schedule
         self.shape_loss_weight = shape_loss_weight
         self.velocity_loss_weight = velocity_loss_weight
+        self.music_high_noise_probability = music_high_noise_probability
+
+    def _timesteps(self, batch: Batch, generator: torch.Generator) -> Tensor:
+        """Uniform timesteps, except that music samples move to the upper half with the set probability."""
+        size, total = batch.x0.shape[0], self.schedule.num_train_timesteps
+        timesteps = self.schedule.sample_timesteps(size, generator=generator)
+        if self.music_high_noise_probability > 0:  # no extra draws otherwise: earlier runs replay exactly
+            high = torch.randint(total // 2, total, (size,), generator=generator)
+            chosen = batch.conditions.has_music.cpu() & (
+                torch.rand(size, generator=generator) < self.music_high_noise_probability
+            )
+            timesteps = torch.where(chosen, high, timesteps)
+        return timesteps.to(batch.x0.device)
 
     def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
         """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`)."""
-        timesteps = self.schedule.sample_timesteps(batch.x0.shape[0], generator=generator).to(batch.x0.device)
+        timesteps = self._timesteps(batch, generator)
         noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
         x_t = self.schedule.q_sample(batch.x0, timesteps, noise=noise)
         prediction = network(
@@ -179,6 +205,7 @@ class Trainer:
             CosineSchedule(),
             shape_loss_weight=train_config.shape_loss_weight,
             velocity_loss_weight=train_config.velocity_loss_weight,
+            music_high_noise_probability=train_config.music_high_noise_probability,
         )
         self.rank, self.world_size = _distributed()
         if self.world_size > 1:
