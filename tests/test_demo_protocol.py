@@ -15,3 +15,4 @@ def test_protocol_runs_end_to_end_on_a_tiny_model(tmp_path: Path) -> None:
     for section in ("Prompts", "Shape awareness", "beat alignment", "Shape estimation"):
         assert section in report
     assert "| Odoriko estimator |" in report and list(tmp_path.glob("*.png"))
+    assert "| HEA, female (m, mean) |" in report and "| jump height, male (m, mean) |" in report

@@ -171,44 +171,67 @@ def _gait(joints: np.ndarray) -> dict[str, float]:
     }
 
 
+GENDERS = ("female", "male")
+SOURCES = ("corpus", "true shape", "canonical shape")
+
+
 def _ratio(values: dict[str, list[float]]) -> float:
     return float(np.nanmean(values["female"]) / np.nanmean(values["male"]))
 
 
+def _by_gender(name: str, values: dict[str, dict[str, list[float]]]) -> list[str]:
+    """One row per gender: the corpus mean, then each generated mean with its signed error relative to it."""
+    rows = []
+    for gender in GENDERS:
+        truth = float(np.nanmean(values["corpus"][gender]))
+        cells = [f"{truth:.3f}"]
+        for source in SOURCES[1:]:
+            mean = float(np.nanmean(values[source][gender]))
+            cells.append(f"{mean:.3f} ({100 * (mean / truth - 1):+.0f} %)")
+        rows.append(f"| {name}, {gender} (m, mean) | " + " | ".join(cells) + " |")
+    return rows
+
+
 def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
+    """The paper's canonical-shape ablation: each held-out condition generated with the corpus clip's own
+    shape and with the canonical one (male, β = 0), both measured on the clip's body. Per-gender means
+    are the rules' statistics; the female / male ratios show whether the gender difference is kept."""
     canonical = Shape.canonical()
-    stats: dict[str, dict[str, dict[str, list[float]]]] = {
-        source: {name: {"female": [], "male": []} for name in ("stride", "HEA", "HSA", "MCD", "stride_error")}
-        for source in ("corpus", "true shape", "canonical shape")
-    }
+    names = ("stride", "HEA", "HSA", "MCD", "stride_error", "jump")
+    stats = {source: {name: {gender: [] for gender in GENDERS} for name in names} for source in SOURCES}
+
+    def measure(sample: CorpusSample) -> Iterator[tuple[str, np.ndarray]]:
+        true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
+        clips = (sample.clip, true_clip, canonical_clip.with_shape(sample.clip.shape))
+        for source, clip in zip(SOURCES, clips, strict=True):
+            yield source, _joints(model, clip)
+
     for sample in conditions.walks:
-        true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
-        gender = sample.clip.shape.gender
-        truth = _gait(_joints(model, sample.clip))
-        for source, measured in (
-            ("corpus", truth),
-            ("true shape", _gait(_joints(model, true_clip))),
-            ("canonical shape", _gait(_joints(model, canonical_clip.with_shape(sample.clip.shape)))),
-        ):
-            for name, value in measured.items():
+        gaits = {source: _gait(joints) for source, joints in measure(sample)}
+        truth, gender = gaits["corpus"]["stride"], sample.clip.shape.gender
+        for source, gait in gaits.items():
+            for name, value in gait.items():
                 stats[source][name][gender].append(value)
-            stats[source]["stride_error"][gender].append(abs(measured["stride"] - truth["stride"]) / truth["stride"])
-    jump_errors: dict[str, list[float]] = {"true shape": [], "canonical shape": []}
+            stats[source]["stride_error"][gender].append(abs(gait["stride"] - truth) / truth)
+    jump_errors: dict[str, list[float]] = {source: [] for source in SOURCES[1:]}
     for sample in conditions.jumps:
-        true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
-        truth = _jump_height(_joints(model, sample.clip))
-        for source, clip in (
-            ("true shape", true_clip),
-            ("canonical shape", canonical_clip.with_shape(sample.clip.shape)),
-        ):
-            jump_errors[source].append(abs(_jump_height(_joints(model, clip)) - truth))
+        heights = {source: _jump_height(joints) for source, joints in measure(sample)}
+        for source, height in heights.items():
+            stats[source]["jump"][sample.clip.shape.gender].append(height)
+            if source != "corpus":
+                jump_errors[source].append(abs(height - heights["corpus"]))
 
     def both(values: dict[str, list[float]]) -> list[float]:
         return values["female"] + values["male"]
 
+    def per_source(name: str) -> dict[str, dict[str, list[float]]]:
+        return {source: stats[source][name] for source in SOURCES}
+
+    counts = {gender: len(stats["corpus"]["HEA"][gender]) for gender in GENDERS}
     rows = [
-        f"Walks: {len(conditions.walks)} held-out clips; jumps: {len(conditions.jumps)}. HEA, HSA and MCD are "
-        "measured in the treadmill frame, which takes out each walk's path.",
+        f"Walks: {len(conditions.walks)} held-out clips ({counts['female']} female, {counts['male']} male); jumps: "
+        f"{len(conditions.jumps)}. HEA, HSA and MCD are measured in the treadmill frame, which takes out each "
+        "walk's path. In brackets: the error of the generated mean relative to the corpus mean.",
         "",
         "| measure | corpus (ground truth) | generated, true shape | generated, canonical shape |",
         "|---|---|---|---|",
@@ -218,7 +241,7 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         f"{np.nanmean(both(stats['true shape']['stride_error'])):.3f} | "
         f"{np.nanmean(both(stats['canonical shape']['stride_error'])):.3f} |"
     )
-    strides = {source: both(stats[source]["stride"]) for source in stats}
+    strides = {source: both(stats[source]["stride"]) for source in SOURCES}
     rows.append(
         "| correlation of stride with the corpus stride | 1 | "
         f"{_correlation(strides['corpus'], strides['true shape']):.3f} | "
@@ -228,10 +251,12 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         f"| jump height absolute error vs corpus (m, mean) | 0 | {np.mean(jump_errors['true shape']):.3f} | "
         f"{np.mean(jump_errors['canonical shape']):.3f} |"
     )
+    for name, label in (("stride", "stride"), ("jump", "jump height"), ("HEA", "HEA"), ("HSA", "HSA"), ("MCD", "MCD")):
+        rows.extend(_by_gender(label, per_source(name)))
     for name in ("stride", "HEA", "HSA", "MCD"):
         rows.append(
             f"| {name} female / male ratio | "
-            + " | ".join(f"{_ratio(stats[source][name]):.3f}" for source in ("corpus", "true shape", "canonical shape"))
+            + " | ".join(f"{_ratio(stats[source][name]):.3f}" for source in SOURCES)
             + " |"
         )
     return rows
