@@ -173,6 +173,7 @@ def _gait(joints: np.ndarray) -> dict[str, float]:
 
 GENDERS = ("female", "male")
 SOURCES = ("corpus", "true shape", "canonical shape")
+LABELS = {"stride": "stride", "jump": "jump height", "HEA": "HEA", "HSA": "HSA", "MCD": "MCD"}
 
 
 def _ratio(values: dict[str, list[float]]) -> float:
@@ -227,11 +228,14 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
     def per_source(name: str) -> dict[str, dict[str, list[float]]]:
         return {source: stats[source][name] for source in SOURCES}
 
-    counts = {gender: len(stats["corpus"]["HEA"][gender]) for gender in GENDERS}
+    def counted(name: str) -> str:
+        values = stats["corpus"][name]
+        return f"{len(both(values))} held-out clips ({len(values['female'])} female, {len(values['male'])} male)"
+
     rows = [
-        f"Walks: {len(conditions.walks)} held-out clips ({counts['female']} female, {counts['male']} male); jumps: "
-        f"{len(conditions.jumps)}. HEA, HSA and MCD are measured in the treadmill frame, which takes out each "
-        "walk's path. In brackets: the error of the generated mean relative to the corpus mean.",
+        f"Walks: {counted('HEA')}; jumps: {counted('jump')}. HEA, HSA and MCD are measured in the treadmill "
+        "frame, which takes out each walk's path. In brackets: the error of the generated mean relative to "
+        "the corpus mean.",
         "",
         "| measure | corpus (ground truth) | generated, true shape | generated, canonical shape |",
         "|---|---|---|---|",
@@ -251,11 +255,11 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         f"| jump height absolute error vs corpus (m, mean) | 0 | {np.mean(jump_errors['true shape']):.3f} | "
         f"{np.mean(jump_errors['canonical shape']):.3f} |"
     )
-    for name, label in (("stride", "stride"), ("jump", "jump height"), ("HEA", "HEA"), ("HSA", "HSA"), ("MCD", "MCD")):
+    for name, label in LABELS.items():
         rows.extend(_by_gender(label, per_source(name)))
-    for name in ("stride", "HEA", "HSA", "MCD"):
+    for name, label in LABELS.items():
         rows.append(
-            f"| {name} female / male ratio | "
+            f"| {label} female / male ratio | "
             + " | ".join(f"{_ratio(stats[source][name]):.3f}" for source in SOURCES)
             + " |"
         )
