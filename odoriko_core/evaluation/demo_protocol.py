@@ -180,16 +180,16 @@ def _ratio(values: dict[str, list[float]]) -> float:
     return float(np.nanmean(values["female"]) / np.nanmean(values["male"]))
 
 
-def _by_gender(name: str, values: dict[str, dict[str, list[float]]]) -> list[str]:
+def _by_gender(label: str, stats: dict[str, dict[str, dict[str, list[float]]]], name: str) -> list[str]:
     """One row per gender: the corpus mean, then each generated mean with its signed error relative to it."""
     rows = []
     for gender in GENDERS:
-        truth = float(np.nanmean(values["corpus"][gender]))
+        truth = float(np.nanmean(stats["corpus"][name][gender]))
         cells = [f"{truth:.3f}"]
         for source in SOURCES[1:]:
-            mean = float(np.nanmean(values[source][gender]))
+            mean = float(np.nanmean(stats[source][name][gender]))
             cells.append(f"{mean:.3f} ({100 * (mean / truth - 1):+.0f} %)")
-        rows.append(f"| {name}, {gender} (m, mean) | " + " | ".join(cells) + " |")
+        rows.append(f"| {label}, {gender} (m, mean) | " + " | ".join(cells) + " |")
     return rows
 
 
@@ -225,9 +225,6 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
     def both(values: dict[str, list[float]]) -> list[float]:
         return values["female"] + values["male"]
 
-    def per_source(name: str) -> dict[str, dict[str, list[float]]]:
-        return {source: stats[source][name] for source in SOURCES}
-
     def counted(name: str) -> str:
         values = stats["corpus"][name]
         return f"{len(both(values))} held-out clips ({len(values['female'])} female, {len(values['male'])} male)"
@@ -256,7 +253,7 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
         f"{np.mean(jump_errors['canonical shape']):.3f} |"
     )
     for name, label in LABELS.items():
-        rows.extend(_by_gender(label, per_source(name)))
+        rows.extend(_by_gender(label, stats, name))
     for name, label in LABELS.items():
         rows.append(
             f"| {label} female / male ratio | "
