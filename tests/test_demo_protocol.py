@@ -1,9 +1,10 @@
 from pathlib import Path
 
+import numpy as np
 import pytest
 from training_fixtures import TINY_MODEL
 
-from odoriko_core.evaluation.demo_protocol import ProtocolConfig, run
+from odoriko_core.evaluation.demo_protocol import ProtocolConfig, _generate, heldout_samples, run
 from odoriko_core.pipeline import Odoriko
 
 
@@ -16,3 +17,14 @@ def test_protocol_runs_end_to_end_on_a_tiny_model(tmp_path: Path) -> None:
         assert section in report
     assert "| Odoriko estimator |" in report and list(tmp_path.glob("*.png"))
     assert "| HEA, female (m, mean) |" in report and "| jump height, male (m, mean) |" in report
+
+
+def test_protocol_generates_at_its_guidance_scale() -> None:
+    model = Odoriko.untrained(TINY_MODEL)
+    sample = next(s for s in heldout_samples(ProtocolConfig(scan_limit=100)) if s.task == "t2m")
+    clips = {
+        scale: _generate(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=scale))[0]
+        for scale in (1.0, 2.5)
+    }
+    assert clips[1.0].metadata["guidance"] == "1" and clips[2.5].metadata["guidance"] == "2.5"
+    assert not np.allclose(clips[1.0].body_pose, clips[2.5].body_pose)

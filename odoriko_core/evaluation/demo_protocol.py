@@ -33,6 +33,7 @@ from odoriko_core.data.corpus.contact_sheet import SheetRow, render
 from odoriko_core.data.corpus.generate import ALL_FAMILIES, HELDOUT_FRACTION, clip_rng, generate_clip
 from odoriko_core.data.corpus.sample import CorpusSample
 from odoriko_core.data.corpus.subject import sample_shape
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
 from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.kinematics import (
     gait_parameters,
@@ -64,6 +65,7 @@ class ProtocolConfig:
     training_indices: int = 4000
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
     steps: int = 25
+    guidance: float = GENERATION_GUIDANCE_SCALE
 
 
 def heldout_samples(config: ProtocolConfig) -> Iterator[CorpusSample]:
@@ -121,9 +123,21 @@ def _generate(
     frames = sample.clip.num_frames
     if sample.task == "m2d":
         condition = music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
-        return model.generate(music=condition, shapes=shapes, num_frames=frames, steps=config.steps, seed=sample.index)
+        return model.generate(
+            music=condition,
+            shapes=shapes,
+            num_frames=frames,
+            steps=config.steps,
+            guidance=config.guidance,
+            seed=sample.index,
+        )
     return model.generate(
-        text=sample.captions[0], shapes=shapes, num_frames=frames, steps=config.steps, seed=sample.index
+        text=sample.captions[0],
+        shapes=shapes,
+        num_frames=frames,
+        steps=config.steps,
+        guidance=config.guidance,
+        seed=sample.index,
     )
 
 

@@ -61,9 +61,9 @@ class TrainConfig:
     """λ_v of MDM's velocity term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
     music_high_noise_probability: float = 0.0
     """A generation sample with music draws its timestep from the upper half of the schedule this often
-    (0 is the paper's uniform draw). A sampled dance's timing is settled in the first, noisiest steps,
-    where x_t no longer shows the beat and only the music can; at lower t the noisy input still carries
-    the target's timing, so uniform draws spend most of a dance's loss where the music is not needed."""
+    (0 is the paper's uniform draw). At high t, x_t no longer shows the beat and only the music can, while
+    at lower t the noisy input still carries the target's timing. Run 7 of the demo tested it (p = 0.5)
+    and the beat did not improve (docs/training.md)."""
     dance_fraction: float | None = None
     """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
     m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
