@@ -509,8 +509,18 @@ def test_npz_writer_is_byte_stable(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         assert loaded["name"].shape == ()
 
 
-def test_rebuild_gives_byte_identical_files(tmp_path: Path) -> None:
+def test_rebuild_reproduces_the_shipped_files(tmp_path: Path) -> None:
+    """Every entry, dtype and shape is the shipped one, and every number agrees to 1e-9. Bytes match only
+    with the same libraries and BLAS kernels: another machine's linear algebra differs in the last bits."""
     paths = build.build_body_files(tmp_path)
     assert [p.name for p in paths] == [build.GENDER_FILES[g] for g in GENDERS]
     for path in paths:
-        assert path.read_bytes() == (ASSETS / path.name).read_bytes(), path.name
+        with np.load(path, allow_pickle=False) as rebuilt, np.load(ASSETS / path.name, allow_pickle=False) as shipped:
+            assert rebuilt.files == shipped.files, path.name
+            for key in shipped.files:
+                new, old = rebuilt[key], shipped[key]
+                assert (new.dtype, new.shape) == (old.dtype, old.shape), f"{path.name}:{key}"
+                if old.dtype.kind == "f":
+                    np.testing.assert_allclose(new, old, rtol=0, atol=1e-9, err_msg=f"{path.name}:{key}")
+                else:
+                    assert np.array_equal(new, old), f"{path.name}:{key}"

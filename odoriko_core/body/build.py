@@ -1,8 +1,9 @@
 """Build the bundled procedural body: three SMPL-layout files (male, female, neutral) from a script.
 
 SMPL's licence forbids redistributing its files, so the project ships its own body in exactly SMPL's
-layout and the same smplx LBS code path poses both. Everything here is deterministic (no randomness) and
-rebuilding gives byte-identical files.
+layout and the same smplx LBS code path poses both. Everything here is deterministic (no randomness):
+rebuilding gives byte-identical files with the same libraries and BLAS kernels, and the same numbers to
+the last bits on another machine.
 
 Pipeline:
 
