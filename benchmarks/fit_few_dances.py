@@ -14,7 +14,6 @@ dances apart, so the model replays the right dance anyway.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 
 import torch
@@ -71,7 +70,7 @@ def main() -> None:
         model = Odoriko.from_pretrained(checkpoint)
         for guidance in (2.5, 1.0):
             print(f"\n{name}, guidance {guidance:g} (the table's dances are the training dances above):\n")
-            print("\n".join(beats(model, conditions, dataclasses.replace(ProtocolConfig(), guidance=guidance))))
+            print("\n".join(beats(model, conditions, ProtocolConfig(guidance=guidance))))
 
 
 if __name__ == "__main__":

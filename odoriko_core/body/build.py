@@ -2,8 +2,8 @@
 
 SMPL's licence forbids redistributing its files, so the project ships its own body in exactly SMPL's
 layout and the same smplx LBS code path poses both. Everything here is deterministic (no randomness):
-rebuilding gives byte-identical files with the same libraries and BLAS kernels, and the same numbers to
-the last bits on another machine.
+rebuilding gives byte-identical files with the same libraries and BLAS kernels, and on another machine
+the same numbers up to their last bits.
 
 Pipeline:
 

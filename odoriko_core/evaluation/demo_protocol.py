@@ -120,21 +120,14 @@ def _generate(
     config: ProtocolConfig,
     music: EncodedCondition | None = None,
 ) -> list[MotionClip]:
-    frames = sample.clip.num_frames
     if sample.task == "m2d":
-        condition = music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
-        return model.generate(
-            music=condition,
-            shapes=shapes,
-            num_frames=frames,
-            steps=config.steps,
-            guidance=config.guidance,
-            seed=sample.index,
-        )
+        condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
+    else:
+        condition = {"text": sample.captions[0]}
     return model.generate(
-        text=sample.captions[0],
+        **condition,
         shapes=shapes,
-        num_frames=frames,
+        num_frames=sample.clip.num_frames,
         steps=config.steps,
         guidance=config.guidance,
         seed=sample.index,
