@@ -29,6 +29,7 @@ from odoriko_core.conditions import (
 )
 from odoriko_core.conditions.music import beat_frames_of, beat_phase
 from odoriko_core.conditions.video import MISSING_DETECTOR_MESSAGE
+from odoriko_core.data.corpus.music import AUDIO_DIR
 from odoriko_core.skeleton import OPENPOSE18_NAMES
 
 # ---------------------------------------------------------------- text
@@ -206,6 +207,12 @@ def _click_track(sample_rate: int = 44100) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([samples, 0.5 * samples], axis=1), times
 
 
+def _write_clicks(folder: Path) -> Path:
+    path = folder / "clicks.wav"
+    soundfile.write(path, _click_track()[0], 44100)
+    return path
+
+
 def _formats() -> list[str]:
     available = soundfile.available_formats()
     return ["wav", "flac"] + [name for name in ("ogg", "mp3") if name.upper() in available]
@@ -276,39 +283,40 @@ def test_music_waveform_crop_and_resampling(music_encoder: MusicEncoder, tmp_pat
 def test_music_crop_matches_the_whole_track_at_the_same_frames(
     music_encoder: MusicEncoder, tmp_path: Path, offset_frames: int, frames: int
 ) -> None:
-    """Training slices the whole track's features; inference encodes a crop. Analysed alone, a crop loses
-    its first beats to librosa's trimming, so the encoder analyses up to CONTEXT_S before it as well. At
-    103 frames (to the end of the file) that analysis starts on an odd frame of the file (3), where
-    rounding in the crop's own frame count would move every beat that falls between two frames; the
-    clicks are delayed by a quarter frame so that every beat does."""
+    """Training slices the whole track's features; inference encodes a crop. The clicks are delayed by a
+    quarter frame, so every beat falls exactly between two frames and must round as the whole file's do."""
     samples, times = _click_track()
     samples, times = np.roll(samples, round(44100 / 80), axis=0), times + 1 / 80
     path = tmp_path / "clicks.wav"
     soundfile.write(path, samples, 44100)
     whole = music_encoder.encode(path)
     cropped = music_encoder.encode(path, offset_s=offset_frames / 20, duration_s=frames / 20)
-    window = whole.tokens[offset_frames : offset_frames + frames]
-    assert cropped.tokens.shape == window.shape
-    beat, onset = 34, 33
-    assert torch.equal(cropped.tokens[:, beat], window[:, beat])
-    assert torch.equal(cropped.tokens[:, onset], window[:, onset])
+    assert torch.equal(cropped.tokens, whole.tokens[offset_frames : offset_frames + frames])
     in_crop = whole.extras["beat_frames"][(whole.extras["beat_frames"] >= offset_frames)]
     assert list(cropped.extras["beat_frames"]) == [f - offset_frames for f in in_crop if f < offset_frames + frames]
     first_click = times[times > offset_frames / 20][0]  # the crop's first click is a beat
     assert abs(cropped.extras["beat_frames"][0] - round(first_click * 20 - offset_frames)) <= 1
-    assert torch.allclose(cropped.tokens[:, :33], window[:, :33], atol=0.05, rtol=0.02)
-    assert torch.allclose(cropped.tokens[:, 35:], window[:, 35:], atol=0.05)  # beat phase
+    assert cropped.extras["duration_s"] == pytest.approx(frames / 20)
     assert torch.allclose(cropped.global_feature, cropped.tokens.mean(dim=0))
 
 
-def test_beat_frames_round_ties_in_the_whole_files_frame_count() -> None:
-    """Beat times on the tracker's quarter-frame grid, a quarter of them exactly between two frames: the
-    frames of a crop starting `start` frames in, counted from the file's start, are the whole file's."""
+def test_a_crop_of_a_slow_song_keeps_the_whole_songs_tempo(music_encoder: MusicEncoder) -> None:
+    """A 9.8 s crop of calm_acoustic_1 analysed on its own is tracked at half the tempo the whole song is
+    (every other beat, phase 0.5 on the beats between); the beat phase the model reads must not change
+    with where the song was cut."""
+    path = AUDIO_DIR / "calm_acoustic_1.ogg"
+    whole = music_encoder.encode(path)
+    cropped = music_encoder.encode(path, offset_s=12.0, duration_s=9.8)
+    assert torch.equal(cropped.tokens, whole.tokens[240:436])
+    phase = np.arctan2(cropped.tokens[:, 36], cropped.tokens[:, 35]).numpy()
+    assert len(cropped.extras["beat_frames"]) >= 15
+    assert np.all(np.cos(phase[cropped.extras["beat_frames"]]) > 0.9)  # within half a frame of phase 0
+
+
+def test_beat_frames_round_ties_half_to_even() -> None:
+    """Beat times on the tracker's quarter-frame grid, a quarter of them exactly between two frames."""
     times = (np.arange(40) * 0.25 + 0.5) / 20 + 1e-12  # float error either side of the ties must not matter
-    whole = beat_frames_of(times)
-    assert whole[:10].tolist() == [0, 1, 1, 1, 2, 2, 2, 2, 2, 3]  # 0.5, 1.5 and 2.5 round half to even
-    for start in (1, 2, 7):
-        assert (beat_frames_of(times - start / 20, frame_origin=start) + start).tolist() == whole.tolist()
+    assert beat_frames_of(times)[:10].tolist() == [0, 1, 1, 1, 2, 2, 2, 2, 2, 3]  # 0.5, 1.5, 2.5 round to even
 
 
 def test_music_rejects_bad_audio(music_encoder: MusicEncoder, tmp_path: Path) -> None:
@@ -331,7 +339,11 @@ def test_music_rejects_bad_audio(music_encoder: MusicEncoder, tmp_path: Path) ->
         with pytest.raises(ConditionInputError, match=message):
             music_encoder.encode(path)
     with pytest.raises(ConditionInputError, match="past the end"):
-        music_encoder.encode(silent, offset_s=5.0)
+        music_encoder.encode(_write_clicks(tmp_path), offset_s=9.0)
+    with pytest.raises(ConditionInputError, match="crop of clicks.wav is 0.50 s long"):
+        music_encoder.encode(_write_clicks(tmp_path), offset_s=1.0, duration_s=0.5)
+    with pytest.raises(ConditionInputError, match="must not be negative"):
+        music_encoder.encode(_write_clicks(tmp_path), offset_s=-1.0)
     with pytest.raises(ConditionInputError, match="NaN"):
         music_encoder.encode_waveform(np.full(44100, np.nan, dtype=np.float32), 44100)
 

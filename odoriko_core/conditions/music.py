@@ -9,13 +9,15 @@ generator trained for 4,200 steps without learning that, and danced half a beat 
 phase puts the answer on every frame, which is what choreography is a function of.
 
 Audio is resampled to 20480 Hz and analysed with a hop of 1024 samples, so that one analysis frame is
-exactly one 20 fps motion frame; frame t is centred at t / 20 s.
+exactly one 20 fps motion frame; frame t is centred at t / 20 s. A crop is cut from the whole file's
+features rather than analysed alone: the beat tracker's tempo is global, and a crop of a slow song
+analysed on its own can come out at half the tempo the whole song gets (two of the eight bundled songs
+do), which would hand the model a beat phase that training, which reads whole songs, never showed it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from pathlib import Path
 
@@ -34,11 +36,6 @@ N_MFCC = 20
 N_CHROMA = 12
 FEATURE_DIM = 1 + N_MFCC + N_CHROMA + 1 + 1 + 2
 _SILENCE = 1e-4  # peak amplitude below -80 dBFS: nothing to dance to
-CONTEXT_S = 5.0
-"""Audio before a crop's offset that is analysed with it and then dropped. librosa's beat tracker trims
-the first beats of whatever it is given, and onset and chroma need a few frames to settle, so a crop
-analysed on its own would lose the beats of its first second and differ from the same frames of the
-whole track, which is what training reads."""
 
 assert SAMPLE_RATE / HOP_LENGTH == MOTION_FPS
 
@@ -47,34 +44,25 @@ def _too_long(name: str, duration: float, limit: float) -> str:
     return f"{name} is {duration:.0f} s long; at most {limit:.0f} s are accepted: crop it."
 
 
-def _crop_bounds(total: int, sample_rate: float, offset_s: float, duration_s: float | None, name: str) -> slice:
-    if total == 0:
-        raise ConditionInputError(f"{name} has no audio samples.")
+def _crop_frames(total: int, offset_s: float, duration_s: float | None, name: str) -> slice:
+    """The 20 fps frames [start, stop) of a crop of a `total`-frame file; the offset rounds to a frame."""
     if offset_s < 0:
         raise ConditionInputError(f"The start offset for {name} must not be negative, got {offset_s} s.")
     if duration_s is not None and duration_s <= 0:
         raise ConditionInputError(f"The duration for {name} must be positive, got {duration_s} s.")
-    start = int(round(offset_s * sample_rate))
+    start = round(offset_s * MOTION_FPS)
     if start >= total:
         raise ConditionInputError(
-            f"The start offset {offset_s:.2f} s is past the end of {name} ({total / sample_rate:.2f} s long)."
+            f"The start offset {offset_s:.2f} s is past the end of {name} ({total / MOTION_FPS:.2f} s long)."
         )
-    stop = total if duration_s is None else min(total, start + int(round(duration_s * sample_rate)))
+    stop = total if duration_s is None else min(total, start + round(duration_s * MOTION_FPS))
     return slice(start, stop)
 
 
-def load_audio(
-    path: str | os.PathLike[str],
-    *,
-    offset_s: float = 0.0,
-    duration_s: float | None = None,
-    max_duration_s: float | None = None,
-    context_s: float = 0.0,
-) -> tuple[np.ndarray, int]:
+def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = None) -> tuple[np.ndarray, int]:
     """Samples (N, channels) float32 and their rate, read with libsndfile (wav, flac, ogg, mp3, aiff, …).
 
-    Only the crop, preceded by at most `context_s` seconds (``offset_s`` permitting), is decoded, and a
-    crop longer than `max_duration_s` is refused before decoding.
+    A file longer than `max_duration_s` is refused before it is decoded.
     """
     import soundfile
 
@@ -84,13 +72,12 @@ def load_audio(
         raise ConditionInputError(f"The audio file {name} does not exist.")
     try:
         with soundfile.SoundFile(path) as audio:
-            bounds = _crop_bounds(audio.frames, audio.samplerate, offset_s, duration_s, name)
-            span = (bounds.stop - bounds.start) / audio.samplerate
-            if max_duration_s is not None and span > max_duration_s:
-                raise ConditionInputError(_too_long(name, span, max_duration_s))
-            start = max(0, bounds.start - int(round(context_s * audio.samplerate)))
-            audio.seek(start)
-            return audio.read(bounds.stop - start, dtype="float32", always_2d=True), audio.samplerate
+            if audio.frames == 0:
+                raise ConditionInputError(f"{name} has no audio samples.")
+            duration = audio.frames / audio.samplerate
+            if max_duration_s is not None and duration > max_duration_s:
+                raise ConditionInputError(_too_long(name, duration, max_duration_s))
+            return audio.read(dtype="float32", always_2d=True), audio.samplerate
     except soundfile.LibsndfileError as error:
         raise ConditionInputError(
             f"Cannot read the audio file {name}: {error.error_string}. Use wav, flac, ogg or mp3."
@@ -114,37 +101,28 @@ class MusicEncoder:
     def encode(
         self, path: str | os.PathLike[str], /, *, offset_s: float = 0.0, duration_s: float | None = None
     ) -> EncodedCondition:
-        """Features of the file, optionally of the `duration_s` seconds starting at `offset_s`: the same
-        numbers the whole track has at those frames (up to `CONTEXT_S` before the crop is analysed too)."""
-        context_s = math.floor(min(offset_s, CONTEXT_S) * MOTION_FPS) / MOTION_FPS if offset_s > 0 else 0.0
-        samples, sample_rate = load_audio(
-            path, offset_s=offset_s, duration_s=duration_s, max_duration_s=self.max_duration_s, context_s=context_s
-        )
-        start_frames = (offset_s - context_s) * MOTION_FPS
-        frame_origin = round(start_frames) if abs(start_frames - round(start_frames)) < 1e-6 else 0
-        return self.encode_waveform(
-            samples, sample_rate, name=Path(path).name, context_s=context_s, frame_origin=frame_origin
-        )
+        """Features of the file, optionally of the `duration_s` seconds starting at `offset_s` (rounded to
+        a frame): the whole file is analysed and the crop's frames cut from it, so a crop has exactly the
+        numbers the whole track has at those frames."""
+        samples, sample_rate = load_audio(path, max_duration_s=self.max_duration_s)
+        name = Path(path).name
+        whole = self.encode_waveform(samples, sample_rate, name=name)
+        if offset_s == 0.0 and duration_s is None:
+            return whole
+        frames = _crop_frames(whole.length, offset_s, duration_s, name)
+        if (frames.stop - frames.start) / MOTION_FPS < self.min_duration_s:
+            raise ConditionInputError(
+                f"The crop of {name} is {(frames.stop - frames.start) / MOTION_FPS:.2f} s long; at least "
+                f"{self.min_duration_s:.1f} s of music is needed."
+            )
+        crop = samples[round(frames.start / MOTION_FPS * sample_rate) : round(frames.stop / MOTION_FPS * sample_rate)]
+        if np.max(np.abs(crop)) < _SILENCE:
+            raise ConditionInputError(f"The crop of {name} is silent.")
+        return _frames_of(whole, frames)
 
-    def encode_waveform(
-        self,
-        samples: np.ndarray,
-        sample_rate: int,
-        /,
-        *,
-        name: str = "the audio",
-        context_s: float = 0.0,
-        frame_origin: int = 0,
-    ) -> EncodedCondition:
-        """Features of samples shaped (N,) or (N, channels), soundfile's layout. The first `context_s`
-        seconds (a whole number of frames) are analysed but not returned. `frame_origin` is the frame of
-        the whole file at which `samples` start, so that a beat time halfway between two frames rounds
-        to the frame the whole file's analysis gives it."""
+    def encode_waveform(self, samples: np.ndarray, sample_rate: int, /, *, name: str = "the audio") -> EncodedCondition:
+        """Features of samples shaped (N,) or (N, channels), soundfile's layout."""
         import librosa
-
-        context_frames = round(context_s * MOTION_FPS)
-        if context_s < 0 or abs(context_frames - context_s * MOTION_FPS) > 1e-6:
-            raise ValueError(f"context_s must be a whole number of {MOTION_FPS:g} fps frames, got {context_s}")
 
         samples = np.asarray(samples, dtype=np.float32)
         if samples.ndim not in (1, 2) or samples.size == 0:
@@ -154,47 +132,44 @@ class MusicEncoder:
         if sample_rate <= 0:
             raise ConditionInputError(f"{name} has an invalid sample rate {sample_rate}.")
         mono = samples if samples.ndim == 1 else samples.mean(axis=1)
-        duration = mono.shape[0] / sample_rate - context_s
+        duration = mono.shape[0] / sample_rate
         if duration < self.min_duration_s:
             raise ConditionInputError(
                 f"{name} is {duration:.2f} s long; at least {self.min_duration_s:.1f} s of music is needed."
             )
         if duration > self.max_duration_s:
             raise ConditionInputError(_too_long(name, duration, self.max_duration_s))
-        if np.max(np.abs(mono[round(context_s * sample_rate) :])) < _SILENCE:
+        if np.max(np.abs(mono)) < _SILENCE:
             raise ConditionInputError(f"{name} is silent.")
         if sample_rate != SAMPLE_RATE:
             mono = librosa.resample(mono, orig_sr=sample_rate, target_sr=SAMPLE_RATE)
-        features = _edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name, frame_origin=frame_origin)
-        return _drop_frames(features, context_frames, frame_origin=frame_origin)
+        return _edge_features(np.ascontiguousarray(mono, dtype=np.float32), name=name)
 
 
-def beat_frames_of(times_s: np.ndarray, *, frame_origin: int = 0) -> np.ndarray:
-    """The 20 fps frame nearest to each beat time, ties rounded half to even in the frame count that
-    starts `frame_origin` frames earlier. Beat times lie on the tracker's grid of quarter frames, so a
-    quarter of them fall exactly between two frames; snapping to that grid and rounding in the whole
-    file's frame count puts a crop's beats on the frames the whole track's analysis gives them."""
+def beat_frames_of(times_s: np.ndarray) -> np.ndarray:
+    """The 20 fps frame nearest to each beat time, ties rounded half to even. Beat times lie on the
+    tracker's grid of quarter frames, so a quarter of them fall exactly between two frames; snapping to
+    that grid first keeps float error from deciding which way they go."""
     grid = HOP_LENGTH // _BEAT_HOP_LENGTH  # tracker steps per frame
-    snapped = np.round(np.asarray(times_s, dtype=np.float64) * MOTION_FPS * grid) / grid
-    return (np.round(snapped + frame_origin) - frame_origin).astype(np.int64)
+    return np.round(np.round(np.asarray(times_s, dtype=np.float64) * MOTION_FPS * grid) / grid).astype(np.int64)
 
 
-def _drop_frames(encoded: EncodedCondition, frames: int, *, frame_origin: int) -> EncodedCondition:
-    """`encoded` without its first `frames` frames, the beat and onset lists shifted to match."""
-    if frames == 0:
-        return encoded
-    tokens = encoded.tokens[frames:]
+def _frames_of(encoded: EncodedCondition, frames: slice) -> EncodedCondition:
+    """`encoded` cut to `frames`, its beat and onset lists shifted to match."""
+    tokens = encoded.tokens[frames]
     extras = dict(encoded.extras)
     for key in ("beat_frames", "onset_frames"):
-        kept = extras[key][extras[key] >= frames] - frames
+        listed = extras[key]
+        kept = listed[(listed >= frames.start) & (listed < frames.stop)] - frames.start
         kept.setflags(write=False)
         extras[key] = kept
-    times = extras["beat_times_s"] - frames / MOTION_FPS
-    times = times[beat_frames_of(times, frame_origin=frame_origin + frames) >= 0]
+    times = extras["beat_times_s"]
+    in_crop = (beat_frames_of(times) >= frames.start) & (beat_frames_of(times) < frames.stop)
+    times = times[in_crop] - frames.start / MOTION_FPS
     times.setflags(write=False)
-    extras.update(beat_times_s=times, duration_s=extras["duration_s"] - frames / MOTION_FPS)
+    extras.update(beat_times_s=times, duration_s=(frames.stop - frames.start) / MOTION_FPS)
     return dataclasses.replace(
-        encoded, tokens=tokens, mask=encoded.mask[frames:], global_feature=tokens.mean(dim=0), extras=extras
+        encoded, tokens=tokens, mask=encoded.mask[frames], global_feature=tokens.mean(dim=0), extras=extras
     )
 
 
@@ -212,7 +187,7 @@ def beat_phase(num_frames: int, beat_times_s: np.ndarray) -> np.ndarray:
     return np.where(times < beat_times_s[0], before, np.where(times > beat_times_s[-1], after, inside))
 
 
-def _edge_features(y: np.ndarray, *, name: str, frame_origin: int) -> EncodedCondition:
+def _edge_features(y: np.ndarray, *, name: str) -> EncodedCondition:
     """EDGE's baseline feature recipe on mono samples at SAMPLE_RATE."""
     import librosa
 
@@ -230,7 +205,7 @@ def _edge_features(y: np.ndarray, *, name: str, frame_origin: int) -> EncodedCon
         tightness=100,
         units="time",
     )
-    frames = beat_frames_of(beat_times, frame_origin=frame_origin)
+    frames = beat_frames_of(beat_times)
     beat_times = beat_times[frames < n_frames]
     beat_frames = np.unique(frames[frames < n_frames])
     if beat_times.shape[0] >= 4:  # a line through the tracked beats is finer than the tempogram's lag grid
