@@ -134,6 +134,7 @@ def _train(args: argparse.Namespace) -> int:
         velocity_loss_weight=args.velocity_loss_weight,
         dance_fraction=args.dance_fraction,
         music_high_noise_probability=args.music_high_noise_probability,
+        low_noise_probability=args.low_noise_probability,
     )
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -276,6 +277,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         help="how often a dance trains at the upper half of the noise levels (default 0, uniform)",
+    )
+    train.add_argument(
+        "--low-noise-probability",
+        type=float,
+        default=0.0,
+        help="how often a sample trains at the lowest noise levels, t < 6 (default 0, uniform)",
     )
     train.add_argument(
         "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"

@@ -18,6 +18,7 @@ from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.training import Trainer, prepare
 from odoriko_core.training.batching import estimation_batch, generation_batch
+from odoriko_core.training.trainer import LOW_NOISE_TIMESTEPS
 
 TESTS = Path(__file__).resolve().parent
 
@@ -135,6 +136,24 @@ def test_music_samples_can_train_at_high_noise(data, tmp_path: Path) -> None:
     assert 0.65 <= (sometimes[:, :2] >= half).float().mean() <= 0.85  # 1/2 + 1/2 · 1/2
     with pytest.raises(ValueError, match=r"in \[0, 1\]"):
         timesteps(1.2)
+
+
+def test_samples_can_train_at_the_lowest_noise_levels(data, tmp_path: Path) -> None:
+    """With `low_noise_probability` any sample, text or dance, moves to t < LOW_NOISE_TIMESTEPS that often,
+    and every one of those levels is drawn."""
+    batch = generation_batch(with_dances(data, (0, 1)), list(range(6)), generator=torch.Generator().manual_seed(0))
+
+    def timesteps(probability: float) -> torch.Tensor:
+        config = dataclasses.replace(TINY_TRAINING, low_noise_probability=probability)
+        trainer = Trainer(data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="p")
+        return torch.stack([trainer.objective._timesteps(batch, torch.Generator().manual_seed(s)) for s in range(300)])
+
+    always, sometimes = timesteps(1.0), timesteps(0.5)
+    assert bool((always < LOW_NOISE_TIMESTEPS).all()) and always.unique().numel() == LOW_NOISE_TIMESTEPS
+    low_share = (sometimes < LOW_NOISE_TIMESTEPS).float().mean()
+    assert 0.5 <= low_share <= 0.63  # 1/2 + 1/2 · 6/50
+    with pytest.raises(ValueError, match=r"low_noise_probability must be in \[0, 1\]"):
+        timesteps(-0.1)
 
 
 def test_shape_losses_cannot_read_the_true_motion(data, tmp_path: Path) -> None:

@@ -33,6 +33,10 @@ from odoriko_core.training.prepared import PreparedData
 
 logger = logging.getLogger(__name__)
 
+LOW_NOISE_TIMESTEPS = 6
+"""t = 0…5 of 50: inputs so nearly clean (noise variance at most 0.04 in the normalised features) that
+the x0 error there is set by what the network loses of its input, not by the noise."""
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -64,6 +68,13 @@ class TrainConfig:
     (0 is the paper's uniform draw). At high t, x_t no longer shows the beat and only the music can, while
     at lower t the noisy input still carries the target's timing. Run 7 of the demo tested it (p = 0.5)
     and the beat did not improve (docs/training.md)."""
+    low_noise_probability: float = 0.0
+    """A sample draws its timestep from the lowest noise levels (t < `LOW_NOISE_TIMESTEPS`) this often (0
+    is the paper's uniform draw). Their x0 loss is a hundredth of the top levels', so a uniform draw
+    barely trains them: the demo generator's x0 error there stays at about 0.01 whatever the noise, worse
+    than returning its input at t ≤ 1 (`benchmarks/x0_error_floor.py`), and the sampler's last step
+    hands that error to every sample. Run 8 of the demo (docs/training.md) used 0.5. Applied after
+    `music_high_noise_probability`."""
     dance_fraction: float | None = None
     """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
     m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
@@ -102,18 +113,25 @@ class TrainingObjective(nn.Module):
         shape_loss_weight: float,
         velocity_loss_weight: float,
         music_high_noise_probability: float = 0.0,
+        low_noise_probability: float = 0.0,
     ) -> None:
         super().__init__()
-        if not 0.0 <= music_high_noise_probability <= 1.0:
-            raise ValueError(f"music_high_noise_probability must be in [0, 1], got {music_high_noise_probability}")
+        for name, probability in (
+            ("music_high_noise_probability", music_high_noise_probability),
+            ("low_noise_probability", low_noise_probability),
+        ):
+            if not 0.0 <= probability <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {probability}")
         self.model = model
         self.schedule = schedule
         self.shape_loss_weight = shape_loss_weight
         self.velocity_loss_weight = velocity_loss_weight
         self.music_high_noise_probability = music_high_noise_probability
+        self.low_noise_probability = low_noise_probability
 
     def _timesteps(self, batch: Batch, generator: torch.Generator) -> Tensor:
-        """Uniform timesteps, except that music samples move to the upper half with the set probability."""
+        """Uniform timesteps, except that music samples move to the upper half, and then any sample to the
+        lowest levels, with the set probabilities."""
         size, total = batch.x0.shape[0], self.schedule.num_train_timesteps
         timesteps = self.schedule.sample_timesteps(size, generator=generator)
         if self.music_high_noise_probability > 0:  # no extra draws otherwise: earlier runs replay exactly
@@ -122,6 +140,10 @@ class TrainingObjective(nn.Module):
                 torch.rand(size, generator=generator) < self.music_high_noise_probability
             )
             timesteps = torch.where(chosen, high, timesteps)
+        if self.low_noise_probability > 0:
+            low = torch.randint(0, LOW_NOISE_TIMESTEPS, (size,), generator=generator)
+            chosen = torch.rand(size, generator=generator) < self.low_noise_probability
+            timesteps = torch.where(chosen, low, timesteps)
         return timesteps.to(batch.x0.device)
 
     def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
@@ -206,6 +228,7 @@ class Trainer:
             shape_loss_weight=train_config.shape_loss_weight,
             velocity_loss_weight=train_config.velocity_loss_weight,
             music_high_noise_probability=train_config.music_high_noise_probability,
+            low_noise_probability=train_config.low_noise_probability,
         )
         self.rank, self.world_size = _distributed()
         if self.world_size > 1:
