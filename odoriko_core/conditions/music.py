@@ -164,8 +164,8 @@ def _frames_of(encoded: EncodedCondition, frames: slice) -> EncodedCondition:
         kept.setflags(write=False)
         extras[key] = kept
     times = extras["beat_times_s"]
-    in_crop = (beat_frames_of(times) >= frames.start) & (beat_frames_of(times) < frames.stop)
-    times = times[in_crop] - frames.start / MOTION_FPS
+    beat_frames = beat_frames_of(times)
+    times = times[(beat_frames >= frames.start) & (beat_frames < frames.stop)] - frames.start / MOTION_FPS
     times.setflags(write=False)
     extras.update(beat_times_s=times, duration_s=(frames.stop - frames.start) / MOTION_FPS)
     return dataclasses.replace(
