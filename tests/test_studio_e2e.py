@@ -120,13 +120,20 @@ def tab(browser, studio) -> Iterator[tuple[object, Session]]:  # noqa: ANN001
     page.context.close()
 
 
-def wait_until(condition: Callable[[], object], *, what: str, timeout: float = TIMEOUT_S) -> None:
+def wait_until(
+    condition: Callable[[], object],
+    *,
+    what: str,
+    timeout: float = TIMEOUT_S,
+    state: Callable[[], str] | None = None,
+) -> None:
+    """Poll `condition`; on timeout, say what was awaited and, from `state`, where things stood."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if condition():
             return
         time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}" + (f"; {state()}" if state else ""))
 
 
 def open_tab(browser, studio, *, viewport: dict[str, int] = VIEWPORT) -> tuple[object, Session]:  # noqa: ANN001
@@ -298,7 +305,9 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     page.get_by_text("Sweep", exact=True).click()
     page.get_by_role("button", name="Generate sweep").click()
     wait_until(lambda: len(session.bodies) == 3 and all(body.clip is not None for body in session.bodies),
-               what="the sweep's three bodies")
+               what="the sweep's three bodies",
+               state=lambda: f"bodies with motion {[body.clip is not None for body in session.bodies]}, generate "
+                             f"calls {calls}, status {session.status.content!r}")
     assert calls == [3]
     assert [body.shape.betas[0] for body in session.bodies] == pytest.approx([-2.0, 0.0, 2.0])
     assert {body.shape.gender for body in session.bodies} == {"male"}  # the selected body's gender
