@@ -3,11 +3,11 @@ against returning the noisy input as it is, on held-out corpus clips.
 
 At t = 0 and 1 the input is the clean motion plus noise of variance (1 − ᾱ_t)/ᾱ_t (0.0018 and 0.0055 in
 the normalised features), so an x0 error above that means the network loses part of what it is given:
-a floor set by its width and depth rather than by the noise. The sampler's last step hands that error
-to the user. "Frame to frame" is the part of the error that changes between consecutive frames (half
-the mean squared difference of the error between frames), which is what makes a motion jitter and puts
-speed minima where the corpus has none. Fixed noise per clip, each clip with its own condition (music
-for dances, the first caption otherwise).
+a floor set by the network, not by the noise. The sampler's last step hands that error to the user.
+"Frame to frame" is the part of the error that changes between consecutive frames (half the mean
+squared difference of the error between frames), which is what makes a motion jitter and puts speed
+minima where the corpus has none. Fixed noise per clip, each clip with its own condition (music for
+dances, the first caption otherwise).
 
     python benchmarks/x0_error_floor.py --clips 24
 """
@@ -21,7 +21,6 @@ import torch
 
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
-from odoriko_core.model.inputs import ConditionBatch
 from odoriko_core.motion.representation import encode
 from odoriko_core.pipeline import Odoriko
 
@@ -57,16 +56,10 @@ def main() -> None:
                 x_t = schedule.q_sample(x0.expand(batch, -1, -1), timesteps, noise=noise)
                 if task == "m2d":
                     music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s).tokens[: x0.shape[1]]
-                    conditions = ConditionBatch.create(
-                        music=model.checkpoint.music_stats.normalize(music)[None].expand(batch, -1, -1)
-                    )
+                    conditions = model.condition_batch(text=None, music=music, batch=batch)
                 else:
                     text = model.text_encoder.encode(sample.captions[0])
-                    conditions = ConditionBatch.create(
-                        text_tokens=text.tokens[None].expand(batch, -1, -1),
-                        text_mask=text.mask[None].expand(batch, -1),
-                        text_global=text.global_feature[None].expand(batch, -1),
-                    )
+                    conditions = model.condition_batch(text=text, music=None, batch=batch)
                 shape = model.shape_batch([sample.clip.shape] * batch)
                 frame_mask = torch.ones(batch, x0.shape[1], dtype=torch.bool)
                 out = generator(x_t, timesteps, conditions=conditions, shape=shape, frame_mask=frame_mask)

@@ -196,7 +196,9 @@ class Odoriko:
             return music
         return self.music_encoder.encode(music, offset_s=offset_s)
 
-    def _condition_batch(self, *, text: EncodedCondition | None, music: Tensor | None, batch: int) -> ConditionBatch:
+    def condition_batch(self, *, text: EncodedCondition | None, music: Tensor | None, batch: int) -> ConditionBatch:
+        """One condition repeated `batch` times, as the generator reads it: music (T, 37) raw features are
+        normalised with the checkpoint's statistics. Public for probes that call the generator directly."""
         text_tokens = text_mask = text_global = None
         if text is not None:
             text_tokens = text.tokens[None].expand(batch, -1, -1)
@@ -312,7 +314,7 @@ class Odoriko:
         for number, start in enumerate(starts):
             stop = min(start + MAX_WINDOW_FRAMES, num_frames)
             frames = stop - start
-            conditions = self._condition_batch(
+            conditions = self.condition_batch(
                 text=text, music=None if music is None else music[start:stop], batch=batch
             )
             denoiser: Callable[[Tensor, Tensor], DenoiserOutput] = GuidedDenoiser(
