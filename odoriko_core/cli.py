@@ -58,6 +58,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
+        **({} if args.smoothing is None else {"smoothing": args.smoothing}),
     )
     _write(clips, args)
     return 0
@@ -224,6 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--seconds", type=float, default=None, help="duration (default: 6 s, or the music's)")
     generate.add_argument("--guidance", type=float, default=2.5, help="classifier-free guidance scale (default 2.5)")
     generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
+    generate.add_argument(
+        "--smoothing",
+        type=float,
+        default=None,
+        help="σ in frames of the Gaussian that filters the motion's jitter (default: the pipeline's, 0.75; 0: raw)",
+    )
     generate.add_argument(
         "--independent-noise",
         action="store_true",

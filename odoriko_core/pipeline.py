@@ -8,7 +8,9 @@ Several bodies under one condition run as one batch. With `lock_noise` (the defa
 initial noise, so they differ only by shape. Requests longer than one 196-frame window are generated
 window by window; each window after the first is conditioned on the overlap with its predecessor by
 inpainting (the model's x̂0 is replaced by the known frames at every step), and the windows are joined
-in feature space, where the root is stored as velocities, so the path continues without a seam.
+in feature space, where the root is stored as velocities, so the path continues without a seam. The
+joined features then pass a Gaussian of about one frame that takes out the generator's jitter
+(`smoothing`; 0 keeps the raw output).
 """
 
 from __future__ import annotations
@@ -47,11 +49,14 @@ from odoriko_core.motion import (
     decode,
     ground,
 )
+from odoriko_core.motion.smoothing import check_smoothing, smooth_features
 
 logger = logging.getLogger(__name__)
 
 MAX_BODIES = 8
 MAX_FRAMES = int(60 * MOTION_FPS)
+GENERATION_SMOOTHING = 0.75
+"""σ (frames) of the default jitter filter on generated motion; see `odoriko_core.motion.smoothing`."""
 WINDOW_OVERLAP = 40
 """Frames a generation window shares with the previous one (inpainted from it)."""
 ProgressCallback = Callable[[float], None]
@@ -242,9 +247,11 @@ class Odoriko:
         noise: Tensor | None = None,
         lock_noise: bool = True,
         music_offset_s: float = 0.0,
+        smoothing: float = GENERATION_SMOOTHING,
         progress: ProgressCallback | None = None,
     ) -> list[MotionClip]:
-        """One clip per shape, all under the same condition (text, music or both)."""
+        """One clip per shape, all under the same condition (text, music or both). `smoothing` is the σ in
+        frames of the Gaussian that takes the generator's frame-to-frame jitter out (0: the raw output)."""
         if text is None and music is None:
             raise ValueError("give a text prompt, music, or both")
         shapes = list(shapes)
@@ -252,6 +259,7 @@ class Odoriko:
             raise ValueError(f"shapes must be 1 to {MAX_BODIES} Shape objects")
         if not np.isfinite(guidance) or guidance < 0:
             raise ValueError(f"guidance must be a non-negative number, got {guidance}")
+        check_smoothing(smoothing)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None
         if num_frames is None:
@@ -285,6 +293,7 @@ class Odoriko:
                 sampler=sampler,
                 progress=progress,
             )
+        features = smooth_features(features, sigma=smoothing)
         metadata = {
             "prompt": text or "",
             "music": "" if encoded_music is None else str(encoded_music.extras.get("source", "")),
@@ -292,6 +301,7 @@ class Odoriko:
             "sampler": sampler,
             "steps": str(steps),
             "guidance": f"{guidance:g}",
+            "smoothing": f"{smoothing:g}",
             "body_model": self.body_model_id,
         }
         return [self._decode(features[index], shape, metadata) for index, shape in enumerate(shapes)]

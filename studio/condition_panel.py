@@ -12,7 +12,7 @@ import viser
 
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
-from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE
+from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
 
 Mode = Literal["text", "music", "text + music", "video / keypoints"]
 MODES: tuple[Mode, ...] = get_args(Mode)
@@ -69,6 +69,7 @@ class ConditionSpec:
     num_frames: int
     steps: int
     guidance: float
+    smoothing: float
     sampler: Sampler
     seed: int
     lock_noise: bool
@@ -144,6 +145,10 @@ class ConditionPanel:
             self.steps = gui.add_slider("Steps", min=1, max=TRAINING_STEPS, step=1, initial_value=25,
                                         hint="Denoising steps; the paper's quality saturates around 25")
             self.sampler = gui.add_dropdown("Sampler", ("unipc", "ddim"), initial_value="unipc")
+            self.smoothing = gui.add_slider("Smoothing (frames)", min=0.0, max=3.0, step=0.25,
+                                            initial_value=GENERATION_SMOOTHING,
+                                            hint="σ of the Gaussian that takes out frame-to-frame jitter; 0 shows "
+                                            "the raw model output")
             self.sampler_note = gui.add_markdown("", visible=False)
         self.generate = gui.add_button("Generate", icon=viser.Icon.SPARKLES,
                                        hint="Generate every body's motion under this condition, in one batch")
@@ -179,6 +184,7 @@ class ConditionPanel:
             num_frames=num_frames,
             steps=int(self.steps.value),
             guidance=float(self.guidance.value),
+            smoothing=float(self.smoothing.value),
             sampler=self.sampler.value,  # type: ignore[arg-type]
             seed=int(self.seed.value),
             lock_noise=bool(self.lock_noise.value),

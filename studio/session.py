@@ -249,7 +249,8 @@ class Session:
             clips = self.model.generate(
                 text=spec.text, music=spec.music.encoded if spec.music else None, shapes=shapes,
                 num_frames=spec.num_frames, steps=spec.steps, guidance=spec.guidance, sampler=spec.sampler,
-                seed=spec.seed, noise=noise, lock_noise=spec.lock_noise, progress=context.progress)
+                seed=spec.seed, noise=noise, lock_noise=spec.lock_noise, smoothing=spec.smoothing,
+                progress=context.progress)
             if spec.music is not None:
                 clips = [replace(clip, metadata={**clip.metadata, "music": spec.music.name}) for clip in clips]
             return clips

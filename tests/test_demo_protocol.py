@@ -5,7 +5,7 @@ import pytest
 from training_fixtures import TINY_MODEL
 
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, _generate, heldout_samples, run
-from odoriko_core.pipeline import Odoriko
+from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
 
 @pytest.mark.slow  # about a minute: it generates held-out corpus clips and samples every task
@@ -17,6 +17,8 @@ def test_protocol_runs_end_to_end_on_a_tiny_model(tmp_path: Path) -> None:
         assert section in report
     assert "| Odoriko estimator |" in report and list(tmp_path.glob("*.png"))
     assert "| HEA, female (m, mean) |" in report and "| jump height, male (m, mean) |" in report
+    assert f"| generated, real music, smoothing {GENERATION_SMOOTHING:g} |" in report
+    assert "| generated, shuffled music, raw output (smoothing 0) |" in report
 
 
 def test_protocol_generates_at_its_guidance_scale() -> None:
@@ -28,3 +30,6 @@ def test_protocol_generates_at_its_guidance_scale() -> None:
     }
     assert clips[1.0].metadata["guidance"] == "1" and clips[2.5].metadata["guidance"] == "2.5"
     assert not np.allclose(clips[1.0].body_pose, clips[2.5].body_pose)
+    raw = _generate(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=2.5, smoothing=0.0))[0]
+    assert clips[2.5].metadata["smoothing"] == f"{GENERATION_SMOOTHING:g}" and raw.metadata["smoothing"] == "0"
+    assert not np.allclose(raw.body_pose, clips[2.5].body_pose)

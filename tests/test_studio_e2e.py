@@ -63,7 +63,7 @@ def test_one_body_regenerated_alone_matches_the_batch() -> None:
               for uid, gender in enumerate(("female", "male"))]
     for lock in (True, False):
         spec = ConditionSpec(mode="text", text="a person waves", music=None, num_frames=30, steps=2, guidance=2.5,
-                             sampler="unipc", seed=7, lock_noise=lock)
+                             smoothing=0.75, sampler="unipc", seed=7, lock_noise=lock)
 
         def run(group: list[BodyState], spec: ConditionSpec = spec) -> list[MotionClip]:
             return model.generate(text=spec.text, shapes=[body.shape for body in group], num_frames=30, steps=2,

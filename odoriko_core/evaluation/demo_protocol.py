@@ -44,7 +44,7 @@ from odoriko_core.evaluation.kinematics import (
     treadmill_frame,
 )
 from odoriko_core.motion import MotionClip, clip_joints
-from odoriko_core.pipeline import Odoriko
+from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
 JUMPS = ("jump_in_place", "jump_forward")
 
@@ -66,6 +66,8 @@ class ProtocolConfig:
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
     steps: int = 25
     guidance: float = GENERATION_GUIDANCE_SCALE
+    smoothing: float = GENERATION_SMOOTHING
+    """The pipeline's jitter filter; the beat check also reports the raw output (0)."""
 
 
 def heldout_samples(config: ProtocolConfig) -> Iterator[CorpusSample]:
@@ -119,6 +121,7 @@ def _generate(
     shapes: list[Shape],
     config: ProtocolConfig,
     music: EncodedCondition | None = None,
+    smoothing: float | None = None,
 ) -> list[MotionClip]:
     if sample.task == "m2d":
         condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
@@ -131,6 +134,7 @@ def _generate(
         steps=config.steps,
         guidance=config.guidance,
         seed=sample.index,
+        smoothing=config.smoothing if smoothing is None else smoothing,
     )
 
 
@@ -279,16 +283,26 @@ def _correlation(a: list[float], b: list[float]) -> float:
 
 
 def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
-    scores: dict[str, list[tuple[float, float, float]]] = {"real music": [], "shuffled music": []}
+    sources = ("real music", "shuffled music")
+    variants = [(f"{source}, smoothing {config.smoothing:g}", source, config.smoothing) for source in sources]
+    if config.smoothing:
+        variants += [(f"{source}, raw output (smoothing 0)", source, 0.0) for source in sources]
+    scores: dict[str, list[tuple[float, float, float]]] = {label: [] for label, _, _ in variants}
     generator = np.random.default_rng(config.corpus_seed)
     for sample in conditions.dances:
         music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
         order = torch.as_tensor(generator.permutation(music.length))
-        shuffled = dataclasses.replace(music, tokens=music.tokens[order], extras={})
-        for source, condition in (("real music", music), ("shuffled music", shuffled)):
-            joints = _joints(model, _generate(model, sample, [sample.clip.shape], config, music=condition)[0])[:, :22]
+        conditions_by_source = {
+            "real music": music,
+            "shuffled music": dataclasses.replace(music, tokens=music.tokens[order], extras={}),
+        }
+        for label, source, smoothing in variants:
+            clip = _generate(
+                model, sample, [sample.clip.shape], config, music=conditions_by_source[source], smoothing=smoothing
+            )[0]
+            joints = _joints(model, clip)[:, :22]
             motion_beats = kinematic_beats(joints)
-            scores[source].append(
+            scores[label].append(
                 (
                     beat_hit_rate(motion_beats, sample.beat_frames),
                     beat_align_score(motion_beats, sample.beat_frames),
@@ -306,7 +320,9 @@ def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> lis
     rows = [
         f"{len(conditions.dances)} held-out dances; music beats from librosa; motion beats = minima of mean "
         "joint speed; a hit is within ±2 frames (0.1 s). Jitter is the mean joint acceleration: spurious "
-        "speed minima from a jerky motion land anywhere.",
+        "speed minima from a jerky motion land anywhere. The pipeline filters the generated motion with a "
+        f"Gaussian of σ = {config.smoothing:g} frame (`smoothing`)"
+        + ("; the raw rows are the network's output from the same noise." if config.smoothing else "."),
         "",
         "| condition | motion beats near music beats | Beat Align Score | jitter (cm/frame²) |",
         "|---|---|---|---|",
