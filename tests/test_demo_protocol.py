@@ -19,6 +19,7 @@ def test_protocol_runs_end_to_end_on_a_tiny_model(tmp_path: Path) -> None:
     assert "| HEA, female (m, mean) |" in report and "| jump height, male (m, mean) |" in report
     assert f"| generated, real music, smoothing {GENERATION_SMOOTHING:g} |" in report
     assert "| generated, shuffled music, raw output (smoothing 0) |" in report
+    assert "Real minus shuffled music, dance by dance, raw output" in report
 
 
 def test_protocol_generates_at_its_guidance_scale() -> None:

@@ -60,7 +60,8 @@ class ProtocolConfig:
     """Split by gender, 32 walks left about 16 clips per mean, too few to separate a shape effect from
     the spread of the generated gaits."""
     jumps: int = 32
-    dances: int = 24
+    dances: int = 48
+    """At 24 the hit rate's standard error (±0.03) was as large as the gap the check looks for."""
     estimations: int = 96
     training_indices: int = 4000
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
@@ -284,25 +285,23 @@ def _correlation(a: list[float], b: list[float]) -> float:
 
 def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
     sources = ("real music", "shuffled music")
-    variants = [(f"{source}, smoothing {config.smoothing:g}", source, config.smoothing) for source in sources]
-    if config.smoothing:
-        variants += [(f"{source}, raw output (smoothing 0)", source, 0.0) for source in sources]
-    scores: dict[str, list[tuple[float, float, float]]] = {label: [] for label, _, _ in variants}
+    smoothings = (config.smoothing, 0.0) if config.smoothing else (0.0,)
+    scores: dict[tuple[str, float], list[tuple[float, float, float]]] = {
+        (source, smoothing): [] for smoothing in smoothings for source in sources
+    }
     generator = np.random.default_rng(config.corpus_seed)
     for sample in conditions.dances:
         music = model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
         order = torch.as_tensor(generator.permutation(music.length))
-        conditions_by_source = {
+        by_source = {
             "real music": music,
             "shuffled music": dataclasses.replace(music, tokens=music.tokens[order], extras={}),
         }
-        for label, source, smoothing in variants:
-            clip = _generate(
-                model, sample, [sample.clip.shape], config, music=conditions_by_source[source], smoothing=smoothing
-            )[0]
-            joints = _joints(model, clip)[:, :22]
+        for source, smoothing in scores:
+            clip = _generate(model, sample, [sample.clip.shape], config, music=by_source[source], smoothing=smoothing)
+            joints = _joints(model, clip[0])[:, :22]
             motion_beats = kinematic_beats(joints)
-            scores[label].append(
+            scores[(source, smoothing)].append(
                 (
                     beat_hit_rate(motion_beats, sample.beat_frames),
                     beat_align_score(motion_beats, sample.beat_frames),
@@ -317,22 +316,42 @@ def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> lis
     truth_jitter = np.mean([100 * mean_joint_acceleration(j) for j in truth_joints])
     # Motion beats on every frame: the hit rate of beats placed without regard to the music.
     chance = [beat_hit_rate(np.arange(s.clip.num_frames), s.beat_frames) for s in conditions.dances]
+
+    def output(smoothing: float) -> str:
+        return f"smoothing {smoothing:g}" if smoothing else "raw output (smoothing 0)"
+
     rows = [
         f"{len(conditions.dances)} held-out dances; music beats from librosa; motion beats = minima of mean "
-        "joint speed; a hit is within ±2 frames (0.1 s). Jitter is the mean joint acceleration: spurious "
-        "speed minima from a jerky motion land anywhere. The pipeline filters the generated motion with a "
-        f"Gaussian of σ = {config.smoothing:g} frame (`smoothing`)"
+        "joint speed; a hit is within ±2 frames (0.1 s); ± is the standard error over the dances. Jitter is "
+        "the mean joint acceleration: spurious speed minima from a jerky motion land anywhere. The pipeline "
+        f"filters the generated motion with a Gaussian of σ = {config.smoothing:g} frame (`smoothing`)"
         + ("; the raw rows are the network's output from the same noise." if config.smoothing else "."),
         "",
         "| condition | motion beats near music beats | Beat Align Score | jitter (cm/frame²) |",
         "|---|---|---|---|",
-        f"| corpus dances (ground truth) | {np.mean(truth):.3f} | | {truth_jitter:.2f} |",
+        f"| corpus dances (ground truth) | {np.mean(truth):.3f} ± {_standard_error(truth):.3f} | "
+        f"| {truth_jitter:.2f} |",
         f"| chance (motion beats placed at random) | {np.mean(chance):.3f} | | |",
     ]
-    for source, values in scores.items():
+    for (source, smoothing), values in scores.items():
         hits, bas, jitter = np.mean(values, axis=0)
-        rows.append(f"| generated, {source} | {hits:.3f} | {bas:.3f} | {jitter:.2f} |")
+        spread = _standard_error([value[0] for value in values])
+        rows.append(
+            f"| generated, {source}, {output(smoothing)} | {hits:.3f} ± {spread:.3f} | {bas:.3f} | {jitter:.2f} |"
+        )
+    rows.append("")
+    for smoothing in smoothings:
+        pairs = zip(scores[("real music", smoothing)], scores[("shuffled music", smoothing)], strict=True)
+        gap = [real[0] - shuffled[0] for real, shuffled in pairs]
+        rows.append(
+            f"- Real minus shuffled music, dance by dance, {output(smoothing)}: "
+            f"{np.mean(gap):+.3f} ± {_standard_error(gap):.3f}."
+        )
     return rows
+
+
+def _standard_error(values: list[float]) -> float:
+    return float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else float("nan")
 
 
 def estimation(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> list[str]:
