@@ -56,7 +56,8 @@ logger = logging.getLogger(__name__)
 MAX_BODIES = 8
 MAX_FRAMES = int(60 * MOTION_FPS)
 GENERATION_SMOOTHING = 0.75
-"""σ (frames) of the default jitter filter on generated motion; see `odoriko_core.motion.smoothing`."""
+"""σ (frames) of the default jitter filter on generated motion (`odoriko_core.motion.smoothing`): the σ at
+which the demo generator's dances shake as much as the corpus's (docs/training.md)."""
 WINDOW_OVERLAP = 40
 """Frames a generation window shares with the previous one (inpainted from it)."""
 ProgressCallback = Callable[[float], None]
