@@ -67,7 +67,12 @@ def _generate(args: argparse.Namespace) -> int:
 def _estimate(args: argparse.Namespace) -> int:
     model = _load_model(args)
     result = model.estimate(
-        keypoints=args.keypoints, video=args.video, source_fps=args.fps, steps=args.steps, seed=args.seed
+        keypoints=args.keypoints,
+        video=args.video,
+        source_fps=args.fps,
+        steps=args.steps,
+        seed=args.seed,
+        **({} if args.smoothing is None else {"smoothing": args.smoothing}),
     )
     print(
         f"estimated {result.shape.gender} (p_male = {result.male_probability:.2f}), "
@@ -202,6 +207,15 @@ def _add_model_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
 
 
+def _add_smoothing_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--smoothing",
+        type=float,
+        default=None,
+        help="σ in frames of the Gaussian that filters the motion's jitter (default: the pipeline's, 0.75; 0: raw)",
+    )
+
+
 def _add_output_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output file or folder")
     parser.add_argument("--format", choices=EXPORT_FORMATS, default="npz", help="file format (default: npz)")
@@ -226,17 +240,12 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--guidance", type=float, default=2.5, help="classifier-free guidance scale (default 2.5)")
     generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
     generate.add_argument(
-        "--smoothing",
-        type=float,
-        default=None,
-        help="σ in frames of the Gaussian that filters the motion's jitter (default: the pipeline's, 0.75; 0: raw)",
-    )
-    generate.add_argument(
         "--independent-noise",
         action="store_true",
         help="draw separate noise per body instead of sharing one (bodies then differ by more than shape)",
     )
     _add_model_flags(generate)
+    _add_smoothing_flag(generate)
     _add_output_flags(generate)
     generate.set_defaults(handler=_generate)
 
@@ -246,6 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     source.add_argument("--video", default=None, help="a video file (needs the optional pose detector)")
     estimate.add_argument("--fps", type=float, default=None, help="frame rate of the keypoints (default: 20)")
     _add_model_flags(estimate)
+    _add_smoothing_flag(estimate)
     _add_output_flags(estimate)
     estimate.set_defaults(handler=_estimate)
 

@@ -58,6 +58,9 @@ MAX_FRAMES = int(60 * MOTION_FPS)
 GENERATION_SMOOTHING = 0.75
 """σ (frames) of the default jitter filter on generated motion (`odoriko_core.motion.smoothing`): the σ at
 which the demo generator's dances shake as much as the corpus's (docs/training.md)."""
+ESTIMATION_SMOOTHING = 0.75
+"""The same filter on estimated motion, which without it shakes 2.4× as hard as the corpus clip it came from
+(16 held-out clips: 2.36 cm/frame² against 1.00; 0.81 with this filter)."""
 WINDOW_OVERLAP = 40
 """Frames a generation window shares with the previous one (inpainted from it)."""
 ProgressCallback = Callable[[float], None]
@@ -364,9 +367,11 @@ class Odoriko:
         steps: int = 25,
         sampler: SamplerName = "unipc",
         seed: int = 0,
+        smoothing: float = ESTIMATION_SMOOTHING,
         progress: ProgressCallback | None = None,
     ) -> EstimationResult:
-        """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video."""
+        """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video; `smoothing` as in `generate`."""
+        check_smoothing(smoothing)
         if (keypoints is None) == (video is None):
             raise ValueError("give exactly one of keypoints or video")
         if video is not None:
@@ -411,10 +416,11 @@ class Odoriko:
                 weight += stop - start
         male_probability /= weight
         shape = Shape(gender="male" if male_probability >= 0.5 else "female", betas=(betas / weight).tolist())
-        features = self.checkpoint.estimation_stats.denormalize(output[0])
+        features = smooth_features(self.checkpoint.estimation_stats.denormalize(output[0]), sigma=smoothing)
         metadata = {
             "estimated_from": str(encoded.extras.get("source", "keypoints")),
             "seed": str(seed),
+            "smoothing": f"{smoothing:g}",
             "male_probability": f"{male_probability:.3f}",
             "body_model": self.body_model_id,
         }

@@ -295,11 +295,11 @@ class Session:
             self.notify("Nothing to estimate from", "Upload a video or a keypoint file first.", color="yellow")
             return
         is_video = source.suffix.lower() in VIDEO_SUFFIXES
-        seed = int(self.conditions.seed.value)
+        seed, smoothing = int(self.conditions.seed.value), float(self.conditions.smoothing.value)
 
         def work(context: JobContext) -> EstimationResult:
             inputs = {"video": source} if is_video else {"keypoints": source}
-            return self.model.estimate(**inputs, seed=seed, progress=context.progress)
+            return self.model.estimate(**inputs, seed=seed, smoothing=smoothing, progress=context.progress)
 
         def done(result: EstimationResult) -> None:
             with self._lock:

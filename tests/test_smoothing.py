@@ -49,3 +49,17 @@ def test_generation_filters_the_jitter_and_records_it() -> None:
     assert np.isfinite(smoothed.body_pose).all()
     with pytest.raises(ValueError, match="smoothing"):
         model.generate(text="a person walks", num_frames=10, steps=1, smoothing=-0.5)
+
+
+def test_estimation_filters_the_motion_but_not_the_shape() -> None:
+    model = Odoriko.untrained(TINY_MODEL)
+    keypoints = np.concatenate([np.random.default_rng(0).uniform(100, 900, (30, 18, 2)), np.ones((30, 18, 1))], -1)
+    raw, smoothed = (model.estimate(keypoints=keypoints, steps=3, smoothing=sigma) for sigma in (0, 1))
+    assert raw.shape == smoothed.shape and raw.male_probability == smoothed.male_probability
+    jitter = [
+        mean_joint_acceleration(clip_joints(result.clip, model.body(result.shape.gender)).numpy())
+        for result in (raw, smoothed)
+    ]
+    assert jitter[1] < 0.5 * jitter[0] and smoothed.clip.metadata["smoothing"] == "1"
+    with pytest.raises(ValueError, match="smoothing"):
+        model.estimate(keypoints=keypoints, smoothing=float("nan"))
