@@ -9,7 +9,7 @@ initial noise, so they differ only by shape. Requests longer than one 196-frame 
 window by window; each window after the first is conditioned on the overlap with its predecessor by
 inpainting (the model's x̂0 is replaced by the known frames at every step), and the windows are joined
 in feature space, where the root is stored as velocities, so the path continues without a seam. The
-joined features then pass a Gaussian of about one frame that takes out the generator's jitter
+joined features then pass a Gaussian of σ = 0.75 frame that takes out the generator's jitter
 (`smoothing`; 0 keeps the raw output).
 """
 
