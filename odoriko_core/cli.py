@@ -141,6 +141,7 @@ def _train(args: argparse.Namespace) -> int:
         dance_fraction=args.dance_fraction,
         music_high_noise_probability=args.music_high_noise_probability,
         low_noise_probability=args.low_noise_probability,
+        text_token_drop_probability=args.text_token_drop_probability,
     )
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -300,6 +301,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         help="how often a sample trains at the lowest noise levels, t < 6 (default 0, uniform)",
+    )
+    train.add_argument(
+        "--text-token-drop-probability",
+        type=float,
+        default=0.0,
+        help="how often each caption token but the first is masked out in training (default 0)",
     )
     train.add_argument(
         "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"

@@ -85,6 +85,19 @@ def test_captioned_dances_also_train_on_the_music_alone(data) -> None:
     assert 8 <= dropped <= 32  # about half of 40
 
 
+def test_caption_tokens_can_be_dropped_but_never_the_first(data) -> None:
+    def batch(seed: int, probability: float):  # noqa: ANN202
+        generator = torch.Generator().manual_seed(seed)
+        return generation_batch(data, [0, 1, 2], generator=generator, text_token_drop_probability=probability)
+
+    dropped, total = 0, 0
+    for seed in range(20):
+        full, mask = batch(seed, 0.0).conditions.text_mask, batch(seed, 0.5).conditions.text_mask
+        assert torch.equal(mask[:, 0], full[:, 0]) and not (mask & ~full).any()
+        dropped, total = dropped + int((full & ~mask).sum()), total + int(full[:, 1:].sum())
+    assert 0.35 <= dropped / total <= 0.65  # about half of the tokens after the first
+
+
 def test_dance_fraction_sets_the_share_of_dances_per_batch(data, tmp_path: Path) -> None:
     """With `dance_fraction` each generation slot is a dance with that probability, whatever the data's own
     mix (here 2 dances of 6 samples); without it the draw is uniform over all of them."""

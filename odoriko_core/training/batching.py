@@ -59,6 +59,7 @@ def generation_batch(
     generator: torch.Generator,
     placeholder_probability: float = 0.1,
     music_only_probability: float = 0.0,
+    text_token_drop_probability: float = 0.0,
     max_frames: int = MAX_WINDOW_FRAMES,
 ) -> Batch:
     """Text-to-motion and music-to-dance samples, possibly mixed, for the generator.
@@ -67,7 +68,8 @@ def generation_batch(
     learns the shape-agnostic prior that neutral bodies and shape-unknown datasets use. A sample with
     both music and a caption keeps only the music with `music_only_probability`: dancing to a track with
     no prompt is how the studio and the evaluation ask for a dance, and a model that always had the
-    caption beside the music never learned that case.
+    caption beside the music never learned that case. Each caption token but the first ([CLS]) is masked
+    out with `text_token_drop_probability`, so that the action cannot rest on one word alone.
     """
     samples = [data.samples[i] for i in indices]
     music_only = torch.rand(len(samples), generator=generator) < music_only_probability
@@ -103,9 +105,14 @@ def generation_batch(
         globals_ = [g if g is not None else torch.zeros_like(template_global) for g in globals_]
         token_lengths = [row.shape[0] if present else 0 for row, present in zip(tokens, has_text, strict=True)]
         token_length = max(row.shape[0] for row in tokens)
+        text_mask = _frame_mask(token_lengths, token_length)
+        if text_token_drop_probability > 0:  # no draws otherwise, so runs without it replay exactly
+            kept = torch.rand(text_mask.shape, generator=generator) >= text_token_drop_probability
+            kept[:, 0] = True
+            text_mask &= kept
         text = {
             "text_tokens": _pad(tokens, token_length),
-            "text_mask": _frame_mask(token_lengths, token_length),
+            "text_mask": text_mask,
             "text_global": torch.stack(globals_),
             "has_text": torch.tensor(has_text),
         }

@@ -58,6 +58,10 @@ class TrainConfig:
     placeholder_probability: float = 0.1
     music_only_probability: float = 0.5
     """A captioned dance trains without its caption this often (see `generation_batch`)."""
+    text_token_drop_probability: float = 0.0
+    """Each caption token but the first is masked out this often (0: the paper). With every token kept the
+    demo generator takes the action from the token stream alone: with only the first token left, 23 of 24
+    held-out walks stood still (docs/training.md), and a held-out verb there is a word it never saw."""
     shape_loss_weight: float = 1.0
     """λ_β = λ_g for the shape heads, trained on the pure-noise readout pass only. The paper's 0.1 left the
     gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
@@ -296,6 +300,7 @@ class Trainer:
                 generator=generator,
                 placeholder_probability=self.config.placeholder_probability,
                 music_only_probability=self.config.music_only_probability,
+                text_token_drop_probability=self.config.text_token_drop_probability,
             )
             generation = Batch(
                 x0=generation.x0,
