@@ -122,7 +122,6 @@ def _generate(
     shapes: list[Shape],
     config: ProtocolConfig,
     music: EncodedCondition | None = None,
-    smoothing: float | None = None,
 ) -> list[MotionClip]:
     if sample.task == "m2d":
         condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
@@ -135,7 +134,7 @@ def _generate(
         steps=config.steps,
         guidance=config.guidance,
         seed=sample.index,
-        smoothing=config.smoothing if smoothing is None else smoothing,
+        smoothing=config.smoothing,
     )
 
 
@@ -298,8 +297,9 @@ def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> lis
             "shuffled music": dataclasses.replace(music, tokens=music.tokens[order], extras={}),
         }
         for source, smoothing in scores:
-            clip = _generate(model, sample, [sample.clip.shape], config, music=by_source[source], smoothing=smoothing)
-            joints = _joints(model, clip[0])[:, :22]
+            filtered = dataclasses.replace(config, smoothing=smoothing)
+            clip = _generate(model, sample, [sample.clip.shape], filtered, music=by_source[source])[0]
+            joints = _joints(model, clip)[:, :22]
             motion_beats = kinematic_beats(joints)
             scores[(source, smoothing)].append(
                 (
