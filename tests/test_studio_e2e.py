@@ -136,6 +136,19 @@ def wait_until(
     raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}" + (f"; {state()}" if state else ""))
 
 
+def click_when_settled(locator) -> None:  # noqa: ANN001
+    """Click once the element has stopped moving. A folder opened at the foot of the panel grows and
+    scrolls the panel for a while; under load a click in that time can land beside the button."""
+    locator.scroll_into_view_if_needed()
+    previous = None
+    deadline = time.monotonic() + TIMEOUT_S
+    while (box := locator.bounding_box()) != previous and time.monotonic() < deadline:
+        previous = box
+        locator.page.wait_for_timeout(250)
+        locator.scroll_into_view_if_needed()
+    locator.click()
+
+
 def open_tab(browser, studio, *, viewport: dict[str, int] = VIEWPORT) -> tuple[object, Session]:  # noqa: ANN001
     """A new browser context (its own session) with the studio loaded, and that session."""
     before = set(studio.sessions)
@@ -303,7 +316,7 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     monkeypatch.setattr(studio.model, "generate", counting)
     page.get_by_role("tab", name="Bodies").click()
     page.get_by_text("Sweep", exact=True).click()
-    page.get_by_role("button", name="Generate sweep").click()
+    click_when_settled(page.get_by_role("button", name="Generate sweep"))
     wait_until(lambda: len(session.bodies) == 3 and all(body.clip is not None for body in session.bodies),
                what="the sweep's three bodies",
                state=lambda: f"bodies with motion {[body.clip is not None for body in session.bodies]}, generate "
