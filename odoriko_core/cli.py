@@ -138,6 +138,7 @@ def _train(args: argparse.Namespace) -> int:
         save_every=args.save_every,
         estimation_max_frames=args.estimation_max_frames,
         velocity_loss_weight=args.velocity_loss_weight,
+        speed_loss_weight=args.speed_loss_weight,
         dance_fraction=args.dance_fraction,
         music_high_noise_probability=args.music_high_noise_probability,
         low_noise_probability=args.low_noise_probability,
@@ -286,6 +287,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0)
     train.add_argument(
         "--velocity-loss-weight", type=float, default=0.0, help="MDM's velocity term (default 0, the paper's loss)"
+    )
+    train.add_argument(
+        "--speed-loss-weight",
+        type=float,
+        default=0.0,
+        help="weight of the speed term, (|Δx̂0| − |Δx0|)² per frame (default 0, the paper's loss)",
     )
     train.add_argument(
         "--dance-fraction", type=float, default=None, help="share of dances per generation batch (default: the data's)"

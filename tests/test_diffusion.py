@@ -273,6 +273,29 @@ def test_velocity_term_charges_a_blip_and_not_a_constant_offset() -> None:
         assert losses["total"].item() == pytest.approx(diffusion + 2.0 * velocity)
 
 
+def test_speed_term_charges_when_the_motion_moves_not_which_way() -> None:
+    """Golden values: a one-frame blip of 1 on 3 features moves at speed √3 over the two frame pairs
+    around it, (√3 − 0)² = 3 each, over 9 pairs in the 10-frame clip and 7 in the 8-frame one. The same
+    motion mirrored (every change reversed) has the target's speed, so costs nothing here, though the
+    velocity term charges it."""
+    shape = ShapeBatch.condition(torch.zeros(2, dtype=torch.long), torch.zeros(2, 10))
+    frame_mask = torch.ones(2, 10, dtype=torch.bool)
+    frame_mask[1, 8:] = False
+    blip = torch.zeros(2, 10, 3)
+    blip[:, 4] = 1.0
+    blip[1, 8:] = 1e6  # padding, beside a valid frame, must not count
+    losses = diffusion_loss(
+        DenoiserOutput(x0=blip), x0=torch.zeros(2, 10, 3), frame_mask=frame_mask, shape=shape, lambda_speed=0.5
+    )
+    assert losses["speed"].item() == pytest.approx((6 / 9 + 6 / 7) / 2, abs=1e-3)
+    assert losses["total"].item() == pytest.approx(losses["diffusion"].item() + 0.5 * losses["speed"].item())
+
+    walk = torch.cumsum(torch.randn(2, 10, 3, generator=torch.Generator().manual_seed(0)), dim=1)
+    mirrored = diffusion_loss(DenoiserOutput(x0=-walk), x0=walk, frame_mask=frame_mask, shape=shape)
+    assert mirrored["speed"].item() == pytest.approx(0.0, abs=1e-6)
+    assert mirrored["velocity"].item() > 1.0
+
+
 def test_loss_masks_padding_and_weights_shape_terms() -> None:
     g = torch.Generator().manual_seed(0)
     x0 = torch.randn(3, 6, 4, generator=g)

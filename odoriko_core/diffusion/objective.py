@@ -5,7 +5,11 @@ The velocity term is not in the paper. The demo generator, trained on x0 L2 alon
 three times as jerky as the corpus that sped up around the beat frames instead of settling on them: a
 short bump that temporal smoothing removes, driven in part by the one-frame beat and onset flags of the
 music features and amplified by guidance (docs/training.md). x0 L2 charges a blip of size e once, e²;
-the velocity term charges it again on both sides, which a smooth error barely pays."""
+the velocity term charges it again on both sides, which a smooth error barely pays.
+
+The speed term is not in the paper either: (‖Δx̂0‖ − ‖Δx0‖)² per frame pair, the norm over the features.
+It charges *when* the motion is fast or slow whatever the move, which x0 L2 weighs only as much as the
+move's exact pose: a model that cannot fit a corpus of dances can still learn to slow into the beat."""
 
 from __future__ import annotations
 
@@ -29,14 +33,16 @@ def diffusion_loss(
     lambda_betas: float = 0.1,
     lambda_gender: float = 0.1,
     lambda_velocity: float = 0.0,
+    lambda_speed: float = 0.0,
 ) -> dict[str, Tensor]:
     """Loss terms for one batch.
 
     Per sample: L = mean over valid (frame, feature) entries of (x0 − x̂0)², plus λ_v times the mean over
-    valid consecutive frame pairs of (Δx0 − Δx̂0)², Δ the change to the next frame, plus, for ESTIMATE
+    valid consecutive frame pairs of (Δx0 − Δx̂0)², Δ the change to the next frame, plus λ_s times the mean
+    over those pairs of (‖Δx̂0‖ − ‖Δx0‖)², the norm over the valid features, plus, for ESTIMATE
     samples only, λ_β‖β − β̂‖² + λ_g·CE(g, ĝ) (λ = 0 in CONDITION / PLACEHOLDER mode, as in the paper).
     ``total`` is the batch mean of that per-sample sum, so every sample weighs the same whatever its
-    length. ``velocity`` is the unweighted batch mean of its term, and ``betas`` and ``gender`` the
+    length. ``velocity`` and ``speed`` are the unweighted batch means of their terms, and ``betas`` and ``gender`` the
     unweighted means over the ESTIMATE samples (0 if none), for logging. ``feature_mask`` (B, D) or (D,)
     bool excludes features a dataset does not supply.
     """
@@ -51,15 +57,29 @@ def diffusion_loss(
     pair_mask = mask[:, 1:] & mask[:, :-1]
     velocity_squared = torch.where(pair_mask, (error[:, 1:] - error[:, :-1]) ** 2, 0.0)
     velocity = velocity_squared.sum(dim=(1, 2)) / pair_mask.sum(dim=(1, 2)).clamp_min(1)
+    speed = _speed_error(prediction.x0.float(), x0.float(), pair_mask)
 
     shape_terms = shape_loss(prediction, shape=shape, lambda_betas=lambda_betas, lambda_gender=lambda_gender)
     return {
         "diffusion": per_sample.mean(),
         "velocity": velocity.mean(),
+        "speed": speed.mean(),
         "betas": shape_terms["betas"],
         "gender": shape_terms["gender"],
-        "total": (per_sample + lambda_velocity * velocity).mean() + shape_terms["total"],
+        "total": (per_sample + lambda_velocity * velocity + lambda_speed * speed).mean() + shape_terms["total"],
     }
+
+
+def _speed_error(prediction: Tensor, target: Tensor, pair_mask: Tensor) -> Tensor:
+    """Per sample: mean over valid frame pairs of (‖Δx̂0‖ − ‖Δx0‖)², norms over the valid features."""
+
+    def speed(x: Tensor) -> Tensor:
+        change = torch.where(pair_mask, x[:, 1:] - x[:, :-1], 0.0)
+        return (change.square().sum(dim=-1) + 1e-8).sqrt()  # the epsilon keeps the gradient finite at rest
+
+    valid_pairs = pair_mask.any(dim=-1)
+    squared = torch.where(valid_pairs, (speed(prediction) - speed(target)) ** 2, 0.0)
+    return squared.sum(dim=1) / valid_pairs.sum(dim=1).clamp_min(1)
 
 
 def shape_loss(

@@ -67,6 +67,8 @@ class TrainConfig:
     gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
     velocity_loss_weight: float = 0.0
     """λ_v of MDM's velocity term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
+    speed_loss_weight: float = 0.0
+    """λ_s of the speed term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
     music_high_noise_probability: float = 0.0
     """A generation sample with music draws its timestep from the upper half of the schedule this often
     (0 is the paper's uniform draw). At high t, x_t no longer shows the beat and only the music can, while
@@ -116,6 +118,7 @@ class TrainingObjective(nn.Module):
         *,
         shape_loss_weight: float,
         velocity_loss_weight: float,
+        speed_loss_weight: float = 0.0,
         music_high_noise_probability: float = 0.0,
         low_noise_probability: float = 0.0,
     ) -> None:
@@ -130,6 +133,7 @@ class TrainingObjective(nn.Module):
         self.schedule = schedule
         self.shape_loss_weight = shape_loss_weight
         self.velocity_loss_weight = velocity_loss_weight
+        self.speed_loss_weight = speed_loss_weight
         self.music_high_noise_probability = music_high_noise_probability
         self.low_noise_probability = low_noise_probability
 
@@ -166,6 +170,7 @@ class TrainingObjective(nn.Module):
             lambda_betas=0,
             lambda_gender=0,
             lambda_velocity=self.velocity_loss_weight,
+            lambda_speed=self.speed_loss_weight,
         )
 
     def _shape_readout(self, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
@@ -188,7 +193,9 @@ class TrainingObjective(nn.Module):
         total = torch.zeros((), device=next(self.model.parameters()).device)
         if generation is not None:
             loss = self._loss(self.model.generator, generation, generator)
-            terms.update(generation=loss["diffusion"], generation_velocity=loss["velocity"])
+            terms.update(
+                generation=loss["diffusion"], generation_velocity=loss["velocity"], generation_speed=loss["speed"]
+            )
             total = total + loss["total"]
         if estimation is not None:
             loss = self._loss(self.model.estimator, estimation, generator)
@@ -231,6 +238,7 @@ class Trainer:
             CosineSchedule(),
             shape_loss_weight=train_config.shape_loss_weight,
             velocity_loss_weight=train_config.velocity_loss_weight,
+            speed_loss_weight=train_config.speed_loss_weight,
             music_high_noise_probability=train_config.music_high_noise_probability,
             low_noise_probability=train_config.low_noise_probability,
         )
