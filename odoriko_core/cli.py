@@ -58,7 +58,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
-        **({} if args.smoothing is None else {"smoothing": args.smoothing}),
+        **_smoothing(args),
     )
     _write(clips, args)
     return 0
@@ -72,7 +72,7 @@ def _estimate(args: argparse.Namespace) -> int:
         source_fps=args.fps,
         steps=args.steps,
         seed=args.seed,
-        **({} if args.smoothing is None else {"smoothing": args.smoothing}),
+        **_smoothing(args),
     )
     print(
         f"estimated {result.shape.gender} (p_male = {result.male_probability:.2f}), "
@@ -216,6 +216,12 @@ def _add_smoothing_flag(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="σ in frames of the Gaussian that filters the motion's jitter (default: the pipeline's, 0.75; 0: raw)",
     )
+
+
+def _smoothing(args: argparse.Namespace) -> dict[str, float]:
+    """`--smoothing` when given; otherwise nothing, so the pipeline's own default applies (the parser
+    does not import the pipeline, and torch with it, to read that default)."""
+    return {} if args.smoothing is None else {"smoothing": args.smoothing}
 
 
 def _add_output_flags(parser: argparse.ArgumentParser) -> None:
