@@ -42,9 +42,9 @@ def diffusion_loss(
     over those pairs of (‖Δx̂0‖ − ‖Δx0‖)², the norm over the valid features, plus, for ESTIMATE
     samples only, λ_β‖β − β̂‖² + λ_g·CE(g, ĝ) (λ = 0 in CONDITION / PLACEHOLDER mode, as in the paper).
     ``total`` is the batch mean of that per-sample sum, so every sample weighs the same whatever its
-    length. ``velocity`` and ``speed`` are the unweighted batch means of their terms, and ``betas`` and ``gender`` the
-    unweighted means over the ESTIMATE samples (0 if none), for logging. ``feature_mask`` (B, D) or (D,)
-    bool excludes features a dataset does not supply.
+    length. ``velocity`` and ``speed`` are the unweighted batch means of their terms, and ``betas`` and
+    ``gender`` the unweighted means over the ESTIMATE samples (0 if none), for logging. ``feature_mask``
+    (B, D) or (D,) bool excludes features a dataset does not supply.
     """
     if prediction.x0.shape != x0.shape or frame_mask.shape != x0.shape[:2]:
         raise ValueError("prediction, target and frame_mask shapes disagree")
