@@ -43,10 +43,12 @@ def tiny_estimator_config() -> EstimatorConfig:
     return EstimatorConfig(latent_dim=32, ff_dim=64, num_heads=4, num_blocks=2, max_frames=48, dropout=0.0)
 
 
-@pytest.fixture(scope="module")
-def model() -> ShapeAwareMotionTransformer:
+@pytest.fixture(scope="module", params=[1, 4], ids=["k1", "k4"])
+def model(request: pytest.FixtureRequest) -> ShapeAwareMotionTransformer:
+    """Every model test runs at one frame per token (the paper) and at four (patch tokens; FRAMES = 20
+    with 15 valid frames puts the clip's end inside a token)."""
     torch.manual_seed(0)
-    return ShapeAwareMotionTransformer(tiny_config()).eval()
+    return ShapeAwareMotionTransformer(tiny_config(frames_per_token=request.param)).eval()
 
 
 def full_conditions(config: SAMTConfig, batch: int, frames: int, *, seed: int = 0) -> ConditionBatch:
@@ -383,26 +385,28 @@ def _expected_samt_parameters(c: SAMTConfig) -> int:
     stream = 6 * d + linear(d, 3 * d) + linear(d, d) + linear(d, f) + linear(f, d)  # adaLN table, qkv, out, FF
     kv_only_stream = 2 * d + linear(d, 2 * d)  # the text stream of the last multimodal block
     blocks = (c.num_multimodal_blocks - 1) * 2 * stream + (stream + kv_only_stream) + c.num_refinement_blocks * stream
+    k = c.frames_per_token
     embeddings = (
-        linear(c.motion_dim, d)  # motion tokens
+        linear(k * (c.motion_dim + (k > 1)), d)  # motion patches, with each frame's validity bit at k > 1
         + 2 * linear(d, d)  # timestep MLP
         + linear(d, 6 * d)  # shared adaLN projection
         + linear(c.text_token_dim, d)
         + linear(c.text_global_dim, d)
-        + sum(linear(m, d) + linear(d, d) + linear(m, d) for m in (c.music_dim, c.keypoint_dim))  # adapter + pool
+        + sum(linear(k * m, d) + linear(d, d) + linear(m, d) for m in (c.music_dim, c.keypoint_dim))  # adapter, pool
         + 3 * d  # null text token, null global, null frame
     )
     shape = 2 * d + linear(c.num_betas, d) + linear(d, d) + 2 * d  # gender table, β MLP, estimate/placeholder
     if c.shape_conditioning == "noncausal":
         shape += linear(2 * d, d)
     heads = 2 * d + 2 * linear(d, d) + linear(d, 2) + linear(d, c.num_betas)  # ShapeHead
-    output = 2 * d + linear(d, c.motion_dim)
+    output = 2 * d + linear(d, k * c.motion_dim)
     return blocks + embeddings + shape + heads + output
 
 
+@pytest.mark.parametrize("frames_per_token", [1, 3])
 @pytest.mark.parametrize("shape_conditioning", ["causal", "noncausal"])
-def test_parameter_count_matches_architecture(shape_conditioning: str) -> None:
-    tiny = tiny_config(shape_conditioning=shape_conditioning)
+def test_parameter_count_matches_architecture(shape_conditioning: str, frames_per_token: int) -> None:
+    tiny = tiny_config(shape_conditioning=shape_conditioning, frames_per_token=frames_per_token)
     assert sum(p.numel() for p in ShapeAwareMotionTransformer(tiny).parameters()) == _expected_samt_parameters(tiny)
 
 

@@ -17,27 +17,32 @@ from torch import Tensor, nn
 from odoriko_core.model.config import SAMTConfig
 from odoriko_core.model.inputs import ConditionBatch
 from odoriko_core.model.layers import MLPAdapter, masked_mean
+from odoriko_core.model.patches import num_tokens, patchify, token_mask
 
 __all__ = ["AlignedModality", "ConditionEmbedder", "EmbeddedConditions"]
 
 
 class AlignedModality(nn.Module):
-    """A frame-aligned modality: MLP adapter per frame, and temporal mean-pool -> linear for the global."""
+    """A frame-aligned modality: an MLP adapter over each token's k frames (the motion's patches), and
+    temporal mean-pool -> linear for the global."""
 
-    def __init__(self, feature_dim: int, dim: int) -> None:
+    def __init__(self, feature_dim: int, dim: int, *, frames_per_token: int = 1) -> None:
         super().__init__()
-        self.adapter = MLPAdapter(feature_dim, dim)
+        self.frames_per_token = frames_per_token
+        self.adapter = MLPAdapter(frames_per_token * feature_dim, dim)
         self.pooled = nn.Linear(feature_dim, dim)
 
     def forward(self, features: Tensor, *, frame_mask: Tensor, present: Tensor) -> tuple[Tensor, Tensor]:
-        """(B, T, F) features -> per-frame (B, T, D) and global (B, D), both zero where not present."""
+        """(B, T, F) features -> per-token (B, ⌈T/k⌉, D) and global (B, D), both zero where not present."""
         if features.shape[:2] != frame_mask.shape:
             raise ValueError(f"frame features {tuple(features.shape)} are not aligned to {tuple(frame_mask.shape)}")
         valid = frame_mask & present[:, None]
         features = torch.where(valid[..., None], features, 0.0)
-        frames = torch.where(valid[..., None], self.adapter(features), 0.0)
+        tokens_valid = token_mask(valid, self.frames_per_token)
+        adapted = self.adapter(patchify(features, valid, self.frames_per_token))
+        tokens = torch.where(tokens_valid[..., None], adapted, 0.0)
         pooled = torch.where(present[:, None], self.pooled(masked_mean(features, frame_mask)), 0.0)
-        return frames, pooled
+        return tokens, pooled
 
 
 @dataclass(frozen=True)
@@ -51,7 +56,7 @@ class EmbeddedConditions:
     global_vector: Tensor
     """(B, D) added to the timestep embedding."""
     frames: Tensor
-    """(B, T, D) added to the motion tokens."""
+    """(B, ⌈T/k⌉, D) added to the motion tokens."""
 
 
 class ConditionEmbedder(nn.Module):
@@ -61,10 +66,11 @@ class ConditionEmbedder(nn.Module):
         super().__init__()
         dim = config.latent_dim
         self.max_text_tokens = config.max_text_tokens
+        self.frames_per_token = config.frames_per_token
         self.text_tokens = nn.Linear(config.text_token_dim, dim)
         self.text_global = nn.Linear(config.text_global_dim, dim)
-        self.music = AlignedModality(config.music_dim, dim)
-        self.keypoints = AlignedModality(config.keypoint_dim, dim)
+        self.music = AlignedModality(config.music_dim, dim, frames_per_token=config.frames_per_token)
+        self.keypoints = AlignedModality(config.keypoint_dim, dim, frames_per_token=config.frames_per_token)
         self.null_text = nn.Parameter(torch.randn(dim) * 0.02)
         self.null_global = nn.Parameter(torch.randn(dim) * 0.02)
         self.null_frame = nn.Parameter(torch.randn(dim) * 0.02)
@@ -75,7 +81,7 @@ class ConditionEmbedder(nn.Module):
         use = ~dropped
         dim = self.null_text.shape[0]
         global_vector = self.null_global.new_zeros(batch, dim)
-        frame_vector = self.null_frame.new_zeros(batch, frames, dim)
+        frame_vector = self.null_frame.new_zeros(batch, num_tokens(frames, self.frames_per_token), dim)
 
         text = self.null_text.expand(batch, 1, -1)
         text_mask = dropped[:, None]

@@ -30,6 +30,11 @@ def _check_attention(latent_dim: int, num_heads: int) -> None:
         raise ValueError(f"latent_dim {latent_dim} is not divisible by num_heads {num_heads}")
 
 
+def _check_patch(frames_per_token: int) -> None:
+    if not isinstance(frames_per_token, int) or frames_per_token < 1:
+        raise ValueError(f"frames_per_token must be a positive integer, got {frames_per_token!r}")
+
+
 @dataclass(frozen=True)
 class SAMTConfig:
     """Shape-Aware Motion Transformer (the generator)."""
@@ -52,6 +57,8 @@ class SAMTConfig:
     keypoint_dim: int = 54
     """18 OpenPose joints × (x, y, confidence)."""
     max_frames: int = 196
+    frames_per_token: int = 1
+    """Temporal patch size k (DiT's patchify along time): k = 1 is the paper's one token per frame."""
     max_text_tokens: int = 40
     dropout: float = 0.1
     num_betas: int = 10
@@ -64,6 +71,7 @@ class SAMTConfig:
 
     def __post_init__(self) -> None:
         _check_attention(self.latent_dim, self.num_heads)
+        _check_patch(self.frames_per_token)
         if self.shape_conditioning not in ("causal", "noncausal"):
             raise ValueError(f"shape_conditioning must be 'causal' or 'noncausal', got {self.shape_conditioning!r}")
         if self.num_multimodal_blocks < 1:
@@ -76,9 +84,20 @@ class SAMTConfig:
 
     @classmethod
     def demo(cls) -> SAMTConfig:
-        """Small enough for a guided 25-step, 196-frame sample in under a second on two AVX2 cores
-        (≈0.7 s fp32, benchmarks/bench_model.py); latent 256 with 4 + 4 blocks takes ≈2.2 s there."""
-        return cls(latent_dim=128, ff_dim=256, num_heads=4, num_multimodal_blocks=3, num_refinement_blocks=3)
+        """The interactive CPU model: four frames a token (196 frames -> 49 tokens) pays for twice the
+        width of the earlier one-token-per-frame demo (latent 128, 3 + 3 blocks, 1.47M parameters) at a
+        lower sampling cost (benchmarks/bench_model.py). No dropout: the demo generator underfits its
+        corpus rather than overfitting it, and on CPU attention dropout alone cost ~2× each attention
+        call's forward and backward."""
+        return cls(
+            latent_dim=256,
+            ff_dim=512,
+            num_heads=4,
+            num_multimodal_blocks=3,
+            num_refinement_blocks=3,
+            frames_per_token=4,
+            dropout=0.0,
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -100,11 +119,13 @@ class EstimatorConfig:
     num_blocks: int = 4
     keypoint_dim: int = 54
     max_frames: int = 196
+    frames_per_token: int = 1
     dropout: float = 0.1
     num_betas: int = 10
 
     def __post_init__(self) -> None:
         _check_attention(self.latent_dim, self.num_heads)
+        _check_patch(self.frames_per_token)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -18,6 +18,7 @@ from odoriko_core.model.config import EstimatorConfig
 from odoriko_core.model.inputs import ConditionBatch, ShapeBatch, ShapeMode, check_denoiser_inputs
 from odoriko_core.model.layers import AdaLNSingle, MLPAdapter, MotionEmbedding, MotionHead, TimestepEmbedder
 from odoriko_core.model.outputs import DenoiserOutput
+from odoriko_core.model.patches import token_mask
 from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
 from odoriko_core.model.shape_tokens import ShapeHead
 
@@ -35,9 +36,11 @@ class EstimationModule(nn.Module):
         super().__init__()
         self.config = config
         dim = config.latent_dim
-        self.motion_in = MotionEmbedding(config.motion_dim, dim, max_frames=config.max_frames)
+        self.motion_in = MotionEmbedding(
+            config.motion_dim, dim, max_frames=config.max_frames, frames_per_token=config.frames_per_token
+        )
         self.timestep = TimestepEmbedder(dim)
-        self.keypoints = AlignedModality(config.keypoint_dim, dim)
+        self.keypoints = AlignedModality(config.keypoint_dim, dim, frames_per_token=config.frames_per_token)
         self.estimate = nn.Parameter(torch.randn(dim) * 0.02)
         # The ratios differ far less between bodies than between segments (hip width is a small fraction of
         # the torso, a shin most of it); standardised across the features, the bodies' differences reach
@@ -50,7 +53,7 @@ class EstimationModule(nn.Module):
             RefinementBlock(dim, config.ff_dim, num_heads=config.num_heads, dropout=config.dropout)
             for _ in range(config.num_blocks)
         )
-        self.motion_out = MotionHead(dim, config.motion_dim)
+        self.motion_out = MotionHead(dim, config.motion_dim, frames_per_token=config.frames_per_token)
         self.shape_head = ShapeHead(dim, num_betas=config.num_betas)
 
     def forward(
@@ -71,11 +74,12 @@ class EstimationModule(nn.Module):
         frames, pooled = self.keypoints(conditions.keypoints, frame_mask=frame_mask, present=conditions.has_keypoints)
         cond = self.timestep(timesteps) + pooled
         mod = self.modulation(cond)
-        motion = self.motion_in(x_t) + frames
+        motion = self.motion_in(x_t, frame_mask) + frames
         estimate = self.estimate + self.proportions(keypoint_proportions(conditions.keypoints, frame_mask))
         prefix = torch.stack([cond, estimate], dim=1).to(motion.dtype)
         h = torch.cat([prefix, motion], dim=1)
-        key_mask = torch.cat([frame_mask.new_ones(frame_mask.shape[0], 2), frame_mask], dim=1)
+        motion_mask = token_mask(frame_mask, self.config.frames_per_token)
+        key_mask = torch.cat([motion_mask.new_ones(motion_mask.shape[0], 2), motion_mask], dim=1)
         for block in self.blocks:
             h = block(h, key_mask=key_mask, mod=mod)
         gender_logits, betas = self.shape_head(h[:, 1], shape.mode)

@@ -7,6 +7,8 @@ import math
 import torch
 from torch import Tensor, nn
 
+from odoriko_core.model.patches import patchify, unpatchify
+
 __all__ = [
     "AdaLNSingle",
     "FeedForward",
@@ -87,29 +89,44 @@ class AdaLNSingle(nn.Module):
 
 
 class MotionEmbedding(nn.Module):
-    """Per-frame linear embedding of x_t plus absolute sinusoidal positions (MDM)."""
+    """Linear embedding of x_t, one token per k frames (`patches.py`), plus absolute sinusoidal positions.
 
-    def __init__(self, motion_dim: int, dim: int, *, max_frames: int) -> None:
+    Positions count frames (token n sits at frame n·k), as in MDM at k = 1. At k > 1 each frame also
+    brings its validity bit, so the last token of a clip knows where the clip ends inside it (zero
+    features alone would read as a mean pose).
+    """
+
+    def __init__(self, motion_dim: int, dim: int, *, max_frames: int, frames_per_token: int = 1) -> None:
         super().__init__()
         self.motion_dim = motion_dim
         self.max_frames = max_frames
-        self.proj = nn.Linear(motion_dim, dim)
-        self.register_buffer("positions", sinusoidal_embedding(torch.arange(max_frames), dim), persistent=False)
+        self.frames_per_token = frames_per_token
+        per_frame = motion_dim + (frames_per_token > 1)
+        self.proj = nn.Linear(frames_per_token * per_frame, dim)
+        starts = torch.arange(0, max_frames, frames_per_token)
+        self.register_buffer("positions", sinusoidal_embedding(starts, dim), persistent=False)
 
-    def forward(self, x_t: Tensor) -> Tensor:
+    def forward(self, x_t: Tensor, frame_mask: Tensor) -> Tensor:
+        """x_t (B, T, motion_dim), frame_mask (B, T) -> (B, ⌈T/k⌉, dim)."""
         frames = x_t.shape[1]
         if x_t.shape[-1] != self.motion_dim or frames > self.max_frames:
             raise ValueError(f"x_t must be (B, T<={self.max_frames}, {self.motion_dim}), got {tuple(x_t.shape)}")
-        return self.proj(x_t) + self.positions[:frames]
+        if self.frames_per_token > 1:
+            x_t = torch.cat([x_t, frame_mask[..., None].to(x_t.dtype)], dim=-1)
+        tokens = patchify(x_t, frame_mask, self.frames_per_token)
+        return self.proj(tokens) + self.positions[: tokens.shape[1]]
 
 
 class MotionHead(nn.Module):
-    """Final norm and projection back to motion features; padded frames are exactly zero."""
+    """Final norm and projection of each token back to its k frames of motion; padded frames are exactly zero."""
 
-    def __init__(self, dim: int, motion_dim: int) -> None:
+    def __init__(self, dim: int, motion_dim: int, *, frames_per_token: int = 1) -> None:
         super().__init__()
+        self.frames_per_token = frames_per_token
         self.norm = nn.LayerNorm(dim)
-        self.proj = nn.Linear(dim, motion_dim)
+        self.proj = nn.Linear(dim, frames_per_token * motion_dim)
 
     def forward(self, tokens: Tensor, frame_mask: Tensor) -> Tensor:
-        return torch.where(frame_mask[..., None], self.proj(self.norm(tokens)), 0.0)
+        """tokens (B, N, dim), frame_mask (B, T) -> (B, T, motion_dim)."""
+        frames = unpatchify(self.proj(self.norm(tokens)), frame_mask.shape[1], self.frames_per_token)
+        return torch.where(frame_mask[..., None], frames, 0.0)

@@ -1,10 +1,10 @@
 """The Shape-Aware Motion Transformer (SAMT): Odoriko's x0-predicting diffusion backbone (paper Sec. 3.3).
 
-Token layout of the motion stream: [global, shape slot, motion_1 … motion_T] ("global" only with
-``use_global_token``). First half: MM-DiT blocks where this stream and the text tokens attend jointly.
-Second half: refinement blocks over the motion stream alone, after the β token is added to the
-shape slot. Every block is adaLN-modulated by the same vector that forms the global token:
-timestep embedding + global condition.
+Token layout of the motion stream: [global, shape slot, motion_1 … motion_N] ("global" only with
+``use_global_token``), each motion token holding ``frames_per_token`` frames (`patches.py`). First
+half: MM-DiT blocks where this stream and the text tokens attend jointly. Second half: refinement
+blocks over the motion stream alone, after the β token is added to the shape slot. Every block is
+adaLN-modulated by the same vector that forms the global token: timestep embedding + global condition.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from odoriko_core.model.config import SAMTConfig
 from odoriko_core.model.inputs import ConditionBatch, ShapeBatch, check_denoiser_inputs
 from odoriko_core.model.layers import AdaLNSingle, MotionEmbedding, MotionHead, TimestepEmbedder
 from odoriko_core.model.outputs import DenoiserOutput
+from odoriko_core.model.patches import token_mask
 from odoriko_core.model.shape_tokens import ShapeHead, ShapeTokens
 
 __all__ = ["ShapeAwareMotionTransformer"]
@@ -28,7 +29,9 @@ class ShapeAwareMotionTransformer(nn.Module):
         super().__init__()
         self.config = config
         dim, ff = config.latent_dim, config.ff_dim
-        self.motion_in = MotionEmbedding(config.motion_dim, dim, max_frames=config.max_frames)
+        self.motion_in = MotionEmbedding(
+            config.motion_dim, dim, max_frames=config.max_frames, frames_per_token=config.frames_per_token
+        )
         self.timestep = TimestepEmbedder(dim)
         self.conditions = ConditionEmbedder(config)
         self.shape_tokens = ShapeTokens(dim, num_betas=config.num_betas, conditioning=config.shape_conditioning)
@@ -42,7 +45,7 @@ class ShapeAwareMotionTransformer(nn.Module):
             RefinementBlock(dim, ff, num_heads=config.num_heads, dropout=config.dropout)
             for _ in range(config.num_refinement_blocks)
         )
-        self.motion_out = MotionHead(dim, config.motion_dim)
+        self.motion_out = MotionHead(dim, config.motion_dim, frames_per_token=config.frames_per_token)
         self.shape_head = ShapeHead(dim, num_betas=config.num_betas)
 
     def forward(
@@ -63,9 +66,10 @@ class ShapeAwareMotionTransformer(nn.Module):
 
         prefix = [cond, first_shape] if self.config.use_global_token else [first_shape]
         slot = len(prefix) - 1
-        motion = self.motion_in(x_t) + embedded.frames
+        motion = self.motion_in(x_t, frame_mask) + embedded.frames
         h = torch.cat([torch.stack(prefix, dim=1).to(motion.dtype), motion], dim=1)
-        key_mask = torch.cat([frame_mask.new_ones(frame_mask.shape[0], len(prefix)), frame_mask], dim=1)
+        motion_mask = token_mask(frame_mask, self.config.frames_per_token)
+        key_mask = torch.cat([motion_mask.new_ones(motion_mask.shape[0], len(prefix)), motion_mask], dim=1)
 
         text: Tensor | None = embedded.text
         for block in self.multimodal_blocks:
