@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.data.corpus import ALL_FAMILIES, build_corpus, generate_clip, load_corpus
 from odoriko_core.data.corpus.anatomy import J, compose_pose, decompose, decompose_shoulder
-from odoriko_core.data.corpus.captions import CONNECTORS, FRAMES, PHRASES
+from odoriko_core.data.corpus.captions import CONNECTORS, FRAMES, PHRASES, _slots
 from odoriko_core.data.corpus.checks import foot_skating, leg_clearance, limit_violations
 from odoriko_core.data.corpus.dance import dance
 from odoriko_core.data.corpus.generate import FAMILIES
@@ -242,6 +242,54 @@ def test_heldout_templates_never_caption_training_clips() -> None:
             assert pools == {sample.split}
         seen[sample.split] += 1
     assert seen["heldout"] >= 1 and seen["train"] >= 25
+
+
+# Words each family's generator emits (odoriko_core/data/corpus/*.py), including the awkward values:
+# counts past five (no count word), a two-handed wave, alternating punches, an unset jump height.
+_GAIT_WORDS = [{"speed": s, "direction": d} for s in ("slow", "normal", "brisk") for d in ("forward", "circle_left")]
+TYPICAL_WORDS: dict[str, list[dict[str, str]]] = {
+    "walk": [*_GAIT_WORDS, {"speed": "normal", "direction": "backward"}],
+    "jog": _GAIT_WORDS,
+    "run": [*_GAIT_WORDS, {"speed": "brisk", "direction": "curve_right"}],
+    "turn": [{"direction": side, "angle": a} for side in ("left", "right") for a in ("90", "180", "360")],
+    "side_step": [{"direction": "left", "count": "3"}, {"direction": "right", "count": "8"}],
+    "jump_in_place": [{"count": c, "height": h} for c in ("1", "3") for h in ("high", "small", "")],
+    "jump_forward": [{"count": c, "height": h} for c in ("1", "2") for h in ("high", "")],
+    "hop": [
+        {"side": "left", "count": "4", "direction": "forward"},
+        {"side": "right", "count": "7", "direction": "in_place"},
+    ],
+    "squat": [{"count": "2", "depth": "deep", "arms": "forward"}, {"count": "6", "depth": "", "arms": "hips"}],
+    "lunge": [{"side": "left", "count": "1"}, {"side": "right", "count": "3"}],
+    "kick": [{"side": "right", "count": "2"}],
+    "punch": [{"side": "left", "count": "3"}, {"side": "alternate", "count": "6"}],
+    "wave": [{"side": "right"}, {"side": "both"}],
+    "clap": [{"count": "4", "where": ""}, {"count": "9", "where": "overhead"}],
+    "stretch": [{"moves": "reach_up,twist", "side": "left"}],
+    "sit_stand": [{}],
+    "dance": [{"moves": "bounce", "tempo": t} for t in ("slow", "medium", "fast")],
+}
+# Light verbs open both pools' phrasings ("does a light jog", "does a lunge"), so they are not compared.
+LIGHT_VERBS = {"is", "does", "performs", "gives", "takes", "makes"}
+
+
+def test_every_family_has_many_disjoint_phrasings_that_format_cleanly() -> None:
+    assert set(TYPICAL_WORDS) == set(PHRASES)
+    rng = np.random.default_rng(0)
+    for family, pools in PHRASES.items():
+        train, heldout = pools["train"], pools["heldout"]
+        assert len(set(train)) == len(train) >= 20 and len(set(heldout)) == len(heldout) >= 4, family
+        assert set(train).isdisjoint(heldout), family
+        train_words = {word for phrase in train for word in phrase.split()}
+        for phrase in heldout:
+            verb = phrase.split()[0]
+            assert verb in LIGHT_VERBS or verb not in train_words, (family, phrase)
+        for template in train + heldout:
+            assert template == " ".join(template.split()), (family, template)
+            for words in TYPICAL_WORDS[family]:
+                for _ in range(4):  # several surface forms of each slot
+                    text = " ".join(template.format(**_slots(words, rng)).split())
+                    assert text and not any(mark in text for mark in ("{", "}", " ,", ",,")), (family, text)
 
 
 def test_dance_accents_land_on_the_beats() -> None:
