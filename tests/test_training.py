@@ -195,6 +195,14 @@ def test_training_lowers_the_loss_and_saves_a_loadable_checkpoint(data, tmp_path
     assert any(not torch.equal(trainer.ema[name], raw[name]) for name in trainer.ema)
 
 
+def test_a_time_budget_stops_and_saves(data, tmp_path: Path) -> None:
+    """`max_seconds` (the CLI's --minutes) ends a session early with a checkpoint at the step reached."""
+    trainer = make_trainer(data, tmp_path)
+    trainer.fit(until=1000, max_seconds=0.0, show_progress=False)
+    assert trainer.step == 1
+    assert Odoriko.from_pretrained(tmp_path / "checkpoint").checkpoint.metadata["step"] == 1
+
+
 def test_resume_continues_exactly(data, tmp_path: Path) -> None:
     straight = make_trainer(data, tmp_path / "straight")
     straight.fit(show_progress=False)

@@ -343,10 +343,13 @@ class Trainer:
             self.ema[name].lerp_(parameter.detach(), 1 - decay)
 
     # ------------------------------------------------------------------------------------------- loop
-    def fit(self, *, until: int | None = None, show_progress: bool = True) -> History:
+    def fit(self, *, until: int | None = None, max_seconds: float | None = None, show_progress: bool = True) -> History:
+        """Train to step `until` (default: the config's steps), or for `max_seconds` of this session's wall
+        time, whichever comes first, saving on the way and at the end."""
         from tqdm.auto import tqdm
 
         until = self.config.steps if until is None else until
+        session_start = time.perf_counter()
         bar = tqdm(
             total=until, initial=self.step, disable=not show_progress or self.rank != 0, unit="step", dynamic_ncols=True
         )
@@ -366,8 +369,11 @@ class Trainer:
                 bar.set_postfix(loss=f"{terms['total']:.4f}", steps_s=f"{rate:.2f}", samples_s=f"{samples:.1f}")
                 window_start, window_steps = time.perf_counter(), 0
             bar.update(1)
-            if self.step % self.config.save_every == 0 or self.step == until:
+            out_of_time = max_seconds is not None and time.perf_counter() - session_start >= max_seconds
+            if self.step % self.config.save_every == 0 or self.step == until or out_of_time:
                 self.save()
+            if out_of_time:
+                break
         bar.close()
         return self.history
 
