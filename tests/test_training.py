@@ -16,7 +16,7 @@ from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 from odoriko_core.conditions import TextEncoder
 from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
-from odoriko_core.training import Trainer, prepare
+from odoriko_core.training import Trainer, load_prepared, prepare, save_prepared
 from odoriko_core.training.batching import estimation_batch, generation_batch
 from odoriko_core.training.trainer import LOW_NOISE_TIMESTEPS
 
@@ -193,6 +193,27 @@ def test_training_lowers_the_loss_and_saves_a_loadable_checkpoint(data, tmp_path
     for name, value in trainer.ema.items():
         assert torch.equal(model.model.state_dict()[name], value)
     assert any(not torch.equal(trainer.ema[name], raw[name]) for name in trainer.ema)
+
+
+def test_prepared_data_round_trips_and_refuses_other_data(data, tmp_path: Path) -> None:
+    path = tmp_path / "prepared.safetensors"
+    save_prepared(data, path, key="corpus-a")
+    assert load_prepared(path, key="corpus-b") is None and load_prepared(tmp_path / "absent", key="corpus-a") is None
+    loaded = load_prepared(path, key="corpus-a")
+    assert len(loaded.samples) == len(data.samples) and len(loaded.captions) == len(data.captions)
+    for ours, theirs in zip(data.samples, loaded.samples, strict=True):
+        for name in ("task", "gender", "shape_known", "caption_ids", "music_track", "music_offset"):
+            assert getattr(ours, name) == getattr(theirs, name)
+        for name in ("motion", "betas", "estimation_motion", "keypoints"):
+            a, b = getattr(ours, name), getattr(theirs, name)
+            assert (a is None and b is None) or torch.equal(a, b)
+    for (tokens, sentence), (loaded_tokens, loaded_sentence) in zip(data.captions, loaded.captions, strict=True):
+        assert torch.equal(tokens, loaded_tokens) and torch.equal(sentence, loaded_sentence)
+    assert all(torch.equal(a, b) for a, b in zip(data.music, loaded.music, strict=True))
+    assert torch.equal(loaded.generation_stats.std, data.generation_stats.std)
+    # A run on the loaded data takes the same steps as one on the prepared data.
+    first, second = make_trainer(data, tmp_path / "a"), make_trainer(loaded, tmp_path / "b")
+    assert first.train_step() == second.train_step()
 
 
 def test_a_time_budget_stops_and_saves(data, tmp_path: Path) -> None:

@@ -149,8 +149,9 @@ class OdorikoConfig:
     @classmethod
     def demo(cls) -> OdorikoConfig:
         """The demo halves the estimator's width too (latent 128): at the paper's 256 it cost more CPU time
-        per training step than the whole demo generator."""
-        return cls(generator=SAMTConfig.demo(), estimator=EstimatorConfig(latent_dim=128, ff_dim=256))
+        per training step than the whole demo generator. Without dropout, as the generator: on CPU the
+        estimator's dropout (attention and feed-forward) took ~40 % of a demo training step."""
+        return cls(generator=SAMTConfig.demo(), estimator=EstimatorConfig(latent_dim=128, ff_dim=256, dropout=0.0))
 
     def to_dict(self) -> dict[str, Any]:
         return {"generator": self.generator.to_dict(), "estimator": self.estimator.to_dict()}

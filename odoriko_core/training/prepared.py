@@ -7,12 +7,15 @@ through the keypoint encoder. Training then never touches a body model or an enc
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+from safetensors import safe_open
+from safetensors.torch import save_file
 from torch import Tensor
 
 from odoriko_core.body import BodyModel
@@ -148,3 +151,82 @@ def music_window(data: PreparedData, sample: PreparedSample, start: int, frames:
     if window.shape[0] < frames:
         window = torch.cat([window, torch.zeros(frames - window.shape[0], track.shape[1])])
     return window
+
+
+def save_prepared(data: PreparedData, path: Path, *, key: str) -> None:
+    """Write prepared tensors to one safetensors file (atomically), tagged with `key`: what they were
+    prepared from (corpus manifest, text encoder, body). Preparing 4,000 clips takes ~7 minutes of text
+    encoding and kinematics; a later run on the same data loads this instead."""
+    tensors: dict[str, Tensor] = {}
+    index: list[dict[str, object]] = []
+    for i, sample in enumerate(data.samples):
+        tensors[f"s{i}.motion"] = sample.motion
+        tensors[f"s{i}.betas"] = sample.betas
+        for name in ("estimation_motion", "keypoints"):
+            value = getattr(sample, name)
+            if value is not None:
+                tensors[f"s{i}.{name}"] = value
+        index.append(
+            {
+                "task": sample.task,
+                "gender": sample.gender,
+                "shape_known": sample.shape_known,
+                "caption_ids": sample.caption_ids,
+                "music_track": sample.music_track,
+                "music_offset": sample.music_offset,
+            }
+        )
+    for i, (tokens, sentence) in enumerate(data.captions):
+        tensors[f"c{i}.tokens"], tensors[f"c{i}.global"] = tokens, sentence
+    for i, track in enumerate(data.music):
+        tensors[f"m{i}"] = track
+    for name in ("generation_stats", "estimation_stats", "music_stats"):
+        stats = getattr(data, name)
+        tensors[f"{name}.mean"], tensors[f"{name}.std"] = stats.mean, stats.std
+    metadata = {
+        "key": key,
+        "samples": json.dumps(index),
+        "captions": str(len(data.captions)),
+        "music": str(len(data.music)),
+    }
+    temporary = path.with_name(f".{path.name}.tmp")
+    save_file({k: v.contiguous() for k, v in tensors.items()}, str(temporary), metadata=metadata)
+    temporary.replace(path)
+
+
+def load_prepared(path: Path, *, key: str) -> PreparedData | None:
+    """The data `save_prepared` wrote, or None when the file is absent or was prepared from other data."""
+    if not path.is_file():
+        return None
+    with safe_open(str(path), framework="pt") as handle:
+        metadata = handle.metadata() or {}
+        if metadata.get("key") != key:
+            return None
+        tensors = {name: handle.get_tensor(name) for name in handle.keys()}  # noqa: SIM118 - safe_open API
+    samples = [
+        PreparedSample(
+            task=entry["task"],
+            motion=tensors[f"s{i}.motion"],
+            estimation_motion=tensors.get(f"s{i}.estimation_motion"),
+            gender=entry["gender"],
+            betas=tensors[f"s{i}.betas"],
+            shape_known=entry["shape_known"],
+            caption_ids=list(entry["caption_ids"]),
+            music_track=entry["music_track"],
+            music_offset=entry["music_offset"],
+            keypoints=tensors.get(f"s{i}.keypoints"),
+        )
+        for i, entry in enumerate(json.loads(metadata["samples"]))
+    ]
+
+    def stats(name: str) -> MotionStats:
+        return MotionStats(mean=tensors[f"{name}.mean"], std=tensors[f"{name}.std"])
+
+    return PreparedData(
+        samples=samples,
+        captions=[(tensors[f"c{i}.tokens"], tensors[f"c{i}.global"]) for i in range(int(metadata["captions"]))],
+        music=[tensors[f"m{i}"] for i in range(int(metadata["music"]))],
+        generation_stats=stats("generation_stats"),
+        estimation_stats=stats("estimation_stats"),
+        music_stats=stats("music_stats"),
+    )
