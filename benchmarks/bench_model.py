@@ -1,10 +1,13 @@
-"""Latency of one guided sample: SAMT `demo` and `paper`, fp32 and bf16 autocast, batch 1 and 4.
+"""Latency of one guided sample: SAMT `demo`, the previous one-token-per-frame demo, and `paper`,
+fp32 and bf16 autocast, batch 1 and 4, with each cell's ratio to the previous demo and to the target.
 
 One sample = 25 UniPC steps over 196 frames with classifier-free guidance (w = 2.5), the conditional
-and unconditional passes batched into one forward per step, conditioned on a prompt of
-``max_text_tokens`` (40) tokens — the longest the text encoder hands over — with a known body.
-Weights are random: latency does not depend on them. Run with ``OMP_WAIT_POLICY=PASSIVE`` so idle
-OpenMP threads do not spin.
+and unconditional passes batched into one forward per step, with a known body, conditioned on a prompt
+of ``--text-tokens`` tokens: 16 by default (the corpus's captions are 8–20 MiniLM tokens with the
+special tokens), ``max_text_tokens`` (40, the longest the text encoder hands over) for the worst case.
+Weights are random: latency does not depend on them. This is the model alone (`sample`), not the
+pipeline's encode/decode/grounding. Run with ``OMP_WAIT_POLICY=PASSIVE`` so idle OpenMP threads do
+not spin.
 
 A cell whose single guided step, times the step count, would exceed ``--max-sample-s`` is not run in
 full: it reports steps × the measured step time, marked "est". (bf16 on CPUs without native bf16,
@@ -26,12 +29,20 @@ import torch
 from odoriko_core.diffusion import GuidedDenoiser, sample
 from odoriko_core.model import ConditionBatch, Gender, SAMTConfig, ShapeAwareMotionTransformer, ShapeBatch
 
-PRESETS = {"demo": SAMTConfig.demo, "paper": SAMTConfig.paper}
+PRESETS = {
+    "demo": SAMTConfig.demo,
+    "demo-k1": lambda: SAMTConfig(
+        latent_dim=128, ff_dim=256, num_heads=4, num_multimodal_blocks=3, num_refinement_blocks=3
+    ),
+    "paper": SAMTConfig.paper,
+}
+"""demo-k1 is the demo generator before patch tokens (latent 128, 3 + 3 blocks, one token per frame)."""
+TARGET_S = {1: 0.5, 4: 1.0}
+"""The generator issue's targets for one and four bodies, fp32."""
 
 
-def _guided(model: ShapeAwareMotionTransformer, *, batch: int, frames: int) -> GuidedDenoiser:
+def _guided(model: ShapeAwareMotionTransformer, *, batch: int, frames: int, tokens: int) -> GuidedDenoiser:
     config = model.config
-    tokens = config.max_text_tokens
     conditions = ConditionBatch.create(
         text_tokens=torch.randn(batch, tokens, config.text_token_dim),
         text_mask=torch.ones(batch, tokens, dtype=torch.bool),
@@ -53,9 +64,10 @@ def _cell(
     repeats: int,
     budget_s: float,
     max_sample_s: float,
-) -> str:
-    """'median | runs' over full samples, or 'estimate | est' from one timed step."""
-    denoiser = _guided(model, batch=batch, frames=frames)
+    tokens: int,
+) -> tuple[float, str]:
+    """(seconds, 'runs' or 'est'): the median over full samples, or steps × one timed step."""
+    denoiser = _guided(model, batch=batch, frames=frames, tokens=tokens)
     shape = (batch, frames, model.config.motion_dim)
     autocast = torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
     x_t, timesteps = torch.zeros(shape), torch.zeros(batch, dtype=torch.long)
@@ -66,17 +78,18 @@ def _cell(
         denoiser(x_t, timesteps)
         step_s = time.perf_counter() - start
         if step_s * steps > max_sample_s:
-            return f"{step_s * steps:.1f} | est"
+            return step_s * steps, "est"
         while len(times) < repeats and sum(times) < budget_s:
             start = time.perf_counter()
             sample(denoiser, shape, steps=steps, generator=torch.Generator().manual_seed(len(times)))
             times.append(time.perf_counter() - start)
-    return f"{statistics.median(times):.3f} | {len(times)}"
+    return statistics.median(times), str(len(times))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--configs", nargs="+", default=list(PRESETS), choices=list(PRESETS))
+    parser.add_argument("--text-tokens", type=int, default=16, help="prompt length in tokens (worst case: 40)")
     parser.add_argument("--batches", nargs="+", type=int, default=[1, 4])
     parser.add_argument("--frames", type=int, default=196)
     parser.add_argument("--steps", type=int, default=25)
@@ -93,17 +106,20 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     print(
         f"threads={torch.get_num_threads()} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} "
-        f"torch={torch.__version__} frames={args.frames} steps={args.steps} "
-        "(UniPC, CFG batched, text padded to max_text_tokens)"
+        f"torch={torch.__version__} frames={args.frames} steps={args.steps} text tokens={args.text_tokens} "
+        "(UniPC, CFG batched)"
     )
-    print("| config | params | batch | fp32 median (s) | runs | bf16 autocast median (s) | runs |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for name in args.configs:
+    print(
+        "| config | params | batch | fp32 median (s) | runs | × demo-k1 | × target | bf16 autocast median (s) | runs |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    baseline: dict[int, float] = {}
+    for name in sorted(args.configs, key=lambda n: n != "demo-k1"):
         torch.manual_seed(0)
         model = ShapeAwareMotionTransformer(PRESETS[name]()).eval()
         params = sum(p.numel() for p in model.parameters())
         for batch in args.batches:
-            cells = [
+            (fp32, fp32_runs), (bf16, bf16_runs) = (
                 _cell(
                     model,
                     batch=batch,
@@ -113,10 +129,19 @@ def main() -> None:
                     repeats=args.repeats,
                     budget_s=args.budget_s,
                     max_sample_s=args.max_sample_s,
+                    tokens=min(args.text_tokens, model.config.max_text_tokens),
                 )
                 for bf16 in (False, True)
-            ]
-            print(f"| {name} | {params / 1e6:.2f}M | {batch} | {cells[0]} | {cells[1]} |", flush=True)
+            )
+            if name == "demo-k1":
+                baseline[batch] = fp32
+            versus = f"{fp32 / baseline[batch]:.2f}" if batch in baseline else ""
+            target = f"{fp32 / TARGET_S[batch]:.2f}" if batch in TARGET_S and args.steps == 25 else ""
+            print(
+                f"| {name} | {params / 1e6:.2f}M | {batch} | {fp32:.3f} | {fp32_runs} | {versus} | {target} "
+                f"| {bf16:.3f} | {bf16_runs} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from collections.abc import Sequence
@@ -11,6 +12,7 @@ from pathlib import Path
 from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
 
 EXPORT_FORMATS = ("npz", "bvh", "glb", "mp4")
+_ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
 def parse_shape(text: str) -> Shape:
@@ -90,7 +92,7 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    import json
+    import hashlib
     import logging
 
     import torch
@@ -99,7 +101,7 @@ def _train(args: argparse.Namespace) -> int:
     from odoriko_core.checkpoint import load_checkpoint
     from odoriko_core.conditions import TextEncoder
     from odoriko_core.model.config import OdorikoConfig
-    from odoriko_core.training import TrainConfig, Trainer, init_distributed, prepare
+    from odoriko_core.training import TrainConfig, Trainer, init_distributed, load_prepared, prepare, save_prepared
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     init_distributed()
@@ -108,26 +110,14 @@ def _train(args: argparse.Namespace) -> int:
         from odoriko_core.data.corpus import load_corpus
 
         samples += load_corpus(Path(args.corpus), split="train")
-    real = {
-        "amass": args.amass,
-        "humanml3d": args.humanml3d,
-        "aistpp": args.aistpp,
-        "finedance": args.finedance,
-        "pw3d": args.pw3d,
-        "emdb": args.emdb,
-    }
-    if any(real.values()):
-        from odoriko_core.data.datasets import iter_samples, open_datasets
-
-        genders = json.loads(Path(args.aistpp_genders).read_text()) if args.aistpp_genders else None
-        loaders = open_datasets(**{k: Path(v) for k, v in real.items() if v}, aistpp_genders=genders)
-        samples += list(iter_samples(loaders))
-        for loader in loaders:
-            for skipped in loader.skipped:
-                print(f"skipped {skipped.path}: {skipped.reason}", file=sys.stderr)
+    corpus_size = len(samples)
+    samples += _dataset_samples(args, split=None)
     if not samples:
         raise ValueError("no training data: pass --corpus DIR (see `odoriko build-corpus`) and/or dataset folders")
     model_config = OdorikoConfig.paper() if args.config == "paper" else OdorikoConfig.demo()
+    if args.frames_per_token is not None:
+        generator = dataclasses.replace(model_config.generator, frames_per_token=args.frames_per_token)
+        model_config = dataclasses.replace(model_config, generator=generator)
     train_config = TrainConfig(
         steps=args.steps,
         batch_size=args.batch_size,
@@ -146,9 +136,19 @@ def _train(args: argparse.Namespace) -> int:
     )
     if args.threads:
         torch.set_num_threads(args.threads)
-    data = prepare(
-        samples, text_encoder=TextEncoder(max_tokens=model_config.generator.max_text_tokens), smpl_dir=args.smpl_dir
-    )
+    text_encoder = TextEncoder(max_tokens=model_config.generator.max_text_tokens)
+    body_model_id = BodyModel.load("neutral", smpl_dir=args.smpl_dir).body_model_id
+    # A corpus-only run keeps its prepared tensors beside the corpus, for the next run on the same data.
+    cache = Path(args.corpus) / "prepared.safetensors" if args.corpus and len(samples) == corpus_size else None
+    key = ""
+    if cache is not None:
+        manifest = hashlib.sha256((Path(args.corpus) / "manifest.json").read_bytes()).hexdigest()
+        key = f"{manifest}|{text_encoder.token_source}|{text_encoder.max_tokens}|{body_model_id}"
+    data = load_prepared(cache, key=key) if cache is not None else None
+    if data is None:
+        data = prepare(samples, text_encoder=text_encoder, smpl_dir=args.smpl_dir)
+        if cache is not None and int(os.environ.get("RANK", "0")) == 0:
+            save_prepared(data, cache, key=key)
     device = "cuda" if torch.cuda.is_available() and not args.cpu else "cpu"
     if device == "cuda" and "LOCAL_RANK" in os.environ:
         device = f"cuda:{int(os.environ['LOCAL_RANK'])}"
@@ -157,7 +157,7 @@ def _train(args: argparse.Namespace) -> int:
         model_config=model_config,
         train_config=train_config,
         out_dir=Path(args.out),
-        body_model_id=BodyModel.load("neutral", smpl_dir=args.smpl_dir).body_model_id,
+        body_model_id=body_model_id,
         device=device,
     )
     if trainer.resume():
@@ -165,19 +165,86 @@ def _train(args: argparse.Namespace) -> int:
     elif args.init_from is not None:
         fresh = trainer.warm_start(load_checkpoint(Path(args.init_from)))
         print(f"starting from the weights of {args.init_from}; initialised afresh: {', '.join(fresh) or 'none'}")
-    trainer.fit()
+    trainer.fit(max_seconds=None if args.minutes is None else 60 * args.minutes)
     return 0
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from odoriko_core.evaluation.demo_protocol import ProtocolConfig, run
+    import json
+
+    from odoriko_core.evaluation.evaluators import EvaluatorSet
+    from odoriko_core.evaluation.features import ReferenceSkeleton
+    from odoriko_core.evaluation.results import ResultsConfig, collect_datasets, run_protocol
     from odoriko_core.io import atomic_path
 
     model = _load_model(args)
-    report = run(model, config=ProtocolConfig(steps=args.steps, corpus_seed=args.seed), image_dir=Path(args.images))
-    with atomic_path(Path(args.out)) as temporary:
-        temporary.write_text(report)
-    print(report)
+    if args.probes:
+        from odoriko_core.evaluation.demo_protocol import ProtocolConfig, run
+
+        probes = run(model, config=ProtocolConfig(steps=args.steps, corpus_seed=args.seed), image_dir=Path(args.images))
+        with atomic_path(Path(args.probes)) as temporary:
+            temporary.write_text(probes)
+    evaluators = EvaluatorSet.load(Path(args.evaluators))
+    skeleton = ReferenceSkeleton(smpl_dir=args.smpl_dir)
+    if evaluators.metadata.get("body_model_id") not in (None, skeleton.body_model_id):
+        print(
+            f"warning: the evaluators were trained on body {evaluators.metadata['body_model_id']!r}, "
+            f"not {skeleton.body_model_id!r}",
+            file=sys.stderr,
+        )
+    config = ResultsConfig.quick() if args.quick else ResultsConfig()
+    config = dataclasses.replace(config, steps=args.steps, corpus_seed=args.seed)
+    real = _dataset_samples(args, split=args.split)
+    held = collect_datasets(model, real, config) if real else None
+    report, document = run_protocol(model, evaluators, config=config, skeleton=skeleton, held=held)
+    command = "odoriko evaluate " + " ".join(sys.argv[2:]) if len(sys.argv) > 1 else "odoriko evaluate"
+    header = (
+        f"# Results: {args.checkpoint or 'the shipped demo checkpoint'}\n\n"
+        f"Made by `{command}` in {document['seconds'] / 60:.1f} min "
+        f"({'quick' if args.quick else 'full'} protocol). Every number below is measured; see "
+        "docs/metrics.md for the definitions.\n\n"
+    )
+    out = Path(args.out)
+    document["command"] = command
+    with atomic_path(out) as temporary:
+        temporary.write_text(header + report)
+    with atomic_path(out.with_suffix(".json")) as temporary:
+        temporary.write_text(json.dumps(document, indent=1, sort_keys=True, default=float) + "\n")
+    print(header + report)
+    return 0
+
+
+def _train_evaluators(args: argparse.Namespace) -> int:
+    import logging
+
+    import torch
+
+    from odoriko_core.conditions import TextEncoder
+    from odoriko_core.data.corpus.store import CorpusManifest, load_corpus
+    from odoriko_core.evaluation.features import ReferenceSkeleton
+    from odoriko_core.evaluation.train_evaluators import EvaluatorTraining, train_evaluators
+
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    corpus = Path(args.corpus)
+    manifest = CorpusManifest.load(corpus)
+    evaluators = train_evaluators(
+        load_corpus(corpus, split="train"),
+        load_corpus(corpus, split="heldout"),
+        skeleton=ReferenceSkeleton(smpl_dir=args.smpl_dir),
+        text_encoder=TextEncoder(),
+        training=EvaluatorTraining(
+            seed=args.seed,
+            **{name: value for name, value in (("steps", args.steps), ("batch_size", args.batch_size)) if value},
+        ),
+        recipe={"seed": manifest.seed, "size": manifest.size, "provenance": manifest.provenance},
+    )
+    evaluators.save(Path(args.out))
+    metadata = evaluators.metadata
+    print(f"trained in {metadata['train_seconds']:.0f} s -> {args.out}")
+    for name, value in metadata["heldout_real"].items():
+        print(f"  held-out real clips, {name}: {value}")
     return 0
 
 
@@ -200,6 +267,41 @@ def _build_body(args: argparse.Namespace) -> int:
     for path in build_body_files(Path(args.out)):
         print(path)
     return 0
+
+
+def _add_dataset_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--amass", default=None, help="AMASS root (needs --humanml3d); see docs/datasets.md")
+    parser.add_argument("--humanml3d", default=None, help="HumanML3D root (index.csv, texts/)")
+    parser.add_argument("--aistpp", default=None, help="AIST++ root (motions/, music/)")
+    parser.add_argument("--aistpp-genders", default=None, help='JSON file of dancer genders, {"d04": "female"}')
+    parser.add_argument("--finedance", default=None, help="FineDance root (motion/, music_wav/)")
+    parser.add_argument("--3dpw", dest="pw3d", default=None, help="3DPW root (sequenceFiles/)")
+    parser.add_argument("--emdb", default=None, help="EMDB root")
+
+
+def _dataset_samples(args: argparse.Namespace, *, split: str | None) -> list:
+    """The samples of every dataset folder named on the command line (none: an empty list)."""
+    import json
+
+    real = {
+        "amass": args.amass,
+        "humanml3d": args.humanml3d,
+        "aistpp": args.aistpp,
+        "finedance": args.finedance,
+        "pw3d": args.pw3d,
+        "emdb": args.emdb,
+    }
+    if not any(real.values()):
+        return []
+    from odoriko_core.data.datasets import iter_samples, open_datasets
+
+    genders = json.loads(Path(args.aistpp_genders).read_text()) if args.aistpp_genders else None
+    loaders = open_datasets(**{k: Path(v) for k, v in real.items() if v}, aistpp_genders=genders, split=split)
+    samples = list(iter_samples(loaders))
+    for loader in loaders:
+        for skipped in loader.skipped:
+            print(f"skipped {skipped.path}: {skipped.reason}", file=sys.stderr)
+    return samples
 
 
 def _add_model_flags(parser: argparse.ArgumentParser) -> None:
@@ -276,15 +378,13 @@ def build_parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train a model (t2m, m2d and v2m mixed); resumes from --out")
     train.add_argument("--out", required=True, help="run folder: checkpoint/ and the resumable state go here")
     train.add_argument("--corpus", default=None, help="a corpus folder made by `odoriko build-corpus`")
-    train.add_argument("--amass", default=None, help="AMASS root (needs --humanml3d); see docs/datasets.md")
-    train.add_argument("--humanml3d", default=None, help="HumanML3D root (index.csv, texts/)")
-    train.add_argument("--aistpp", default=None, help="AIST++ root (motions/, music/)")
-    train.add_argument("--aistpp-genders", default=None, help='JSON file of dancer genders, {"d04": "female"}')
-    train.add_argument("--finedance", default=None, help="FineDance root (motion/, music_wav/)")
-    train.add_argument("--3dpw", dest="pw3d", default=None, help="3DPW root (sequenceFiles/)")
-    train.add_argument("--emdb", default=None, help="EMDB root")
+    _add_dataset_flags(train)
     train.add_argument("--config", choices=("demo", "paper"), default="demo", help="model size (default: demo)")
     train.add_argument("--steps", type=int, default=10_000)
+    train.add_argument("--minutes", type=float, default=None, help="stop (and save) after this much training time")
+    train.add_argument(
+        "--frames-per-token", type=int, default=None, help="the generator's temporal patch size (default: the config's)"
+    )
     train.add_argument("--batch-size", type=int, default=32, help="generation samples per step, all ranks")
     train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")
     train.add_argument("--estimation-max-frames", type=int, default=64, help="longest estimation window")
@@ -330,11 +430,32 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
     train.set_defaults(handler=_train)
 
-    evaluate = commands.add_parser("evaluate", help="the demo protocol on held-out corpus conditions")
+    evaluate = commands.add_parser("evaluate", help="the paper's metrics on held-out corpus conditions")
     _add_model_flags(evaluate)
-    evaluate.add_argument("--out", default="docs/evaluation.md", help="markdown report (default: docs/evaluation.md)")
-    evaluate.add_argument("--images", default="docs/images/eval", help="folder for the per-family contact sheets")
+    evaluate.add_argument("--out", default="docs/results.md", help="markdown report; the JSON goes beside it")
+    evaluate.add_argument("--quick", action="store_true", help="fewer samples and one repeat (minutes, for training)")
+    evaluate.add_argument(
+        "--evaluators", default=str(_ASSETS / "evaluators"), help="evaluator folder (default: assets/evaluators)"
+    )
+    evaluate.add_argument("--probes", default=None, help="also write the demo probes (docs/evaluation.md) here")
+    evaluate.add_argument("--images", default="docs/images/eval", help="folder for the probes' contact sheets")
+    _add_dataset_flags(evaluate)
+    evaluate.add_argument("--split", default="test", help="the datasets' split to evaluate on (default: test)")
     evaluate.set_defaults(handler=_evaluate)
+
+    evaluators = commands.add_parser(
+        "train-evaluators", help="train the frozen evaluators of the paper's metrics on a corpus's training split"
+    )
+    evaluators.add_argument("--corpus", required=True, help="a corpus folder made by `odoriko build-corpus`")
+    evaluators.add_argument(
+        "--out", default=str(_ASSETS / "evaluators"), help="output folder (default: assets/evaluators)"
+    )
+    evaluators.add_argument("--steps", type=int, default=None, help="steps per evaluator (default: 1200)")
+    evaluators.add_argument("--batch-size", type=int, default=None, help="clips per step (default: 32)")
+    evaluators.add_argument("--seed", type=int, default=0)
+    evaluators.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    evaluators.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
+    evaluators.set_defaults(handler=_train_evaluators)
 
     corpus = commands.add_parser("build-corpus", help="generate the procedural shape-aware corpus (deterministic)")
     corpus.add_argument("--out", required=True, help="output folder")
@@ -346,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     body = commands.add_parser("build-body", help="rebuild the bundled procedural body files (deterministic)")
     body.add_argument(
         "--out",
-        default=str(Path(__file__).resolve().parents[1] / "assets" / "body"),
+        default=str(_ASSETS / "body"),
         help="output folder (default: assets/body)",
     )
     body.set_defaults(handler=_build_body)

@@ -49,8 +49,12 @@ def open_datasets(
     finedance: Path | None = None,
     pw3d: Path | None = None,
     emdb: Path | None = None,
+    split: str | None = None,
 ) -> list[DatasetLoader]:
     """Loaders for the folders a user named (the `odoriko train --amass ... --3dpw ...` flags).
+
+    `split` (e.g. "test", for `odoriko evaluate`) goes to every loader that has splits; EMDB is a test
+    set as a whole.
 
     AMASS needs HumanML3D's captions and HumanML3D needs AMASS's motions, so they come as a pair.
     `aistpp_genders` is a JSON file {"d01": "male", ...}; without it AIST++ dancers have no known shape.
@@ -59,12 +63,15 @@ def open_datasets(
         raise ValueError("--amass and --humanml3d go together: HumanML3D's captions index AMASS's motions")
     loaders: list[DatasetLoader] = []
     if amass is not None and humanml3d is not None:
-        loaders.append(AmassHumanML3D(Path(amass), humanml3d=Path(humanml3d)))
+        loaders.append(AmassHumanML3D(Path(amass), humanml3d=Path(humanml3d), split=split))
     if aistpp is not None:
-        loaders.append(AistPP(Path(aistpp), dancer_genders=Path(aistpp_genders) if aistpp_genders else None))
-    for loader, root in ((FineDance, finedance), (ThreeDPW, pw3d), (EMDB, emdb)):
+        genders = Path(aistpp_genders) if aistpp_genders else None
+        loaders.append(AistPP(Path(aistpp), dancer_genders=genders, split=split))
+    for loader, root in ((FineDance, finedance), (ThreeDPW, pw3d)):
         if root is not None:
-            loaders.append(loader(Path(root)))
+            loaders.append(loader(Path(root), split=split))
+    if emdb is not None:
+        loaders.append(EMDB(Path(emdb)))
     return loaders
 
 

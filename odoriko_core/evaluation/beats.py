@@ -6,6 +6,8 @@ definition Bailando and EDGE use for the Beat Align Score.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import argrelextrema
@@ -34,10 +36,30 @@ def beat_hit_rate(motion_beats: np.ndarray, music_beats: np.ndarray, *, toleranc
     return float(np.mean(distance <= tolerance))
 
 
-def beat_align_score(motion_beats: np.ndarray, music_beats: np.ndarray, *, sigma: float = 3.0) -> float:
-    """Bailando's BAS: mean over music beats of exp(−d² / 2σ²), d the distance to the nearest motion beat."""
+def beat_align_score(
+    motion_beats: np.ndarray,
+    music_beats: np.ndarray,
+    *,
+    sigma: float = 3.0,
+    over: Literal["music", "motion"] = "music",
+) -> float:
+    """Beat Align Score: the mean of exp(−d² / 2σ²), d the distance in frames from a beat to the nearest
+    beat of the other kind; 0 when either list is empty.
+
+    `over="music"` (the default) averages over music beats: Bailando's definition (Siyao et al. 2022,
+    CVPR; the `BA` function of its code), which LODGE's evaluation code repeats; the paper follows LODGE
+    on FineDance (its appendix B), so its BAS is this one. `over="motion"` averages over kinematic beats
+    instead: the BeatAlign of AI Choreographer (Li et al. 2021, ICCV), which the paper cites beside
+    LODGE. Both papers set σ = 3 frames, of 60 fps motion (AIST++; LODGE's code keeps σ² = 9 at 30 fps);
+    σ is in frames of whatever rate the beats are given at.
+    """
+    if over not in ("music", "motion"):
+        raise ValueError(f"over must be 'music' or 'motion', got {over!r}")
     motion_beats, music_beats = np.asarray(motion_beats), np.asarray(music_beats)
+    if motion_beats.ndim != 1 or music_beats.ndim != 1:
+        raise ValueError(f"beats must be 1-D frame indices, got {motion_beats.shape} and {music_beats.shape}")
     if len(motion_beats) == 0 or len(music_beats) == 0:
         return 0.0
-    distance = np.abs(music_beats[:, None] - motion_beats[None, :]).min(axis=1)
+    beats, others = (music_beats, motion_beats) if over == "music" else (motion_beats, music_beats)
+    distance = np.abs(beats[:, None] - others[None, :]).min(axis=1)
     return float(np.mean(np.exp(-(distance**2) / (2 * sigma**2))))

@@ -1,0 +1,162 @@
+"""Music to dance (FID_k, FID_g, Div_k, Div_g, BAS, beat hits, Gender Acc) and Table 5: HEA, HSA and MCD by
+gender for real and generated walks and dances."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from odoriko_core.evaluation import dance
+from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
+from odoriko_core.evaluation.kinematics import (
+    hip_ellipse_amplitude,
+    hip_semi_major_axis,
+    mediolateral_com_displacement,
+    treadmill_frame,
+)
+from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
+from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes, generate
+from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
+from odoriko_core.evaluation.shape import gender_accuracy
+from odoriko_core.motion import MotionClip
+
+
+def _dance_values(
+    reader: Reader, clips: Sequence[MotionClip], samples: Sequence[Condition], reference: dict[str, np.ndarray]
+) -> Values:
+    joints = [reader.joints(clip) for clip in clips]
+    kinetic = np.stack([dance.kinetic_features(j, fps=20.0) for j in joints])
+    geometric = np.stack([dance.geometric_features(j) for j in joints])
+    beats = [kinematic_beats(j) for j in joints]
+    features = reader.features(clips)
+    return {
+        "fid_k": dance.fid_k(kinetic, reference["kinetic"]),
+        "fid_g": dance.fid_g(geometric, reference["geometric"]),
+        "div_k": dance.div_k(kinetic, reference=reference["kinetic"]),
+        "div_g": dance.div_g(geometric, reference=reference["geometric"]),
+        "bas": float(np.mean([beat_align_score(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])),
+        "hits": float(np.mean([beat_hit_rate(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])),
+        "gender_acc": gender_accuracy(
+            reader.evaluators.male_probability(features), np.array([s.clip.shape.gender == "male" for s in samples])
+        ),
+    }
+
+
+def music_to_dance(
+    reader: Reader, held: HeldOut, config: ResultsConfig
+) -> tuple[list[str], dict[str, Any], list[MotionClip]]:
+    samples = held.dances_a
+    reference_joints = [reader.joints(s.clip) for s in held.dances_b]
+    reference = {
+        "kinetic": np.stack([dance.kinetic_features(j, fps=20.0) for j in reference_joints]),
+        "geometric": np.stack([dance.geometric_features(j) for j in reference_joints]),
+    }
+    real = _dance_values(reader, [s.clip for s in samples], samples, reference)
+    rows = (*SHAPE_ROWS, "true shape, shuffled music")
+    runs: list[dict[str, Values]] = []
+    first_true_shape: list[MotionClip] = []
+    shuffle = np.random.default_rng(config.corpus_seed)
+    for repeat in range(config.repeats):
+        generated: dict[str, list[MotionClip]] = {row: [] for row in rows}
+        for sample in samples:
+            music = reader.model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
+            seed = sample.index + 7919 * repeat
+            for row, clip in zip(
+                SHAPE_ROWS,
+                generate(reader.model, sample, ablation_shapes(sample), config, seed=seed, music=music),
+                strict=True,
+            ):
+                generated[row].append(clip)
+            order = torch.as_tensor(shuffle.permutation(music.length))
+            shuffled = dataclasses.replace(music, tokens=music.tokens[order], extras={})
+            generated[rows[-1]].append(
+                generate(reader.model, sample, [sample.clip.shape], config, seed=seed, music=shuffled)[0]
+            )
+        runs.append({row: _dance_values(reader, clips, samples, reference) for row, clips in generated.items()})
+        if repeat == 0:
+            first_true_shape = generated[SHAPE_ROWS[0]]
+    table = {"real": {k: interval([v]) for k, v in real.items()}, **over_repeats(runs)}
+    columns = {
+        "fid_k": "FID_k",
+        "fid_g": "FID_g",
+        "div_k": "Div_k",
+        "div_g": "Div_g",
+        "bas": "BAS",
+        "hits": "beat hits",
+        "gender_acc": "Gender Acc",
+    }
+    lines = [
+        f"{len(samples)} held-out dances (set A), {config.repeats} repeat(s); FID_k/FID_g against {len(held.dances_b)} "
+        "other held-out real dances (set B), features normalised by B's statistics (Bailando). BAS is Bailando's: "
+        "the mean over music beats of exp(−d²/2σ²), σ = 3 frames, d the distance to the nearest kinematic beat. "
+        "Beat hits: the fraction of kinematic beats within ±2 frames of a music beat; the shuffled row is the "
+        "same music with its frames permuted in time.",
+        "",
+        *markdown_table("dance", table, columns),
+    ]
+    return lines, {"rows": table, "dances": len(samples)}, first_true_shape
+
+
+def _biomechanics(joints: np.ndarray, *, walking: bool) -> Values:
+    frame = treadmill_frame(joints) if walking else joints
+    return {
+        "HEA": hip_ellipse_amplitude(frame),
+        "HSA": hip_semi_major_axis(frame),
+        "MCD": mediolateral_com_displacement(frame),
+    }
+
+
+def biomechanics(
+    reader: Reader, held: HeldOut, config: ResultsConfig, dances: Sequence[MotionClip]
+) -> tuple[list[str], dict[str, Any]]:
+    walks = [generate(reader.model, s, [s.clip.shape], config, seed=s.index)[0] for s in held.walks]
+    sets = {
+        ("walks", "real"): (held.walks, [s.clip for s in held.walks]),
+        ("walks", "generated"): (held.walks, walks),
+        ("dances", "real"): (held.dances_a, [s.clip for s in held.dances_a]),
+        ("dances", "generated"): (held.dances_a, list(dances)),
+    }
+    sets = {key: value for key, value in sets.items() if value[0] and len(value[1]) == len(value[0])}
+    lines = [
+        "HEA, HSA, MCD (m) by gender, the paper's appendix formulas (walks in the treadmill frame, dances as "
+        "they are), true-shape generation, first repeat. F/M: female mean over male mean; the corpus's "
+        "direction is the real row's; *preserved* means the generated row has the same direction.",
+        "",
+        "| motion | source | clips | HEA F | HEA M | HEA F/M | HSA F | HSA M | HSA F/M | MCD F | MCD M | MCD F/M "
+        "| Gender Acc |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    summary: dict[str, Any] = {}
+    for (motion, source), (samples, clips) in sets.items():
+        is_female = np.array([s.clip.shape.gender == "female" for s in samples])
+        measures = [_biomechanics(reader.joints(clip), walking=motion == "walks") for clip in clips]
+        cells, row = [], {}
+        for name in ("HEA", "HSA", "MCD"):
+            values = np.array([m[name] for m in measures])
+            female, male = float(values[is_female].mean()), float(values[~is_female].mean())
+            row[name] = {"female": female, "male": male, "ratio": female / male}
+            cells += [f"{female:.4f}", f"{male:.4f}", f"{female / male:.3f}"]
+        row["gender_acc"] = gender_accuracy(reader.evaluators.male_probability(reader.features(clips)), ~is_female)
+        summary[f"{motion}/{source}"] = row
+        lines.append(f"| {motion} | {source} | {len(samples)} | " + " | ".join(cells) + f" | {row['gender_acc']:.3f} |")
+    lines.append("")
+    for motion in ("walks", "dances"):
+        if f"{motion}/generated" not in summary:
+            continue
+        real, generated = summary[f"{motion}/real"], summary[f"{motion}/generated"]
+        verdicts = []
+        for name in ("HEA", "HSA", "MCD"):
+            female_larger = real[name]["ratio"] > 1
+            kept = (generated[name]["ratio"] > 1) == female_larger
+            generated[name]["preserved"] = kept
+            verdicts.append(
+                f"{name} {'F > M' if female_larger else 'F < M'} in the corpus, "
+                f"{'preserved' if kept else 'NOT preserved'} (F/M {real[name]['ratio']:.3f} → "
+                f"{generated[name]['ratio']:.3f})"
+            )
+        lines.append(f"- {motion}: " + "; ".join(verdicts) + ".")
+    return lines, summary

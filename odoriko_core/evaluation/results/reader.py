@@ -1,0 +1,81 @@
+"""What every section reads off a clip: joints on its own body, evaluator features, the shape metrics; and
+the one way the protocol calls the generator."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from odoriko_core.body import Shape
+from odoriko_core.conditions.base import EncodedCondition
+from odoriko_core.evaluation.evaluators import EvaluatorSet
+from odoriko_core.evaluation.features import ReferenceSkeleton, evaluation_features
+from odoriko_core.evaluation.results.heldout import Condition, ResultsConfig
+from odoriko_core.evaluation.results.tables import Values
+from odoriko_core.evaluation.shape import beta_bin_accuracy, beta_mae, beta_pve, gender_accuracy
+from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.pipeline import Odoriko
+
+SHAPE_ROWS = ("true shape", "canonical shape", "placeholder (no shape)")
+
+
+class Reader:
+    """Everything the metrics read off one clip, computed once per clip."""
+
+    def __init__(self, model: Odoriko, evaluators: EvaluatorSet, skeleton: ReferenceSkeleton) -> None:
+        self.model, self.evaluators, self.skeleton = model, evaluators, skeleton
+
+    def joints(self, clip: MotionClip) -> np.ndarray:
+        return clip_joints(clip, self.model.body(clip.shape.gender)).numpy()[:, :22]
+
+    def features(self, clips: Sequence[MotionClip]) -> list[np.ndarray]:
+        return [evaluation_features(clip, self.skeleton) for clip in clips]
+
+    def shape_metrics(self, features: list[np.ndarray], truth: Sequence[Shape]) -> Values:
+        true_betas = np.stack([s.betas_array() for s in truth])
+        is_male = np.array([s.gender == "male" for s in truth])
+        predicted = self.evaluators.predicted_betas(features)
+        pve = [
+            beta_pve(predicted[i : i + 1], true_betas[i : i + 1], self.model.body(shape.gender).data.shapedirs)
+            for i, shape in enumerate(truth)
+        ]
+        return {
+            "gender_acc": gender_accuracy(self.evaluators.male_probability(features), is_male),
+            "bin_acc": beta_bin_accuracy(
+                self.evaluators.predicted_bins(features), true_betas, bins=self.evaluators.bins
+            ),
+            "beta_mae": beta_mae(predicted, true_betas),
+            "beta_pve_mm": 1000 * float(np.mean(pve)),
+        }
+
+
+def generate(
+    model: Odoriko,
+    sample: Condition,
+    shapes: list[Shape],
+    config: ResultsConfig,
+    *,
+    seed: int,
+    music: EncodedCondition | None = None,
+    **options: Any,
+) -> list[MotionClip]:
+    if sample.task == "m2d":
+        condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
+    else:
+        condition = {"text": sample.captions[0]}
+    return model.generate(
+        **condition,
+        shapes=shapes,
+        num_frames=sample.clip.num_frames,
+        steps=options.pop("steps", config.steps),
+        guidance=config.guidance,
+        smoothing=config.smoothing,
+        seed=seed,
+        **options,
+    )
+
+
+def ablation_shapes(sample: Condition) -> list[Shape]:
+    return [sample.clip.shape, Shape.canonical(), Shape("neutral")]

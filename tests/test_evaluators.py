@@ -1,0 +1,199 @@
+"""The learned evaluators and the results protocol: what they read, determinism, files, and the tables."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from odoriko_core.body import Shape
+from odoriko_core.conditions import TextEncoder
+from odoriko_core.data.corpus.generate import generate_clip
+from odoriko_core.evaluation.evaluators import EvaluatorConfig, EvaluatorSet
+from odoriko_core.evaluation.features import EVALUATION_FEATURE_DIM, ReferenceSkeleton, evaluation_features
+from odoriko_core.evaluation.train_evaluators import EvaluatorTraining, train_evaluators
+from odoriko_core.motion.representation import ROOT_DIMS
+
+TINY = EvaluatorConfig(latent_dim=32, ff_dim=64, num_layers=1, num_heads=4)
+STEPS = EvaluatorTraining(steps=4, batch_size=8, seed=3)
+
+
+@pytest.fixture(scope="module")
+def skeleton() -> ReferenceSkeleton:
+    return ReferenceSkeleton()
+
+
+@pytest.fixture(scope="module")
+def samples() -> list:
+    """Enough clips of enough action chains for R-Precision's 31 distractors from other chains."""
+    return [generate_clip(index, seed=0) for index in range(56)]
+
+
+@pytest.fixture(scope="module")
+def text_encoder() -> TextEncoder:
+    return TextEncoder(cache_size=4096)
+
+
+@pytest.fixture(scope="module")
+def evaluators(samples: list, skeleton: ReferenceSkeleton, text_encoder: TextEncoder) -> EvaluatorSet:
+    return train_evaluators(samples, samples, skeleton=skeleton, text_encoder=text_encoder, config=TINY, training=STEPS)
+
+
+def test_features_read_the_motion_not_the_skeleton(samples: list, skeleton: ReferenceSkeleton) -> None:
+    """Two bodies with the same rotations and translation give the same joint channels: the bones the
+    evaluator sees are the reference skeleton's, whatever body the clip was made for."""
+    clip = samples[0].clip
+    short = clip.with_shape(Shape(clip.shape.gender, betas=[-2.0] + [0.0] * 9))
+    tall = clip.with_shape(Shape(clip.shape.gender, betas=[2.0] + [0.0] * 9))
+    a, b = evaluation_features(short, skeleton), evaluation_features(tall, skeleton)
+    assert a.shape == (clip.num_frames, EVALUATION_FEATURE_DIM) and a.dtype == np.float32
+    np.testing.assert_array_equal(a[:, ROOT_DIMS:], b[:, ROOT_DIMS:])
+    other = clip.with_shape(Shape("male" if clip.shape.gender == "female" else "female"))
+    np.testing.assert_array_equal(evaluation_features(other, skeleton)[:, ROOT_DIMS:], a[:, ROOT_DIMS:])
+
+
+def test_training_is_deterministic_and_files_round_trip(
+    evaluators: EvaluatorSet, samples: list, skeleton: ReferenceSkeleton, text_encoder: TextEncoder, tmp_path: Path
+) -> None:
+    again = train_evaluators(
+        samples, samples, skeleton=skeleton, text_encoder=text_encoder, config=TINY, training=STEPS
+    )
+    for name, network in evaluators.networks().items():
+        for key, value in network.state_dict().items():
+            assert torch.equal(value, again.networks()[name].state_dict()[key]), f"{name}.{key}"
+
+    evaluators.save(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["config.json", "evaluators.safetensors"]
+    loaded = EvaluatorSet.load(tmp_path)
+    features = [evaluation_features(s.clip, skeleton) for s in samples[:5]]
+    np.testing.assert_array_equal(loaded.motion_embeddings(features), evaluators.motion_embeddings(features))
+    np.testing.assert_array_equal(loaded.predicted_betas(features), evaluators.predicted_betas(features))
+    np.testing.assert_array_equal(loaded.bins.centres, evaluators.bins.centres)
+    metadata = json.loads((tmp_path / "config.json").read_text())["metadata"]
+    assert metadata["body_model_id"] == skeleton.body_model_id
+    report = metadata["heldout_real"]
+    assert 0 <= report["gender_accuracy"] <= 1 and len(report["r_precision_other_families"]) == 3
+
+
+def test_outputs_have_their_documented_forms(evaluators: EvaluatorSet, samples: list, skeleton) -> None:
+    features = [evaluation_features(s.clip, skeleton) for s in samples[:7]]
+    embeddings = evaluators.motion_embeddings(features)
+    np.testing.assert_allclose(np.linalg.norm(embeddings, axis=1), 1.0, atol=1e-5)
+    families = evaluators.family_probabilities(features)
+    assert families.shape == (7, 17)
+    np.testing.assert_allclose(families.sum(1), 1.0, atol=1e-5)
+    assert set(evaluators.predicted_bins(features)) <= set(range(10))
+    male = evaluators.male_probability(features)
+    assert male.shape == (7,) and np.all((male >= 0) & (male <= 1))
+
+
+def test_loading_names_what_is_missing(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="train-evaluators"):
+        EvaluatorSet.load(tmp_path)
+    (tmp_path / "config.json").write_text(json.dumps({"format": "something else"}))
+    (tmp_path / "evaluators.safetensors").write_bytes(b"")
+    with pytest.raises(ValueError, match="not an odoriko-evaluators"):
+        EvaluatorSet.load(tmp_path)
+
+
+@pytest.mark.slow
+def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton: ReferenceSkeleton) -> None:
+    """The whole protocol on a tiny untrained model: every section, every row, finite numbers where
+    the definitions give them, and the real row's FID against another real set, not 0. Slow (~3 min
+    on two cores): it generates and grounds ~300 bodies."""
+    from odoriko_core.evaluation.results import ResultsConfig, run_protocol
+    from odoriko_core.evaluation.results.reader import SHAPE_ROWS
+    from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
+    from odoriko_core.pipeline import Odoriko
+
+    tiny = OdorikoConfig(
+        generator=SAMTConfig(
+            latent_dim=32, ff_dim=64, num_multimodal_blocks=1, num_refinement_blocks=1, frames_per_token=4
+        ),
+        estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
+    )
+    config = ResultsConfig(
+        captions=48,
+        dances=3,
+        walks=2,
+        estimations=2,
+        sampler_captions=48,
+        sampler_rows=(("unipc", 1), ("ddim", 2)),
+        repeats=2,
+        steps=2,
+    )
+    report, document = run_protocol(
+        Odoriko.untrained(tiny), evaluators, config=config, skeleton=skeleton, log=lambda _: None
+    )
+    for title in ("Evaluators", "Text to motion", "Per family", "Music to dance", "Table 5", "Table 6", "Estimation"):
+        assert title in report
+    text = document["text_to_motion"]["rows"]
+    assert list(text) == ["real", *SHAPE_ROWS]
+    assert text["real"]["fid"]["mean"] > 0 and text["true shape"]["r3"]["n"] == 2
+    assert np.isfinite(text["true shape"]["gender_acc"]["ci95"])
+    assert np.isfinite(text["true shape"]["multimodality"]["mean"])
+    assert list(document["music_to_dance"]["rows"]) == ["real", *SHAPE_ROWS, "true shape, shuffled music"]
+    assert set(document["samplers"]["rows"]) == {"UNIPC 1", "DDIM 2"}
+    assert set(document["biomechanics"]) == {"walks/real", "walks/generated", "dances/real", "dances/generated"}
+    estimation = document["estimation"]["rows"]
+    assert all(
+        np.isfinite(row["pa_mpjpe"]["mean"]) and row["pa_mpjpe"]["mean"] <= row["mpjpe"]["mean"]
+        for row in estimation.values()
+    )
+    json.dumps(document, default=float)
+
+
+def test_intervals_follow_the_papers_form() -> None:
+    """mean ± 1.96 · s / √n over repeats; one repeat has no interval, and NaNs (undefined values) drop out."""
+    from odoriko_core.evaluation.results.tables import cell, interval
+
+    three = interval([0.5, 0.7, 0.6])
+    assert three["mean"] == pytest.approx(0.6) and three["n"] == 3
+    assert three["ci95"] == pytest.approx(1.96 * 0.1 / np.sqrt(3))
+    assert cell(three) == "0.600 ± 0.113"
+    single = interval([0.25, float("nan")])
+    assert single["n"] == 1 and cell(single) == "0.250"
+    assert cell(interval([])) == "—"
+
+
+def test_results_on_a_real_benchmark_in_its_own_format(
+    evaluators: EvaluatorSet, skeleton: ReferenceSkeleton, tmp_path: Path
+) -> None:
+    """EMDB files in EMDB's layout: the estimation table is measured on them, and the sections the data
+    has no conditions for say so instead of drawing corpus clips."""
+    from test_datasets import write_emdb
+
+    from odoriko_core.data.datasets import iter_samples, open_datasets
+    from odoriko_core.evaluation.results import ResultsConfig, collect_datasets, run_protocol
+    from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
+    from odoriko_core.pipeline import Odoriko
+
+    write_emdb(tmp_path / "EMDB/P0/00_walk_stairs/P0_00_walk_stairs_data.pkl", frames=61, emdb1=False)
+    samples = list(iter_samples(open_datasets(emdb=tmp_path / "EMDB", split="test")))
+    tiny = OdorikoConfig(
+        generator=SAMTConfig(latent_dim=32, ff_dim=64, num_multimodal_blocks=1, num_refinement_blocks=1),
+        estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
+    )
+    model = Odoriko.untrained(tiny)
+    config = ResultsConfig(steps=2)
+    held = collect_datasets(model, samples, config)
+    assert len(held.estimations) == 1 and not held.text_a and not held.dances_a
+    report, document = run_protocol(model, evaluators, config=config, skeleton=skeleton, held=held, log=lambda _: None)
+    assert report.count("(no such held-out conditions in this data)") == 4
+    rows = document["estimation"]["rows"]
+    assert set(rows) == {"true shape", "neutral body", "zero β (estimated gender)", "estimated shape"}
+    assert all(np.isfinite(row["mpjpe"]["mean"]) for row in rows.values())
+
+
+def test_the_shipped_evaluators_read_real_clips(skeleton: ReferenceSkeleton) -> None:
+    """assets/evaluators belongs to the bundled body and corpus recipe, and says how well it reads the
+    corpus's held-out real clips: an evaluator that cannot read real clips cannot judge generated ones."""
+    shipped = EvaluatorSet.load(Path(__file__).resolve().parents[1] / "assets" / "evaluators")
+    assert shipped.metadata["body_model_id"] == skeleton.body_model_id
+    assert shipped.metadata["corpus"]["size"] == 4000 and shipped.metadata["corpus"]["seed"] == 0
+    real = shipped.metadata["heldout_real"]
+    assert real["gender_accuracy"] > 0.9 and real["family_accuracy"] > 0.9
+    assert real["r_precision_other_families"][2] > 0.5
