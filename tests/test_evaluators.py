@@ -197,3 +197,31 @@ def test_the_shipped_evaluators_read_real_clips(skeleton: ReferenceSkeleton) -> 
     real = shipped.metadata["heldout_real"]
     assert real["gender_accuracy"] > 0.9 and real["family_accuracy"] > 0.9
     assert real["r_precision_other_families"][2] > 0.5
+
+
+def test_another_text_motion_evaluator_plugs_in(evaluators: EvaluatorSet, samples: list, skeleton) -> None:
+    """The text metrics read whatever `TextMotionEmbedder` the protocol is given (Guo et al.'s, say):
+    one that embeds each caption and its clip at the same point gives R-Precision 1 and MM-Dist 0."""
+    from odoriko_core.evaluation.results.reader import Reader
+    from odoriko_core.evaluation.results.text import text_values
+    from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
+    from odoriko_core.pipeline import Odoriko
+
+    class Perfect:
+        def __init__(self, clips: list) -> None:
+            self.index = {id(clip): i for i, clip in enumerate(clips)}
+
+        def embed_texts(self, captions: list[str]) -> np.ndarray:
+            return np.eye(len(captions))
+
+        def embed_clips(self, clips: list) -> np.ndarray:
+            return np.eye(len(self.index))[[self.index[id(c)] for c in clips]]
+
+    clips = [s.clip for s in samples[:40]]
+    tiny = OdorikoConfig(
+        generator=SAMTConfig(latent_dim=32, ff_dim=64, num_multimodal_blocks=1, num_refinement_blocks=1),
+        estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
+    )
+    reader = Reader(Odoriko.untrained(tiny), evaluators, skeleton, text_motion=Perfect(clips))
+    values, embeddings = text_values(reader, [s.captions[0] for s in samples[:40]], None, clips, np.eye(40), 0)
+    assert values["r1"] == 1.0 and values["mm_dist"] == 0.0 and embeddings.shape == (40, 40)

@@ -22,24 +22,35 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
-from odoriko_core.evaluation.features import EVALUATION_FEATURE_DIM
+from odoriko_core.evaluation.features import EVALUATION_FEATURE_DIM, ReferenceSkeleton, evaluation_features
 from odoriko_core.evaluation.shape import BetaBins
 from odoriko_core.model.layers import sinusoidal_embedding
 from odoriko_core.model.patches import patchify, token_mask
 
-__all__ = ["EVALUATOR_FORMAT", "EvaluatorConfig", "EvaluatorSet", "MotionEncoder", "TextMotionEvaluator"]
+__all__ = [
+    "EVALUATOR_FORMAT",
+    "EvaluatorConfig",
+    "EvaluatorSet",
+    "MotionEncoder",
+    "ShippedTextMotion",
+    "TextMotionEmbedder",
+    "TextMotionEvaluator",
+]
 
 EVALUATOR_FORMAT = "odoriko-evaluators"
 WEIGHTS = "evaluators.safetensors"
 CONFIG = "config.json"
-SHAPE_EVALUATORS = ("gender", "betas", "beta_bin")
+
+if TYPE_CHECKING:
+    from odoriko_core.conditions import TextEncoder
+    from odoriko_core.motion import MotionClip
 
 
 @dataclass(frozen=True)
@@ -288,3 +299,30 @@ class _MotionSide(nn.Module):
 
     def forward(self, features: Tensor, frame_mask: Tensor) -> Tensor:
         return self.evaluator.embed_motion(features, frame_mask)
+
+
+class TextMotionEmbedder(Protocol):
+    """What the text metrics (R-Precision, MM-Dist, FID, Diversity, MultiModality) read: captions and clips
+    in one embedding space. `ShippedTextMotion` is this project's; an adapter over Guo et al.'s released
+    HumanML3D evaluator (their 263-d features and GloVe vectors) would be another, passed to
+    `run_protocol(text_motion=...)`."""
+
+    def embed_texts(self, captions: Sequence[str]) -> np.ndarray: ...
+
+    def embed_clips(self, clips: Sequence[MotionClip]) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class ShippedTextMotion:
+    """The shipped text–motion evaluator behind `TextMotionEmbedder`: MiniLM sentences, reference-skeleton motion."""
+
+    evaluators: EvaluatorSet
+    text_encoder: TextEncoder
+    skeleton: ReferenceSkeleton
+
+    def embed_texts(self, captions: Sequence[str]) -> np.ndarray:
+        sentences = np.stack([self.text_encoder.encode(caption).global_feature.numpy() for caption in captions])
+        return self.evaluators.text_embeddings(sentences)
+
+    def embed_clips(self, clips: Sequence[MotionClip]) -> np.ndarray:
+        return self.evaluators.motion_embeddings([evaluation_features(clip, self.skeleton) for clip in clips])

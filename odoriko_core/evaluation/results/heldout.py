@@ -23,11 +23,11 @@ Values = dict[str, float]
 
 @dataclass(frozen=True)
 class ResultsConfig:
-    captions: int = 128
+    captions: int = 96
     """Held-out captions of set A (set B, the real reference, is as large)."""
     dances: int = 48
-    walks: int = 64
-    estimations: int = 64
+    walks: int = 48
+    estimations: int = 48
     sampler_captions: int = 48
     sampler_rows: tuple[tuple[str, int], ...] = SAMPLER_ROWS
     repeats: int = 3

@@ -10,7 +10,7 @@ import numpy as np
 
 from odoriko_core.body import Shape
 from odoriko_core.conditions.base import EncodedCondition
-from odoriko_core.evaluation.evaluators import EvaluatorSet
+from odoriko_core.evaluation.evaluators import EvaluatorSet, ShippedTextMotion, TextMotionEmbedder
 from odoriko_core.evaluation.features import ReferenceSkeleton, evaluation_features
 from odoriko_core.evaluation.results.heldout import Condition, ResultsConfig
 from odoriko_core.evaluation.results.tables import Values
@@ -24,8 +24,16 @@ SHAPE_ROWS = ("true shape", "canonical shape", "placeholder (no shape)")
 class Reader:
     """Everything the metrics read off one clip, computed once per clip."""
 
-    def __init__(self, model: Odoriko, evaluators: EvaluatorSet, skeleton: ReferenceSkeleton) -> None:
+    def __init__(
+        self,
+        model: Odoriko,
+        evaluators: EvaluatorSet,
+        skeleton: ReferenceSkeleton,
+        *,
+        text_motion: TextMotionEmbedder | None = None,
+    ) -> None:
         self.model, self.evaluators, self.skeleton = model, evaluators, skeleton
+        self.text_motion = text_motion or ShippedTextMotion(evaluators, model.text_encoder, skeleton)
 
     def joints(self, clip: MotionClip) -> np.ndarray:
         return clip_joints(clip, self.model.body(clip.shape.gender)).numpy()[:, :22]

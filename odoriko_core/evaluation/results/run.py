@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from odoriko_core.evaluation.evaluators import EvaluatorSet
+from odoriko_core.evaluation.evaluators import EvaluatorSet, TextMotionEmbedder
 from odoriko_core.evaluation.features import ReferenceSkeleton
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig, collect
 from odoriko_core.evaluation.results.keypoints import estimation_table
@@ -50,14 +50,16 @@ def run_protocol(
     config: ResultsConfig,
     skeleton: ReferenceSkeleton,
     held: HeldOut | None = None,
+    text_motion: TextMotionEmbedder | None = None,
     log: Callable[[str], None] = print,
 ) -> tuple[str, dict[str, Any]]:
     """The markdown report and the same numbers as a dictionary (results.json). `held` defaults to the
     corpus's held-out conditions (`collect`); pass `collect_datasets(...)` for a real benchmark. A
-    section whose conditions are absent (no dances, no keypoints) is left out and says so."""
+    section whose conditions are absent (no dances, no keypoints) is left out and says so. `text_motion`
+    replaces the shipped text–motion evaluator in the text metrics (for example by Guo et al.'s)."""
     started = time.perf_counter()
     held = collect(config) if held is None else held
-    reader = Reader(model, evaluators, skeleton)
+    reader = Reader(model, evaluators, skeleton, text_motion=text_motion)
     sections: list[tuple[str, list[str]]] = []
     document: dict[str, Any] = {"config": dataclasses.asdict(config)}
 

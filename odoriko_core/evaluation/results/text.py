@@ -19,23 +19,22 @@ from odoriko_core.evaluation.train_evaluators import caption_groups
 from odoriko_core.motion import MotionClip
 
 
-def _text_values(
+def text_values(
     reader: Reader,
     captions: Sequence[str],
     groups: np.ndarray | None,
-    features: list[np.ndarray],
+    clips: Sequence[MotionClip],
     reference: np.ndarray,
     rng_seed: int,
-) -> Values:
-    evaluators = reader.evaluators
-    text = evaluators.text_embeddings(
-        np.stack([reader.model.text_encoder.encode(c).global_feature.numpy() for c in captions])
-    )
-    motion = evaluators.motion_embeddings(features)
+) -> tuple[Values, np.ndarray]:
+    """The embedding metrics of clips made for `captions`, and the clips' embeddings; `reference` holds
+    the real set B's embeddings (FID)."""
+    text = reader.text_motion.embed_texts(captions)
+    motion = reader.text_motion.embed_clips(clips)
     r_at = np.full(3, np.nan)
     if _ranks_in_batches_of_32(groups, len(captions)):
         r_at = r_precision(text, motion, distractor_groups=groups, rng=np.random.default_rng(rng_seed))
-    return {
+    values = {
         "r1": float(r_at[0]),
         "r2": float(r_at[1]),
         "r3": float(r_at[2]),
@@ -43,6 +42,7 @@ def _text_values(
         "fid": fid(motion, reference),
         "diversity": diversity(motion, num_pairs=300, rng=np.random.default_rng(rng_seed)),
     }
+    return values, motion
 
 
 def _groups(samples: Sequence[Condition]) -> np.ndarray | None:
@@ -86,11 +86,11 @@ def text_to_motion(
     samples, reference_samples = held.text_a, held.text_b
     captions = [s.captions[0] for s in samples]
     groups = _groups(samples)
-    reference = reader.evaluators.motion_embeddings(reader.features([s.clip for s in reference_samples]))
+    reference = reader.text_motion.embed_clips([s.clip for s in reference_samples])
     truth = [s.clip.shape for s in samples]
     real_features = reader.features([s.clip for s in samples])
     real = {
-        **_text_values(reader, captions, groups, real_features, reference, 0),
+        **text_values(reader, captions, groups, [s.clip for s in samples], reference, 0)[0],
         "family_acc": _family_accuracy(reader.evaluators, real_features, samples),
         **reader.shape_metrics(real_features, truth),
     }
@@ -106,13 +106,14 @@ def text_to_motion(
         run: dict[str, Values] = {}
         for row, clips in generated.items():
             features = reader.features(clips)
+            values, embeddings = text_values(reader, captions, groups, clips, reference, repeat)
             run[row] = {
-                **_text_values(reader, captions, groups, features, reference, repeat),
+                **values,
                 "family_acc": _family_accuracy(reader.evaluators, features, samples),
                 **reader.shape_metrics(features, truth),
             }
             if row == SHAPE_ROWS[0]:
-                for i, embedding in enumerate(reader.evaluators.motion_embeddings(features)):
+                for i, embedding in enumerate(embeddings):
                     embeddings_by_caption[i].append(embedding)
         runs.append(run)
         if repeat == 0:
@@ -196,7 +197,7 @@ def samplers(reader: Reader, held: HeldOut, config: ResultsConfig) -> tuple[list
     samples = held.text_a[: config.sampler_captions]
     captions = [s.captions[0] for s in samples]
     groups = _groups(samples)
-    reference = reader.evaluators.motion_embeddings(reader.features([s.clip for s in held.text_b]))
+    reference = reader.text_motion.embed_clips([s.clip for s in held.text_b])
     truth = [s.clip.shape for s in samples]
     table: dict[str, dict[str, dict[str, float | int]]] = {}
     for sampler, steps in config.sampler_rows:
@@ -209,9 +210,8 @@ def samplers(reader: Reader, held: HeldOut, config: ResultsConfig) -> tuple[list
                 )[0]
             )
             seconds.append(time.perf_counter() - started)
-        features = reader.features(clips)
-        values = _text_values(reader, captions, groups, features, reference, 0)
-        values.update(reader.shape_metrics(features, truth))
+        values = text_values(reader, captions, groups, clips, reference, 0)[0]
+        values.update(reader.shape_metrics(reader.features(clips), truth))
         values["seconds"] = float(np.median(seconds))
         table[f"{sampler.upper()} {steps}"] = {k: interval([v]) for k, v in values.items()}
     columns = {"fid": "FID", "r3": "R@3", "gender_acc": "Gender Acc", "bin_acc": "β-bin Acc", "seconds": "s / sample"}
