@@ -17,10 +17,11 @@ from odoriko_core.motion import clip_joints, clip_vertices
 
 
 def _padded_24(joints: torch.Tensor) -> np.ndarray:
-    """Appendix B's 24-joint protocol: the 22 joints, and zeros for the two hands both sides lack."""
-    padded = joints.numpy().copy()
-    padded[:, 22:] = 0.0
-    return padded
+    """Appendix B's 24-joint protocol: joints relative to the pelvis, and the two hands, which neither side
+    has, at zero in that root-relative frame (zeroed in the world frame they would carry the root's path)."""
+    relative = (joints - joints[:, :1]).numpy()
+    relative[:, 22:] = 0.0
+    return relative
 
 
 def estimation_table(reader: Reader, held: HeldOut, config: ResultsConfig) -> tuple[list[str], dict[str, Any]]:
@@ -36,7 +37,8 @@ def estimation_table(reader: Reader, held: HeldOut, config: ResultsConfig) -> tu
         frames = min(truth.num_frames, result.clip.num_frames)
         truth = truth.slice(0, frames)
         target_body = model.body(truth.shape.gender)
-        target_joints = _padded_24(clip_joints(truth, target_body))
+        target_world = clip_joints(truth, target_body)
+        target_joints = _padded_24(target_world)
         target_vertices = clip_vertices(truth, target_body).numpy()
         correct.append(result.shape.gender == truth.shape.gender)
         beta_errors.append(float(np.abs(result.shape.betas_array() - truth.shape.betas_array()).mean()))
@@ -44,12 +46,16 @@ def estimation_table(reader: Reader, held: HeldOut, config: ResultsConfig) -> tu
         for row, shape in zip(rows, shapes, strict=True):
             clip = result.clip.slice(0, frames).with_shape(shape)
             body = model.body(shape.gender)
-            joints = _padded_24(clip_joints(clip, body))
+            world = clip_joints(clip, body)
+            joints = _padded_24(world)
             vertices = clip_vertices(clip, body).numpy()
             values[row]["mpjpe"].append(1000 * estimation.mpjpe(joints, target_joints))
             values[row]["pa_mpjpe"].append(1000 * estimation.pa_mpjpe(joints, target_joints))
             values[row]["pve"].append(
-                1000 * estimation.pve(vertices, target_vertices, pred_joints=joints, target_joints=target_joints)
+                1000
+                * estimation.pve(
+                    vertices, target_vertices, pred_joints=world.numpy(), target_joints=target_world.numpy()
+                )
             )
             values[row]["accel"].append(1000 * estimation.acceleration_error(joints, target_joints))
     table = {

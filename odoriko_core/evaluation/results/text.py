@@ -170,27 +170,39 @@ def per_family(reader: Reader, samples: Sequence[Condition], generated: Sequence
             joints = reader.joints(motion)
             for name, measure in measures.items():
                 family[source][name].append(measure(joints))
+    summary: dict[str, Any] = {}
+    for family in ALL_FAMILIES:
+        if family in by_family:
+            stats = by_family[family]
+            summary[family] = {"clips": len(stats["real"]["travel"])}
+            for name in measures:
+                real, gen = float(np.mean(stats["real"][name])), float(np.mean(stats["gen"][name]))
+                ratio = gen / real if real >= MEASURABLE_M else float("nan")
+                summary[family][name] = {"real": real, "generated": gen, "ratio": ratio}
+    return per_family_lines(summary), summary
+
+
+MEASURABLE_M = 0.05
+"""Below 5 cm (an in-place action's travel, a squat's jump) a ratio to the corpus mean says nothing."""
+
+
+def per_family_lines(summary: dict[str, Any]) -> list[str]:
     lines = [
-        "Single-action held-out captions, true-shape row, first repeat; generated / real in brackets "
-        "(the target is within ±25 %).",
+        "Single-action held-out captions, true-shape row, first repeat; in brackets generated / real, where the "
+        f"real mean is at least {100 * MEASURABLE_M:.0f} cm (the target is within ±25 %).",
         "",
         "| family | clips | travel real (m) | travel generated | pelvis range real (m) | pelvis range generated "
         "| jump real (m) | jump generated |",
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    summary: dict[str, Any] = {}
-    for family in ALL_FAMILIES:
-        if family not in by_family:
-            continue
-        stats = by_family[family]
-        cells, summary[family] = [], {}
-        for name in measures:
-            real, gen = float(np.mean(stats["real"][name])), float(np.mean(stats["gen"][name]))
-            ratio = gen / real if real > 1e-6 else float("nan")
-            summary[family][name] = {"real": real, "generated": gen, "ratio": ratio}
-            cells += [f"{real:.2f}", f"{gen:.2f} ({ratio:.2f})"]
-        lines.append(f"| {family} | {len(stats['real']['travel'])} | " + " | ".join(cells) + " |")
-    return lines, summary
+    for family, stats in summary.items():
+        cells = []
+        for name in ("travel", "pelvis_range", "jump"):
+            value = stats[name]
+            ratio = f" ({value['ratio']:.2f})" if np.isfinite(value["ratio"]) else ""
+            cells += [f"{value['real']:.2f}", f"{value['generated']:.2f}{ratio}"]
+        lines.append(f"| {family} | {stats['clips']} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def samplers(reader: Reader, held: HeldOut, config: ResultsConfig) -> tuple[list[str], dict[str, Any]]:
