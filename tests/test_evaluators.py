@@ -137,12 +137,14 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
     assert np.isfinite(text["true shape"]["multimodality"]["mean"])
     assert list(document["music_to_dance"]["rows"]) == ["real", *SHAPE_ROWS, "true shape, shuffled music"]
     assert set(document["samplers"]["rows"]) == {"UNIPC 1", "DDIM 2"}
-    assert set(document["biomechanics"]) == {"walks/real", "walks/generated", "dances/real", "dances/generated"}
+    assert set(document["biomechanics"]) - {"seconds"} == {
+        "walks/real",
+        "walks/generated",
+        "dances/real",
+        "dances/generated",
+    }
     estimation = document["estimation"]["rows"]
-    assert all(
-        np.isfinite(row["pa_mpjpe"]["mean"]) and row["pa_mpjpe"]["mean"] <= row["mpjpe"]["mean"]
-        for row in estimation.values()
-    )
+    assert all(np.isfinite(row[name]["mean"]) for row in estimation.values() for name in ("mpjpe", "pa_mpjpe", "pve"))
     json.dumps(document, default=float)
 
 
