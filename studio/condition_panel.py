@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -214,7 +215,8 @@ class ConditionPanel:
             demos = "" if self._tracks else " (no demo tracks are installed in assets/audio)"
             return f"No song loaded{demos}."
         tempo = f" · {self.music.tempo_bpm:.0f} BPM" if self.music.tempo_bpm else ""
-        return f"♪ **{self.music.name}** · {self.music.seconds:.1f} s{tempo} · {len(self.music.beat_frames)} beats"
+        name = html.escape(self.music.name)  # an uploaded file's name: data, never markup
+        return f"♪ **{name}** · {self.music.seconds:.1f} s{tempo} · {len(self.music.beat_frames)} beats"
 
     def _pick_example(self, event: viser.GuiEvent) -> None:
         if self.example.value != PICK_EXAMPLE:
@@ -223,7 +225,7 @@ class ConditionPanel:
 
     def _check_sampler(self) -> None:
         message = sampler_problem(self.sampler.value, int(self.steps.value))
-        self.sampler_note.content = f"⚠️ {message}" if message else ""
+        self.sampler_note.content = f"⚠️ {html.escape(message)}" if message else ""
         self.sampler_note.visible = message is not None
 
     def _show_mode(self) -> None:
