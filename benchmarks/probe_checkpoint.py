@@ -20,7 +20,7 @@ import argparse
 import numpy as np
 import torch
 
-from odoriko_core.evaluation.demo_protocol import Conditions, ProtocolConfig, _generate, _joints, beats, collect
+from odoriko_core.evaluation.demo_protocol import Conditions, ProtocolConfig, _joints, beats, collect, generate_for
 from odoriko_core.evaluation.kinematics import mean_joint_acceleration
 from odoriko_core.motion import MOTION_FPS, MotionClip
 from odoriko_core.pipeline import ESTIMATION_SMOOTHING, Odoriko
@@ -42,7 +42,10 @@ def jitter(model: Odoriko, clip: MotionClip) -> float:
 def walks(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> str:
     corpus = np.array([travel_speed(model, sample.clip) for sample in conditions.walks])
     generated = np.array(
-        [travel_speed(model, _generate(model, sample, [sample.clip.shape], config)[0]) for sample in conditions.walks]
+        [
+            travel_speed(model, generate_for(model, sample, [sample.clip.shape], config)[0])
+            for sample in conditions.walks
+        ]
     )
     return (
         f"{len(corpus)} walks, their first held-out caption: generated {generated.mean():.2f} m/s against the "

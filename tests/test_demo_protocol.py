@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from training_fixtures import TINY_MODEL
 
-from odoriko_core.evaluation.demo_protocol import ProtocolConfig, _generate, heldout_samples, run
+from odoriko_core.evaluation.demo_protocol import ProtocolConfig, generate_for, heldout_samples, run
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
 
@@ -22,15 +22,15 @@ def test_protocol_runs_end_to_end_on_a_tiny_model(tmp_path: Path) -> None:
     assert "Real minus shuffled music, dance by dance, raw output" in report
 
 
-def test_protocol_generates_at_its_guidance_scale() -> None:
+def test_protocolgenerate_fors_at_its_guidance_scale() -> None:
     model = Odoriko.untrained(TINY_MODEL)
     sample = next(s for s in heldout_samples(ProtocolConfig(scan_limit=100)) if s.task == "t2m")
     clips = {
-        scale: _generate(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=scale))[0]
+        scale: generate_for(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=scale))[0]
         for scale in (1.0, 2.5)
     }
     assert clips[1.0].metadata["guidance"] == "1" and clips[2.5].metadata["guidance"] == "2.5"
     assert not np.allclose(clips[1.0].body_pose, clips[2.5].body_pose)
-    raw = _generate(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=2.5, smoothing=0.0))[0]
+    raw = generate_for(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=2.5, smoothing=0.0))[0]
     assert clips[2.5].metadata["smoothing"] == f"{GENERATION_SMOOTHING:g}" and raw.metadata["smoothing"] == "0"
     assert not np.allclose(raw.body_pose, clips[2.5].body_pose)

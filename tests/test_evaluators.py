@@ -225,5 +225,6 @@ def test_another_text_motion_evaluator_plugs_in(evaluators: EvaluatorSet, sample
         estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
     )
     reader = Reader(Odoriko.untrained(tiny), evaluators, skeleton, text_motion=Perfect(clips))
-    values, embeddings = text_values(reader, [s.captions[0] for s in samples[:40]], None, clips, np.eye(40), 0)
+    text = reader.text_motion.embed_texts([s.captions[0] for s in samples[:40]])
+    values, embeddings = text_values(reader, text, None, clips, np.eye(40), 0)
     assert values["r1"] == 1.0 and values["mm_dist"] == 0.0 and embeddings.shape == (40, 40)

@@ -22,6 +22,7 @@ import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -39,12 +40,17 @@ from odoriko_core.evaluation.kinematics import (
     gait_parameters,
     hip_ellipse_amplitude,
     hip_semi_major_axis,
+    jump_height,
     mean_joint_acceleration,
     mediolateral_com_displacement,
+    travel,
     treadmill_frame,
 )
 from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
+
+if TYPE_CHECKING:
+    from odoriko_core.evaluation.results.heldout import Condition, ResultsConfig
 
 JUMPS = ("jump_in_place", "jump_forward")
 
@@ -71,8 +77,9 @@ class ProtocolConfig:
     """The pipeline's jitter filter; the beat check also reports the raw output (0)."""
 
 
-def heldout_samples(config: ProtocolConfig) -> Iterator[CorpusSample]:
-    """Held-out corpus clips (split "heldout", index ≥ `first_index`) in index order."""
+def heldout_samples(config: ProtocolConfig | ResultsConfig) -> Iterator[CorpusSample]:
+    """Held-out corpus clips (split "heldout", index ≥ `first_index`) in index order; either protocol's
+    config says where to scan (`corpus_seed`, `first_index`, `scan_limit`)."""
     for index in range(config.first_index, config.first_index + config.scan_limit):
         # The split is the first draw of a clip's stream, so held-out indices are found without generating.
         if clip_rng(config.corpus_seed, index).random() < HELDOUT_FRACTION:
@@ -116,13 +123,19 @@ def _joints(model: Odoriko, clip: MotionClip) -> np.ndarray:
     return clip_joints(clip, model.body(clip.shape.gender)).numpy()
 
 
-def _generate(
+def generate_for(
     model: Odoriko,
-    sample: CorpusSample,
+    sample: CorpusSample | Condition,
     shapes: list[Shape],
-    config: ProtocolConfig,
+    config: ProtocolConfig | ResultsConfig,
+    *,
+    seed: int | None = None,
     music: EncodedCondition | None = None,
+    **options: Any,
 ) -> list[MotionClip]:
+    """Generate for a held-out clip's own condition (its first caption, or its music), as long as the clip,
+    with `config`'s steps, guidance and smoothing; `seed` defaults to the clip's index and `options`
+    (steps, sampler) go to `Odoriko.generate`. Any config with those three fields will do."""
     if sample.task == "m2d":
         condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
     else:
@@ -131,17 +144,17 @@ def _generate(
         **condition,
         shapes=shapes,
         num_frames=sample.clip.num_frames,
-        steps=config.steps,
+        steps=options.pop("steps", config.steps),
         guidance=config.guidance,
-        seed=sample.index,
         smoothing=config.smoothing,
+        seed=sample.index if seed is None else seed,
+        **options,
     )
 
 
 def _summary(joints: np.ndarray) -> str:
     pelvis = joints[:, 0]
-    travel = float(np.linalg.norm(pelvis[-1, :2] - pelvis[0, :2]))
-    return f"travel {travel:.2f} m, pelvis z {pelvis[:, 2].min():.2f}–{pelvis[:, 2].max():.2f} m"
+    return f"travel {travel(joints):.2f} m, pelvis z {pelvis[:, 2].min():.2f}–{pelvis[:, 2].max():.2f} m"
 
 
 def prompts(model: Odoriko, conditions: Conditions, config: ProtocolConfig, image_dir: Path) -> list[str]:
@@ -151,7 +164,7 @@ def prompts(model: Odoriko, conditions: Conditions, config: ProtocolConfig, imag
         if sample is None:
             rows.append(f"| {family} | (no held-out single-action clip found) | | |")
             continue
-        generated = _generate(model, sample, [sample.clip.shape], config)[0]
+        generated = generate_for(model, sample, [sample.clip.shape], config)[0]
         truth_joints, generated_joints = _joints(model, sample.clip), _joints(model, generated)
         caption = sample.captions[0] if sample.task == "t2m" else f"music: {sample.music_track}"
         render(
@@ -161,11 +174,6 @@ def prompts(model: Odoriko, conditions: Conditions, config: ProtocolConfig, imag
         )
         rows.append(f"| {family} | {caption} | {_summary(truth_joints)} | {_summary(generated_joints)} |")
     return rows
-
-
-def _jump_height(joints: np.ndarray) -> float:
-    pelvis = joints[:, 0, 2]
-    return float(pelvis.max() - np.median(pelvis[:5]))
 
 
 def _gait(joints: np.ndarray) -> dict[str, float]:
@@ -213,7 +221,7 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
     stats = {source: {name: {gender: [] for gender in GENDERS} for name in names} for source in SOURCES}
 
     def measure(sample: CorpusSample) -> Iterator[tuple[str, np.ndarray]]:
-        true_clip, canonical_clip = _generate(model, sample, [sample.clip.shape, canonical], config)
+        true_clip, canonical_clip = generate_for(model, sample, [sample.clip.shape, canonical], config)
         clips = (sample.clip, true_clip, canonical_clip.with_shape(sample.clip.shape))
         for source, clip in zip(SOURCES, clips, strict=True):
             yield source, _joints(model, clip)
@@ -227,7 +235,7 @@ def shape_awareness(model: Odoriko, conditions: Conditions, config: ProtocolConf
             stats[source]["stride_error"][gender].append(abs(gait["stride"] - truth) / truth)
     jump_errors: dict[str, list[float]] = {source: [] for source in SOURCES[1:]}
     for sample in conditions.jumps:
-        heights = {source: _jump_height(joints) for source, joints in measure(sample)}
+        heights = {source: jump_height(joints) for source, joints in measure(sample)}
         for source, height in heights.items():
             stats[source]["jump"][sample.clip.shape.gender].append(height)
             if source != "corpus":
@@ -298,7 +306,7 @@ def beats(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -> lis
         }
         for source, smoothing in scores:
             filtered = dataclasses.replace(config, smoothing=smoothing)
-            clip = _generate(model, sample, [sample.clip.shape], filtered, music=by_source[source])[0]
+            clip = generate_for(model, sample, [sample.clip.shape], filtered, music=by_source[source])[0]
             joints = _joints(model, clip)[:, :22]
             motion_beats = kinematic_beats(joints)
             scores[(source, smoothing)].append(

@@ -174,3 +174,18 @@ def gait_parameters(joints: np.ndarray, *, fps: float) -> GaitParameters:
         np.mean(framed[plants[LEFT_ANKLE], LEFT_ANKLE, 0]) - np.mean(framed[plants[RIGHT_ANKLE], RIGHT_ANKLE, 0])
     )
     return GaitParameters(cadence=float(cadence), stride_length=stride_length, speed=speed, step_width=float(width))
+
+
+def travel(joints: np.ndarray) -> float:
+    """Ground-plane distance from the pelvis's first position to its last (joints (T, J, 3))."""
+    return float(np.linalg.norm(joints[-1, 0, :2] - joints[0, 0, :2]))
+
+
+def pelvis_range(joints: np.ndarray) -> float:
+    """Peak-to-peak height of the pelvis."""
+    return float(np.ptp(joints[:, 0, 2]))
+
+
+def jump_height(joints: np.ndarray) -> float:
+    """The pelvis's highest point over its standing height (the median of the first five frames)."""
+    return float(joints[:, 0, 2].max() - np.median(joints[:5, 0, 2]))

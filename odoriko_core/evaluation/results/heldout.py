@@ -12,7 +12,7 @@ import numpy as np
 from odoriko_core.data.corpus.sample import CorpusSample
 from odoriko_core.data.sample import DatasetSample
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
-from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
+from odoriko_core.evaluation.demo_protocol import heldout_samples
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MotionClip
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
@@ -104,8 +104,7 @@ class HeldOut:
 def collect(config: ResultsConfig) -> HeldOut:
     """Held-out corpus conditions past the training corpus's indices."""
     found = HeldOut()
-    scan = ProtocolConfig(corpus_seed=config.corpus_seed, first_index=config.first_index, scan_limit=config.scan_limit)
-    for sample in heldout_samples(scan):
+    for sample in heldout_samples(config):
         found.add(Condition.from_corpus(sample), config)
         if (
             len(found.text_b) == config.captions

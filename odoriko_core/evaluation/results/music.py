@@ -12,6 +12,7 @@ import torch
 
 from odoriko_core.evaluation import dance
 from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
+from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.kinematics import (
     hip_ellipse_amplitude,
     hip_semi_major_axis,
@@ -19,7 +20,7 @@ from odoriko_core.evaluation.kinematics import (
     treadmill_frame,
 )
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
-from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes, generate
+from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.shape import gender_accuracy
 from odoriko_core.motion import MotionClip
@@ -60,21 +61,21 @@ def music_to_dance(
     runs: list[dict[str, Values]] = []
     first_true_shape: list[MotionClip] = []
     shuffle = np.random.default_rng(config.corpus_seed)
+    musics = [reader.model.encode_music(s.music_path, offset_s=s.music_offset_s) for s in samples]
     for repeat in range(config.repeats):
         generated: dict[str, list[MotionClip]] = {row: [] for row in rows}
-        for sample in samples:
-            music = reader.model.encode_music(sample.music_path, offset_s=sample.music_offset_s)
+        for sample, music in zip(samples, musics, strict=True):
             seed = sample.index + 7919 * repeat
             for row, clip in zip(
                 SHAPE_ROWS,
-                generate(reader.model, sample, ablation_shapes(sample), config, seed=seed, music=music),
+                generate_for(reader.model, sample, ablation_shapes(sample), config, seed=seed, music=music),
                 strict=True,
             ):
                 generated[row].append(clip)
             order = torch.as_tensor(shuffle.permutation(music.length))
             shuffled = dataclasses.replace(music, tokens=music.tokens[order], extras={})
             generated[rows[-1]].append(
-                generate(reader.model, sample, [sample.clip.shape], config, seed=seed, music=shuffled)[0]
+                generate_for(reader.model, sample, [sample.clip.shape], config, seed=seed, music=shuffled)[0]
             )
         runs.append({row: _dance_values(reader, clips, samples, reference) for row, clips in generated.items()})
         if repeat == 0:
@@ -113,7 +114,7 @@ def _biomechanics(joints: np.ndarray, *, walking: bool) -> Values:
 def biomechanics(
     reader: Reader, held: HeldOut, config: ResultsConfig, dances: Sequence[MotionClip]
 ) -> tuple[list[str], dict[str, Any]]:
-    walks = [generate(reader.model, s, [s.clip.shape], config, seed=s.index)[0] for s in held.walks]
+    walks = [generate_for(reader.model, s, [s.clip.shape], config, seed=s.index)[0] for s in held.walks]
     sets = {
         ("walks", "real"): (held.walks, [s.clip for s in held.walks]),
         ("walks", "generated"): (held.walks, walks),

@@ -4,15 +4,13 @@ the one way the protocol calls the generator."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from odoriko_core.body import Shape
-from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.evaluation.evaluators import EvaluatorSet, ShippedTextMotion, TextMotionEmbedder
 from odoriko_core.evaluation.features import ReferenceSkeleton, evaluation_features
-from odoriko_core.evaluation.results.heldout import Condition, ResultsConfig
+from odoriko_core.evaluation.results.heldout import Condition
 from odoriko_core.evaluation.results.tables import Values
 from odoriko_core.evaluation.shape import beta_bin_accuracy, beta_mae, beta_pve, gender_accuracy
 from odoriko_core.motion import MotionClip, clip_joints
@@ -57,32 +55,6 @@ class Reader:
             "beta_mae": beta_mae(predicted, true_betas),
             "beta_pve_mm": 1000 * float(np.mean(pve)),
         }
-
-
-def generate(
-    model: Odoriko,
-    sample: Condition,
-    shapes: list[Shape],
-    config: ResultsConfig,
-    *,
-    seed: int,
-    music: EncodedCondition | None = None,
-    **options: Any,
-) -> list[MotionClip]:
-    if sample.task == "m2d":
-        condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
-    else:
-        condition = {"text": sample.captions[0]}
-    return model.generate(
-        **condition,
-        shapes=shapes,
-        num_frames=sample.clip.num_frames,
-        steps=options.pop("steps", config.steps),
-        guidance=config.guidance,
-        smoothing=config.smoothing,
-        seed=seed,
-        **options,
-    )
 
 
 def ablation_shapes(sample: Condition) -> list[Shape]:

@@ -10,10 +10,12 @@ from typing import Any
 import numpy as np
 
 from odoriko_core.data.corpus.generate import ALL_FAMILIES
+from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.distribution import diversity, fid, mm_dist, multimodality, r_precision
 from odoriko_core.evaluation.evaluators import EvaluatorSet
+from odoriko_core.evaluation.kinematics import jump_height, pelvis_range, travel
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
-from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes, generate
+from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.train_evaluators import caption_groups
 from odoriko_core.motion import MotionClip
@@ -21,18 +23,17 @@ from odoriko_core.motion import MotionClip
 
 def text_values(
     reader: Reader,
-    captions: Sequence[str],
+    text: np.ndarray,
     groups: np.ndarray | None,
     clips: Sequence[MotionClip],
     reference: np.ndarray,
     rng_seed: int,
 ) -> tuple[Values, np.ndarray]:
-    """The embedding metrics of clips made for `captions`, and the clips' embeddings; `reference` holds
-    the real set B's embeddings (FID)."""
-    text = reader.text_motion.embed_texts(captions)
+    """The embedding metrics of clips made for the captions embedded as `text` (row i for clip i), and the
+    clips' embeddings; `reference` holds the real set B's embeddings (FID)."""
     motion = reader.text_motion.embed_clips(clips)
     r_at = np.full(3, np.nan)
-    if _ranks_in_batches_of_32(groups, len(captions)):
+    if _ranks_in_batches_of_32(groups, len(text)):
         r_at = r_precision(text, motion, distractor_groups=groups, rng=np.random.default_rng(rng_seed))
     values = {
         "r1": float(r_at[0]),
@@ -67,30 +68,17 @@ def _family_accuracy(evaluators: EvaluatorSet, features: list[np.ndarray], sampl
     return float(np.mean([names[p] == samples[i].families[0] for p, i in zip(predicted, single, strict=True)]))
 
 
-def _travel(joints: np.ndarray) -> float:
-    return float(np.linalg.norm(joints[-1, 0, :2] - joints[0, 0, :2]))
-
-
-def _pelvis_range(joints: np.ndarray) -> float:
-    return float(np.ptp(joints[:, 0, 2]))
-
-
-def _jump_height(joints: np.ndarray) -> float:
-    """The pelvis's highest point over its standing height (the median of the first five frames)."""
-    return float(joints[:, 0, 2].max() - np.median(joints[:5, 0, 2]))
-
-
 def text_to_motion(
     reader: Reader, held: HeldOut, config: ResultsConfig
 ) -> tuple[list[str], dict[str, Any], dict[str, list[MotionClip]]]:
     samples, reference_samples = held.text_a, held.text_b
-    captions = [s.captions[0] for s in samples]
+    text = reader.text_motion.embed_texts([s.captions[0] for s in samples])
     groups = _groups(samples)
     reference = reader.text_motion.embed_clips([s.clip for s in reference_samples])
     truth = [s.clip.shape for s in samples]
     real_features = reader.features([s.clip for s in samples])
     real = {
-        **text_values(reader, captions, groups, [s.clip for s in samples], reference, 0)[0],
+        **text_values(reader, text, groups, [s.clip for s in samples], reference, 0)[0],
         "family_acc": _family_accuracy(reader.evaluators, real_features, samples),
         **reader.shape_metrics(real_features, truth),
     }
@@ -100,13 +88,15 @@ def text_to_motion(
     for repeat in range(config.repeats):
         generated: dict[str, list[MotionClip]] = {row: [] for row in SHAPE_ROWS}
         for sample in samples:
-            clips = generate(reader.model, sample, ablation_shapes(sample), config, seed=sample.index + 7919 * repeat)
+            clips = generate_for(
+                reader.model, sample, ablation_shapes(sample), config, seed=sample.index + 7919 * repeat
+            )
             for row, clip in zip(SHAPE_ROWS, clips, strict=True):
                 generated[row].append(clip)
         run: dict[str, Values] = {}
         for row, clips in generated.items():
             features = reader.features(clips)
-            values, embeddings = text_values(reader, captions, groups, clips, reference, repeat)
+            values, embeddings = text_values(reader, text, groups, clips, reference, repeat)
             run[row] = {
                 **values,
                 "family_acc": _family_accuracy(reader.evaluators, features, samples),
@@ -158,7 +148,7 @@ def text_to_motion(
 
 
 def per_family(reader: Reader, samples: Sequence[Condition], generated: Sequence[MotionClip]) -> tuple[list[str], dict]:
-    measures = {"travel": _travel, "pelvis_range": _pelvis_range, "jump": _jump_height}
+    measures = {"travel": travel, "pelvis_range": pelvis_range, "jump": jump_height}
     by_family: dict[str, dict[str, dict[str, list[float]]]] = {}
     for sample, clip in zip(samples, generated, strict=True):
         if sample.families is None or len(sample.families) != 1:
@@ -207,7 +197,7 @@ def per_family_lines(summary: dict[str, Any]) -> list[str]:
 
 def samplers(reader: Reader, held: HeldOut, config: ResultsConfig) -> tuple[list[str], dict[str, Any]]:
     samples = held.text_a[: config.sampler_captions]
-    captions = [s.captions[0] for s in samples]
+    text = reader.text_motion.embed_texts([s.captions[0] for s in samples])
     groups = _groups(samples)
     reference = reader.text_motion.embed_clips([s.clip for s in held.text_b])
     truth = [s.clip.shape for s in samples]
@@ -217,12 +207,12 @@ def samplers(reader: Reader, held: HeldOut, config: ResultsConfig) -> tuple[list
         for sample in samples:
             started = time.perf_counter()
             clips.append(
-                generate(
+                generate_for(
                     reader.model, sample, [sample.clip.shape], config, seed=sample.index, sampler=sampler, steps=steps
                 )[0]
             )
             seconds.append(time.perf_counter() - started)
-        values = text_values(reader, captions, groups, clips, reference, 0)[0]
+        values = text_values(reader, text, groups, clips, reference, 0)[0]
         values.update(reader.shape_metrics(reader.features(clips), truth))
         values["seconds"] = float(np.median(seconds))
         table[f"{sampler.upper()} {steps}"] = {k: interval([v]) for k, v in values.items()}
