@@ -194,15 +194,27 @@ def _evaluate(args: argparse.Namespace) -> int:
         )
     config = ResultsConfig.quick() if args.quick else ResultsConfig()
     config = dataclasses.replace(config, steps=args.steps, corpus_seed=args.seed)
+    text_motion = None
+    if args.guo_evaluator:
+        from odoriko_core.evaluation.guo import GuoTextMotion
+
+        if not args.humanml3d:
+            raise ValueError("--guo-evaluator needs --humanml3d (its reference skeleton and caption tokens)")
+        text_motion = GuoTextMotion.from_release(
+            Path(args.guo_evaluator), humanml3d=Path(args.humanml3d), skeleton=skeleton
+        )
     real = _dataset_samples(args, split=args.split)
     held = collect_datasets(model, real, config) if real else None
-    report, document = run_protocol(model, evaluators, config=config, skeleton=skeleton, held=held)
+    report, document = run_protocol(
+        model, evaluators, config=config, skeleton=skeleton, held=held, text_motion=text_motion
+    )
     command = "odoriko evaluate " + " ".join(sys.argv[2:]) if len(sys.argv) > 1 else "odoriko evaluate"
     header = (
         f"# Results: {args.checkpoint or 'the shipped demo checkpoint'}\n\n"
         f"Made by `{command}` in {document['seconds'] / 60:.1f} min "
         f"({'quick' if args.quick else 'full'} protocol). Every number below is measured; see "
         "docs/metrics.md for the definitions.\n\n"
+        + ("Text metrics read by Guo et al.'s released evaluator.\n\n" if text_motion is not None else "")
     )
     out = Path(args.out)
     document["command"] = command
@@ -441,6 +453,11 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--images", default="docs/images/eval", help="folder for the probes' contact sheets")
     _add_dataset_flags(evaluate)
     evaluate.add_argument("--split", default="test", help="the datasets' split to evaluate on (default: test)")
+    evaluate.add_argument(
+        "--guo-evaluator",
+        default=None,
+        help="Guo et al.'s text-to-motion release: read the text metrics with their evaluator (needs --humanml3d)",
+    )
     evaluate.set_defaults(handler=_evaluate)
 
     evaluators = commands.add_parser(

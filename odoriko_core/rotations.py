@@ -197,3 +197,45 @@ def remove_heading(
 def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
     """Map angles to (-π, π]."""
     return torch.atan2(torch.sin(angle), torch.cos(angle))
+
+
+def quaternion_multiply(first: torch.Tensor, second: torch.Tensor) -> torch.Tensor:
+    """(..., 4) wxyz Hamilton product `first · second`, returned as computed (not standardised)."""
+    _check_last_dims(first, (4,), "first")
+    _check_last_dims(second, (4,), "second")
+    w1, x1, y1, z1 = torch.unbind(first, dim=-1)
+    w2, x2, y2, z2 = torch.unbind(second, dim=-1)
+    return torch.stack(
+        (
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ),
+        dim=-1,
+    )
+
+
+def quaternion_conjugate(quaternion: torch.Tensor) -> torch.Tensor:
+    """The inverse of a unit quaternion."""
+    _check_last_dims(quaternion, (4,), "quaternion")
+    return quaternion * torch.tensor((1.0, -1.0, -1.0, -1.0), dtype=quaternion.dtype, device=quaternion.device)
+
+
+def quaternion_apply(quaternion: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
+    """Rotate (..., 3) vectors by unit (..., 4) wxyz quaternions: q v q*, in the expanded form."""
+    _check_last_dims(vector, (3,), "vector")
+    xyz = quaternion[..., 1:]
+    twice_cross = 2.0 * torch.linalg.cross(xyz, vector, dim=-1)
+    return vector + quaternion[..., :1] * twice_cross + torch.linalg.cross(xyz, twice_cross, dim=-1)
+
+
+def quaternion_between(source: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The unit quaternion of the shortest rotation taking direction `source` to direction `target`
+    (undefined for opposite directions, where any half-turn would do)."""
+    _check_last_dims(source, (3,), "source")
+    _check_last_dims(target, (3,), "target")
+    axis = torch.linalg.cross(source, target, dim=-1)
+    scale = torch.sqrt((source**2).sum(-1, keepdim=True) * (target**2).sum(-1, keepdim=True))
+    w = scale + (source * target).sum(-1, keepdim=True)
+    return torch.nn.functional.normalize(torch.cat((w, axis), dim=-1), dim=-1)

@@ -27,6 +27,7 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -141,8 +142,18 @@ def read_amass_file(path: Path) -> _AmassFile:
     return _AmassFile(path=path, poses=body, trans=trans, fps=fps, shape=Shape(gender=gender, betas=betas[:NUM_BETAS]))
 
 
-def read_captions(path: Path) -> list[tuple[str, float, float]]:
-    """(caption, start_s, end_s) per line of a HumanML3D text file; NaN times read as 0, as HumanML3D does."""
+class Caption(NamedTuple):
+    """One line of a HumanML3D text file; `tokens` are its spaCy "word/POS" tags (what Guo et al.'s text
+    evaluator reads)."""
+
+    text: str
+    tokens: list[str]
+    start: float
+    end: float
+
+
+def read_captions(path: Path) -> list[Caption]:
+    """Every caption of a HumanML3D text file; NaN times read as 0, as HumanML3D does."""
     captions = []
     for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
         if not line.strip():
@@ -158,7 +169,7 @@ def read_captions(path: Path) -> list[tuple[str, float, float]]:
             raise DatasetFileError(
                 f"{path}:{number}: expected 'caption#tokens#start#end', got {line!r} ({error})"
             ) from error
-        captions.append((fields[0].strip(), start, end))
+        captions.append(Caption(fields[0].strip(), fields[1].split(), start, end))
     if not captions:
         raise DatasetFileError(f"{path}: no captions")
     return captions
@@ -282,9 +293,9 @@ class AmassHumanML3D(DatasetLoader):
             except SKIPPABLE_ERRORS as error:
                 self._skip(text_path, error)
                 continue
-            whole = [caption for caption, start, end in captions if start == end == 0.0]
+            whole = [caption.text for caption in captions if caption.start == caption.end == 0.0]
             segments = [(whole, 0, length)] if whole else []
-            for caption, start, end in captions:
+            for caption, _, start, end in captions:
                 if not start == end == 0.0:
                     first, stop = min(int(start * HUMANML3D_FPS), length), min(int(end * HUMANML3D_FPS), length)
                     if self._length_ok(stop - first):
