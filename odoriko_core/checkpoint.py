@@ -20,9 +20,10 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorError
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
+from odoriko_core.model import OdorikoModel
 from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.motion.normalization import MotionStats
 
@@ -77,27 +78,82 @@ def save_checkpoint(checkpoint: Checkpoint, directory: Path) -> None:
         shutil.rmtree(staging, ignore_errors=True)
 
 
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def _read_config(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise CheckpointError(f"{path.parent} is not a checkpoint: config.json missing")
+    if path.stat().st_size > MAX_CONFIG_BYTES:
+        raise CheckpointError(f"{path}: {path.stat().st_size} bytes, more than a config ({MAX_CONFIG_BYTES})")
+    try:
+        config = json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as error:
+        raise CheckpointError(f"{path}: not UTF-8 text ({error.reason} at byte {error.start})") from error
+    except json.JSONDecodeError as error:
+        raise CheckpointError(f"{path}: invalid JSON ({error})") from error
+    except RecursionError as error:
+        raise CheckpointError(f"{path}: JSON nested too deeply") from error
+    if not isinstance(config, dict) or config.get("format") != FORMAT or config.get("version") != FORMAT_VERSION:
+        raise CheckpointError(f"{path}: not an {FORMAT} v{FORMAT_VERSION} file")
+    if not isinstance(config.get("metadata", {}), dict) or not isinstance(config.get("body_model_id", ""), str):
+        raise CheckpointError(f"{path}: 'metadata' must be an object and 'body_model_id' a string")
+    return config
+
+
+def _check_weights(config: OdorikoConfig, path: Path) -> None:
+    """The file's tensor names and shapes, read from its header, against the model the config describes
+    (built on the meta device, so nothing is allocated): a mismatch fails before any weight is read."""
+    with torch.device("meta"):
+        expected = {name: tuple(tensor.shape) for name, tensor in OdorikoModel(config).state_dict().items()}
+    try:
+        with safe_open(str(path), framework="pt") as weights:
+            found = {name: tuple(weights.get_slice(name).get_shape()) for name in weights.keys()}  # noqa: SIM118
+    except (OSError, SafetensorError) as error:
+        raise CheckpointError(f"{path}: unreadable ({error})") from error
+    problems = [f"{name} missing" for name in sorted(set(expected) - set(found))]
+    problems += [f"unexpected {name}" for name in sorted(set(found) - set(expected))]
+    problems += [
+        f"{name} is {found[name]}, the config needs {shape}"
+        for name, shape in sorted(expected.items())
+        if name in found and found[name] != shape
+    ]
+    if problems:
+        more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+        raise CheckpointError(f"{path} does not fit its config.json: {'; '.join(problems[:3])}{more}")
+
+
+def _load_stats(path: Path, dim: int) -> MotionStats:
+    try:
+        stats = MotionStats.load(path)
+    except ValueError as error:
+        raise CheckpointError(str(error)) from error
+    if stats.dim != dim:
+        raise CheckpointError(f"{path}: {stats.dim}-d statistics, the config's features are {dim}-d")
+    return stats
+
+
 def load_checkpoint(directory: Path) -> Checkpoint:
+    """Read and check a checkpoint directory; every problem is a `CheckpointError` naming its file."""
     directory = Path(directory)
     config_path = directory / "config.json"
-    if not config_path.is_file():
-        raise CheckpointError(f"{directory} is not a checkpoint: config.json missing")
+    config = _read_config(config_path)
     try:
-        config = json.loads(config_path.read_text())
-    except json.JSONDecodeError as error:
-        raise CheckpointError(f"{config_path}: invalid JSON ({error})") from error
-    if config.get("format") != FORMAT or config.get("version") != FORMAT_VERSION:
-        raise CheckpointError(f"{config_path}: not an {FORMAT} v{FORMAT_VERSION} file")
+        model_config = OdorikoConfig.from_dict(config.get("model"))  # type: ignore[arg-type]
+    except (TypeError, ValueError) as error:
+        raise CheckpointError(f"{config_path}: bad model config ({error})") from error
+    weights = directory / "model.safetensors"
+    _check_weights(model_config, weights)
     try:
-        state_dict = load_file(str(directory / "model.safetensors"))
+        state_dict = load_file(str(weights))
     except (OSError, SafetensorError) as error:
-        raise CheckpointError(f"{directory / 'model.safetensors'}: unreadable ({error})") from error
+        raise CheckpointError(f"{weights}: unreadable ({error})") from error
     return Checkpoint(
-        config=OdorikoConfig.from_dict(config["model"]),
+        config=model_config,
         state_dict=state_dict,
-        generation_stats=MotionStats.load(directory / "stats_generation.safetensors"),
-        estimation_stats=MotionStats.load(directory / "stats_estimation.safetensors"),
-        music_stats=MotionStats.load(directory / "stats_music.safetensors"),
+        generation_stats=_load_stats(directory / "stats_generation.safetensors", model_config.generator.motion_dim),
+        estimation_stats=_load_stats(directory / "stats_estimation.safetensors", model_config.estimator.motion_dim),
+        music_stats=_load_stats(directory / "stats_music.safetensors", model_config.generator.music_dim),
         body_model_id=str(config.get("body_model_id", "unknown")),
         metadata=dict(config.get("metadata", {})),
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -12,8 +13,10 @@ from pathlib import Path
 
 import viser
 
+from odoriko_core.body.files import BodyModelFileError
 from odoriko_core.checkpoint import CheckpointError
 from odoriko_core.pipeline import Odoriko
+from studio.guard import AccessPolicy, guarded_server, is_loopback, new_token
 from studio.jobs import JobQueue
 from studio.scene import camera_pose
 from studio.session import Session
@@ -37,6 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="interface to listen on (default: 127.0.0.1, this machine only; 0.0.0.0 exposes the "
                         "studio to the network)")
     parser.add_argument("--port", type=int, default=8080, help="port to listen on (default: 8080)")
+    parser.add_argument("--token", nargs="?", const="", default=None, metavar="TOKEN",
+                        help="require this access token (a random one if none is given): the studio is then "
+                        "opened only through the printed link. Use it with --host beyond loopback")
     return parser
 
 
@@ -54,16 +60,38 @@ def load_model(checkpoint: Path | None, *, smpl_dir: Path | None) -> tuple[Odori
         return Odoriko.untrained(smpl_dir=smpl_dir), True
 
 
-class Studio:
-    """A running studio: the viser server, the model, the job queue and the live sessions by client id."""
+class StudioStartError(RuntimeError):
+    """The studio could not start as asked (its port is taken, for instance); the message says what to do."""
 
-    def __init__(self, model: Odoriko, *, untrained: bool, host: str = "127.0.0.1", port: int = 8080) -> None:
+
+class Studio:
+    """A running studio: the viser server, the model, the job queue and the live sessions by client id.
+
+    Only pages of the studio's own origin may connect (`studio.guard`); with `token`, only those opened
+    through `url`, which carries it. `port` 0 picks a free port; any other port must be free.
+    """
+
+    def __init__(
+        self,
+        model: Odoriko,
+        *,
+        untrained: bool,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        token: str | None = None,
+    ) -> None:
         self.model = model
         self.untrained = untrained
+        self.token = token
         self.jobs = JobQueue()
         self.sessions: dict[int, Session] = {}
+        with guarded_server(AccessPolicy(loopback=is_loopback(host), token=token)):
+            self.server = viser.ViserServer(host=host, port=port, label="Odoriko Studio", verbose=False)
+        if port != 0 and self.server.get_port() != port:  # viser moves on to the next free port by itself
+            self.server.stop()
+            self.jobs.close()
+            raise StudioStartError(f"port {port} is already in use: stop what holds it, or pass another --port")
         self._workdir = Path(tempfile.mkdtemp(prefix="odoriko-studio-"))
-        self.server = viser.ViserServer(host=host, port=port, label="Odoriko Studio", verbose=False)
         self.server.scene.set_up_direction("+z")
         self.server.gui.configure_theme(control_width="large", show_share_button=False,
                                         brand_color=(86, 148, 220))
@@ -77,7 +105,10 @@ class Studio:
 
     @property
     def url(self) -> str:
-        return f"http://{self.server.get_host()}:{self.server.get_port()}"
+        """The address to open; with a token, the one-time link that carries it."""
+        host = self.server.get_host()
+        base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{self.server.get_port()}"
+        return f"{base}/?token={self.token}" if self.token else base
 
     def _connect(self, client: viser.ClientHandle) -> None:
         workdir = self._workdir / str(client.client_id)
@@ -108,8 +139,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)  # one line per tab opened or closed
     started = time.monotonic()
-    model, untrained = load_model(args.checkpoint, smpl_dir=args.smpl_dir)
-    studio = Studio(model, untrained=untrained, host=args.host, port=args.port)
+    token = (args.token or new_token()) if args.token is not None else None
+    if token is None and not is_loopback(args.host):
+        print(f"warning: {args.host} exposes the studio to the network with no access token; add --token",
+              file=sys.stderr)
+    try:
+        model, untrained = load_model(args.checkpoint, smpl_dir=args.smpl_dir)
+        studio = Studio(model, untrained=untrained, host=args.host, port=args.port, token=token)
+    except (CheckpointError, BodyModelFileError, StudioStartError) as error:
+        print(f"launch_studio.py: error: {error}", file=sys.stderr)
+        return 2
     note = " (untrained model: motions are noise until the demo checkpoint ships)" if untrained else ""
     print(f"Odoriko Studio at {studio.url} (model loaded in {time.monotonic() - started:.1f} s){note}", flush=True)
     try:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import html
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +13,7 @@ import viser
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
 from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
+from studio.markup import literal
 
 Mode = Literal["text", "music", "text + music", "video / keypoints"]
 MODES: tuple[Mode, ...] = get_args(Mode)
@@ -215,7 +215,7 @@ class ConditionPanel:
             demos = "" if self._tracks else " (no demo tracks are installed in assets/audio)"
             return f"No song loaded{demos}."
         tempo = f" · {self.music.tempo_bpm:.0f} BPM" if self.music.tempo_bpm else ""
-        name = html.escape(self.music.name)  # an uploaded file's name: data, never markup
+        name = literal(self.music.name)  # an uploaded file's name: data, never markup
         return f"♪ **{name}** · {self.music.seconds:.1f} s{tempo} · {len(self.music.beat_frames)} beats"
 
     def _pick_example(self, event: viser.GuiEvent) -> None:
@@ -225,7 +225,7 @@ class ConditionPanel:
 
     def _check_sampler(self) -> None:
         message = sampler_problem(self.sampler.value, int(self.steps.value))
-        self.sampler_note.content = f"⚠️ {html.escape(message)}" if message else ""
+        self.sampler_note.content = f"⚠️ {literal(message)}" if message else ""
         self.sampler_note.visible = message is not None
 
     def _show_mode(self) -> None:

@@ -42,6 +42,7 @@ from studio.condition_panel import (
 )
 from studio.export_panel import ExportPanel, build_export
 from studio.jobs import Debouncer, JobContext, JobQueue
+from studio.markup import literal
 from studio.playback import Clock, PlaybackPanel
 from studio.scene import BodyRig, add_stage, frame_camera, lane_offsets, palette_color
 
@@ -286,7 +287,7 @@ class Session:
                 self._set_status(f"Body {self._index(current[0].uid) + 1} regenerated "
                                  f"{self.latencies[-1]:.1f} s after the edit.")
             else:
-                self._set_status(f"Showing {spec.describe() if spec else 'the estimate'}.")
+                self._set_status(f"Showing {literal(spec.describe()) if spec else 'the estimate'}.")
 
     # ------------------------------------------------------------------------------------- estimation
     def estimate(self) -> None:
@@ -522,7 +523,7 @@ class Session:
             track, samples = result
             self._music_samples[track.path] = samples
             self.conditions.set_music(track)
-            self._set_status(f"Loaded {track.name}: press **Generate** to dance to it.")
+            self._set_status(f"Loaded {literal(track.name)}: press **Generate** to dance to it.")
 
         self._submit(("music", self.key), work, done, f"Reading the beats of {name}")
 
@@ -545,7 +546,7 @@ class Session:
                         "keypoints (.npy, .npz, or a .zip of OpenPose JSON files).")
             return
         kind = "video" if suffix in VIDEO_SUFFIXES else "keypoints"
-        self.conditions.set_pose_source(path, f"Ready to estimate from **{name}** ({kind}).")
+        self.conditions.set_pose_source(path, f"Ready to estimate from **{literal(name)}** ({kind}).")
 
     def _save_upload(self, name: str, content: bytes) -> Path:
         stem, _, suffix = name.rpartition(".")
@@ -583,7 +584,7 @@ class Session:
 
         def done(exported: ExportedFile) -> None:
             self.client.send_file_download(exported.name, exported.data, save_immediately=True)
-            self._set_status(f"Exported {exported.name} ({len(exported.data) / 1024:.0f} KiB).")
+            self._set_status(f"Exported {literal(exported.name)} ({len(exported.data) / 1024:.0f} KiB).")
 
         self._submit(("export", self.key), work, done, f"Exporting {len(clips)} clip(s) as {format}")
 
@@ -594,7 +595,7 @@ class Session:
             self._pending += 1
 
         def start() -> None:
-            self._set_status(f"⏳ {label}…")
+            self._set_status(f"⏳ {literal(label)}…")
             self.progress.value = 0.0
             self.progress.visible = True
 
@@ -610,7 +611,7 @@ class Session:
                          on_settled=settled)
         ahead = self.jobs.jobs_ahead(key)
         if ahead:
-            self._set_status(f"Queued: {label} ({ahead} job(s) ahead).")
+            self._set_status(f"Queued: {literal(label)} ({ahead} job(s) ahead).")
 
     def _report(self, error: BaseException) -> None:
         if isinstance(error, ConditionInputError):  # written for users: shown verbatim

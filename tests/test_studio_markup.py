@@ -25,4 +25,24 @@ def test_an_uploaded_songs_name_is_shown_as_text() -> None:
     )
     panel = SimpleNamespace(music=MusicTrack(name=HOSTILE, path=Path("x.ogg"), encoded=encoded), _tracks={})
     note = ConditionPanel._music_note(panel)
-    assert "<img" not in note and "&lt;img src=x onerror=alert(1)&gt;.ogg" in note
+    assert "<img" not in note and r"&lt;img src=x onerror=alert\(1\)&gt;\.ogg" in note
+
+
+HOSTILE_STRINGS = [
+    '<iframe srcdoc="<img src=x onerror=parent.alert(5)>">.npy',
+    '<div style="position:fixed;inset:0;z-index:9999">covered</div>',
+    "![beacon](http://evil.example/pixel.png) [click](javascript:alert(1))",
+    "# heading\n\n<script>alert(1)</script>",
+    "**bold** _it_ `code` | table | ~~gone~~",
+]
+
+
+def test_literal_leaves_no_tag_link_or_block_to_open() -> None:
+    from studio.markup import literal
+
+    for hostile in HOSTILE_STRINGS:
+        shown = literal(hostile)
+        assert "<" not in shown and ">" not in shown and "\n" not in shown
+        assert "](" not in shown and not shown.lstrip().startswith("#")
+        for special in "*_`[]()!#|~":
+            assert special not in shown.replace(f"\\{special}", "")

@@ -16,13 +16,43 @@ __all__ = ["EstimatorConfig", "OdorikoConfig", "SAMTConfig"]
 _C = TypeVar("_C")
 
 
+# Dimensions past this are no model this project could run; a config asking for one is refused before
+# anything is built (a latent of 32768 would take gigabytes).
+MAX_DIMENSION = 8192
+
+
 def _from_dict(cls: type[_C], data: dict[str, Any]) -> _C:
-    """Strict: unknown keys are an error, so a typo in config.json cannot silently fall back."""
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = set(data) - names
+    """Strict: unknown keys and values of the wrong JSON type are errors, so a typo in config.json cannot
+    silently fall back, and a string where a number belongs fails here rather than deep in torch."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{cls.__name__} must be a JSON object, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = set(data) - set(fields)
     if unknown:
         raise ValueError(f"unknown {cls.__name__} keys: {sorted(unknown)}")
+    for name, value in data.items():
+        default = getattr(cls, name, None)
+        expected = type(default) if default is not None else None
+        if expected is bool and not isinstance(value, bool):
+            raise ValueError(f"{cls.__name__}.{name} must be true or false, got {value!r}")
+        if expected is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ValueError(f"{cls.__name__}.{name} must be an integer, got {value!r}")
+        if expected is float and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise ValueError(f"{cls.__name__}.{name} must be a number, got {value!r}")
+        if expected is str and not isinstance(value, str):
+            raise ValueError(f"{cls.__name__}.{name} must be a string, got {value!r}")
     return cls(**data)
+
+
+def _check_sizes(config: object) -> None:
+    """Every integer field is a size or a count: positive and at most MAX_DIMENSION. Dropout is a probability."""
+    for item in dataclasses.fields(config):  # type: ignore[arg-type]
+        value = getattr(config, item.name)
+        if isinstance(value, int) and not isinstance(value, bool) and not 1 <= value <= MAX_DIMENSION:
+            raise ValueError(f"{type(config).__name__}.{item.name} must be in [1, {MAX_DIMENSION}], got {value}")
+    dropout = config.dropout  # type: ignore[attr-defined]
+    if not 0.0 <= dropout < 1.0:
+        raise ValueError(f"{type(config).__name__}.dropout must be in [0, 1), got {dropout}")
 
 
 def _check_attention(latent_dim: int, num_heads: int) -> None:
@@ -70,8 +100,9 @@ class SAMTConfig:
     drives the adaLN modulation; False keeps only that path (a DiT-style ablation)."""
 
     def __post_init__(self) -> None:
-        _check_attention(self.latent_dim, self.num_heads)
         _check_patch(self.frames_per_token)
+        _check_sizes(self)
+        _check_attention(self.latent_dim, self.num_heads)
         if self.shape_conditioning not in ("causal", "noncausal"):
             raise ValueError(f"shape_conditioning must be 'causal' or 'noncausal', got {self.shape_conditioning!r}")
         if self.num_multimodal_blocks < 1:
@@ -124,8 +155,9 @@ class EstimatorConfig:
     num_betas: int = 10
 
     def __post_init__(self) -> None:
-        _check_attention(self.latent_dim, self.num_heads)
         _check_patch(self.frames_per_token)
+        _check_sizes(self)
+        _check_attention(self.latent_dim, self.num_heads)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -158,6 +190,8 @@ class OdorikoConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> OdorikoConfig:
+        if not isinstance(data, dict) or not {"generator", "estimator"} <= set(data):
+            raise ValueError("OdorikoConfig must be a JSON object with 'generator' and 'estimator'")
         unknown = set(data) - {"generator", "estimator"}
         if unknown:
             raise ValueError(f"unknown OdorikoConfig keys: {sorted(unknown)}")

@@ -1,0 +1,112 @@
+"""Only the studio's own pages may drive it: a real studio, real sockets, hostile handshakes."""
+
+from __future__ import annotations
+
+import http.client
+import socket
+from collections.abc import Iterator
+
+import pytest
+import viser
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import connect
+
+from odoriko_core.pipeline import Odoriko
+from studio.app import Studio, StudioStartError, main
+from studio.guard import AccessPolicy, is_loopback
+
+SUBPROTOCOL = f"viser-v{viser.__version__}"
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def model() -> Odoriko:
+    return Odoriko.untrained()
+
+
+@pytest.fixture(scope="module")
+def studio(model: Odoriko) -> Iterator[Studio]:
+    running = Studio(model, untrained=True, port=_free_port())
+    yield running
+    running.stop()
+
+
+@pytest.fixture(scope="module")
+def token_studio(model: Odoriko) -> Iterator[Studio]:
+    running = Studio(model, untrained=True, port=_free_port(), token="s3cret-token")
+    yield running
+    running.stop()
+
+
+def _handshake(port: int, *, host: str = "127.0.0.1", origin: str | None = None, **headers: str) -> int:
+    """The HTTP status of a WebSocket handshake to 127.0.0.1 that names `host` (101 when accepted)."""
+    sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+    try:
+        with connect(f"ws://{host}:{port}", sock=sock, subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
+                     additional_headers=headers, origin=origin, open_timeout=10):  # type: ignore[arg-type]
+            return 101
+    except InvalidStatus as error:
+        return error.response.status_code
+
+
+def _get(port: int, path: str = "/", **headers: str) -> http.client.HTTPResponse:
+    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    connection.request("GET", path, headers=headers)
+    return connection.getresponse()
+
+
+def test_a_foreign_page_cannot_open_the_socket(studio: Studio) -> None:
+    port = studio.server.get_port()
+    sessions = len(studio.sessions)
+    assert _handshake(port, origin="http://evil.example") == 403
+    assert _handshake(port, origin=f"http://localhost:{port}.evil.example") == 403
+    assert len(studio.sessions) == sessions
+    assert _handshake(port, origin=f"http://127.0.0.1:{port}") == 101
+    assert _handshake(port, origin=f"http://127.0.0.1:{port}", Origin="http://evil.example") == 403  # two Origins
+
+
+def test_a_rebound_name_is_refused_page_and_socket(studio: Studio) -> None:
+    port = studio.server.get_port()
+    assert _get(port, Host=f"evil.example:{port}").status == 403
+    assert _handshake(port, host="evil.example", origin=f"http://evil.example:{port}") == 403
+    assert _get(port, Host=f"localhost:{port}").status == 200
+
+
+def test_a_token_studio_opens_only_through_its_link(token_studio: Studio) -> None:
+    port = token_studio.server.get_port()
+    assert token_studio.url.endswith("/?token=s3cret-token")
+    assert _get(port).status == 403
+    assert _get(port, "/?token=wrong").status == 403
+    redirect = _get(port, "/?token=s3cret-token")
+    assert redirect.status == 303 and redirect.getheader("Location") == "/"
+    cookie = redirect.getheader("Set-Cookie")
+    assert "HttpOnly" in cookie and "SameSite=Strict" in cookie
+    assert _get(port, Cookie="odoriko_token=s3cret-token").status == 200
+    origin = f"http://127.0.0.1:{port}"
+    assert _handshake(port, origin=origin) == 403
+    assert _handshake(port, origin=origin, Cookie="odoriko_token=wrong") == 403
+    assert _handshake(port, origin=origin, Cookie="odoriko_token=s3cret-token") == 101
+
+
+def test_a_busy_port_is_an_error_not_a_silent_move(studio: Studio, model: Odoriko) -> None:
+    with pytest.raises(StudioStartError, match=f"port {studio.server.get_port()} is already in use"):
+        Studio(model, untrained=True, port=studio.server.get_port())
+
+
+def test_a_bad_checkpoint_ends_the_launch_with_one_line(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # noqa: ANN001
+    (tmp_path / "config.json").write_text("[1, 2]")
+    assert main(["--checkpoint", str(tmp_path), "--port", str(_free_port())]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and error[0].startswith("launch_studio.py: error:")
+
+
+@pytest.mark.parametrize(("host", "loopback"), [("127.0.0.1", True), ("localhost", True), ("::1", True),
+                                                ("0.0.0.0", False), ("192.168.1.4", False)])
+def test_loopback_hosts(host: str, loopback: bool) -> None:
+    assert is_loopback(host) is loopback
+    assert AccessPolicy(loopback=loopback).loopback is loopback
