@@ -55,6 +55,9 @@ logger = logging.getLogger(__name__)
 
 MAX_BODIES = 8
 MAX_FRAMES = int(60 * MOTION_FPS)
+MAX_GUIDANCE = 20.0
+"""Past this the guided prediction leaves anything the model was trained on (guidance 1e9 sent a root 49 m)."""
+MAX_SEED = 2**63 - 1
 GENERATION_SMOOTHING = 0.75
 """σ (frames) of the default jitter filter on generated motion (`odoriko_core.motion.smoothing`): the σ at
 which the demo generator's dances shake as much as the corpus's (docs/training.md)."""
@@ -102,6 +105,12 @@ class _Inpainted:
         x0 = out.x0.clone()
         x0[:, : self.known.shape[1]] = self.known.to(x0)
         return DenoiserOutput(x0=x0, gender_logits=out.gender_logits, betas=out.betas)
+
+
+def _check_integer(name: str, value: object, low: int, high: int) -> None:
+    """An integer argument: a float, a bool or a number out of range fails here, naming it, not in torch."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not low <= value <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
 
 
 class Odoriko:
@@ -261,8 +270,12 @@ class Odoriko:
         shapes = list(shapes)
         if not 1 <= len(shapes) <= MAX_BODIES or not all(isinstance(shape, Shape) for shape in shapes):
             raise ValueError(f"shapes must be 1 to {MAX_BODIES} Shape objects")
-        if not np.isfinite(guidance) or guidance < 0:
-            raise ValueError(f"guidance must be a non-negative number, got {guidance}")
+        _check_integer("steps", steps, 1, MAX_FRAMES)
+        _check_integer("seed", seed, 0, MAX_SEED)
+        if num_frames is not None:
+            _check_integer("num_frames", num_frames, 2, MAX_FRAMES)
+        if isinstance(guidance, bool) or not isinstance(guidance, int | float) or not 0 <= guidance <= MAX_GUIDANCE:
+            raise ValueError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {guidance!r}")
         check_smoothing(smoothing)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None

@@ -9,6 +9,8 @@ import numpy as np
 import viser
 
 from odoriko_core.body import GENDERS, NUM_BETAS, Shape
+from odoriko_core.conditions.base import ConditionInputError
+from studio.bounds import chosen, within
 
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"
@@ -70,7 +72,9 @@ class BodiesPanel:
         on_shape: Callable[[Shape], None],
         on_edit: Callable[[str], None],
         on_sweep: Callable[[str, float, float, int], None],
+        on_refused: Callable[[str], None],
     ) -> None:
+        """`on_refused` gets the message when a value arrives that no control could have sent."""
         self._beta_names = tuple(beta_names)
         self._rows: list[BodyRow] = []
         self._on_shape = on_shape
@@ -108,9 +112,9 @@ class BodiesPanel:
             self._shape, self._beta_names)))
         self.tools.on_click(lambda _: self._set_user_shape(self._tool(self.tools.value)))
         self.sweep_axis.on_update(lambda _: self._show_sweep_range())
-        self.sweep.on_click(lambda _: on_sweep(self.sweep_axis.value, float(self.sweep_from.value),
-                                               float(self.sweep_to.value), int(self.sweep_count.value)))
+        self.sweep.on_click(lambda _: self._sweep(on_sweep))
         self._on_select = on_select
+        self._on_refused = on_refused
 
     def show_bodies(self, rows: Sequence[BodyRow], *, selected: int, shape: Shape, note: str) -> None:
         """List the bodies and load the selected one's shape into the controls (no callbacks fire)."""
@@ -144,8 +148,25 @@ class BodiesPanel:
     def _edited(self, event: viser.GuiEvent) -> None:
         if event.client is None:
             return
-        self._shape = Shape(gender=self.gender.value, betas=[float(slider.value) for slider in self.betas])
+        try:
+            gender = chosen(self.gender, "Gender")
+            betas = [within(slider, f"β{index}") for index, slider in enumerate(self.betas)]
+        except ConditionInputError as error:
+            self.show_shape(self._shape)  # back to the body's last valid shape
+            self._on_refused(str(error))
+            return
+        self._shape = Shape(gender=gender, betas=betas)
         self._on_shape(self._shape)
+
+    def _sweep(self, on_sweep: Callable[[str, float, float, int], None]) -> None:
+        try:
+            axis = chosen(self.sweep_axis, "Along")
+            start, stop = within(self.sweep_from, "From"), within(self.sweep_to, "To")
+            count = int(within(self.sweep_count, "Bodies"))
+        except ConditionInputError as error:
+            self._on_refused(str(error))
+            return
+        on_sweep(axis, start, stop, count)
 
     def _set_user_shape(self, shape: Shape) -> None:
         self.show_shape(shape)

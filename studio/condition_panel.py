@@ -13,6 +13,7 @@ import viser
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
 from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
+from studio.bounds import chosen, within
 from studio.markup import literal
 
 Mode = Literal["text", "music", "text + music", "video / keypoints"]
@@ -173,21 +174,24 @@ class ConditionPanel:
         return self.mode.value  # type: ignore[return-value]
 
     def spec(self) -> ConditionSpec:
-        mode = self.current_mode
-        num_frames = int(round(self.seconds.value * MOTION_FPS))
+        """The panel's condition; a value outside its control's range (possible only over the socket) is a
+        `ConditionInputError`."""
+        mode = chosen(self.mode, "Mode")
+        num_frames = int(round(within(self.seconds, "Duration (s)") * MOTION_FPS))
         music = self.music if mode in ("music", "text + music") else None
         if music is not None:
             num_frames = min(num_frames, music.encoded.length)
+        prompt = self.prompt.value if isinstance(self.prompt.value, str) else ""
         return ConditionSpec(
-            mode=mode,
-            text=(self.prompt.value.strip() or None) if mode in ("text", "text + music") else None,
+            mode=mode,  # type: ignore[arg-type]
+            text=(prompt.strip() or None) if mode in ("text", "text + music") else None,
             music=music,
             num_frames=num_frames,
-            steps=int(self.steps.value),
-            guidance=float(self.guidance.value),
-            smoothing=float(self.smoothing.value),
-            sampler=self.sampler.value,  # type: ignore[arg-type]
-            seed=int(self.seed.value),
+            steps=int(within(self.steps, "Steps")),
+            guidance=within(self.guidance, "Guidance"),
+            smoothing=within(self.smoothing, "Smoothing"),
+            sampler=chosen(self.sampler, "Sampler"),  # type: ignore[arg-type]
+            seed=int(within(self.seed, "Seed")),
             lock_noise=bool(self.lock_noise.value),
         )
 

@@ -5,6 +5,11 @@ that already has one makes the older job stale: if it has not started it is drop
 its result is discarded and its next progress report raises `Cancelled`, so a long windowed generation
 stops at the next window. A stale job's result is never delivered, so an older motion can never replace a
 newer one; errors of current jobs are delivered to `on_error` instead of killing the worker.
+
+Jobs have owners (a session each) and the owners take turns: the next job is the oldest of the owner after
+the one that ran last, so a tab that queues many jobs delays another tab's next job by at most one of its
+own. Every job's cost is bounded by the ranges its inputs are checked against: the controls' own
+(`studio.bounds`), then `Odoriko.generate`'s.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ class Job(Generic[T]):
     """A submitted unit of work; `stale` turns True when a newer job with the same key arrives."""
 
     key: Hashable
+    owner: Hashable
     work: Callable[[JobContext], T]
     on_done: Callable[[T], None]
     on_error: Callable[[BaseException], None]
@@ -64,10 +70,11 @@ class JobContext:
 
 
 class JobQueue:
-    """FIFO of jobs run on one daemon thread, newest job per key wins."""
+    """Jobs run on one daemon thread, owners in turn and each owner's in order; newest job per key wins."""
 
     def __init__(self, *, name: str = "studio-jobs") -> None:
-        self._pending: deque[Job[Any]] = deque()
+        self._pending: dict[Hashable, deque[Job[Any]]] = {}
+        self._turns: deque[Hashable] = deque()  # owners with pending jobs, the next to run first
         self._latest: dict[Hashable, Job[Any]] = {}
         self._running: Job[Any] | None = None
         self._condition = threading.Condition()
@@ -80,21 +87,25 @@ class JobQueue:
         key: Hashable,
         work: Callable[[JobContext], T],
         *,
+        owner: Hashable = None,
         on_done: Callable[[T], None],
         on_error: Callable[[BaseException], None],
         on_progress: Callable[[float], None] | None = None,
         on_start: Callable[[], None] | None = None,
         on_settled: Callable[[], None] | None = None,
     ) -> Job[T]:
-        """Queue `work`; it replaces (makes stale) any earlier job with the same key."""
-        job = Job(key=key, work=work, on_done=on_done, on_error=on_error, on_progress=on_progress,
+        """Queue `work` for `owner`; it replaces (makes stale) any earlier job with the same key."""
+        job = Job(key=key, owner=owner, work=work, on_done=on_done, on_error=on_error, on_progress=on_progress,
                   on_start=on_start, on_settled=on_settled)
         with self._condition:
             if self._closed:
                 raise RuntimeError("the job queue is closed")
             dropped = self._retire(key)
             self._latest[key] = job
-            self._pending.append(job)
+            if owner not in self._pending:
+                self._pending[owner] = deque()
+                self._turns.append(owner)
+            self._pending[owner].append(job)
             self._condition.notify()
         _settle(dropped)
         return job
@@ -112,7 +123,15 @@ class JobQueue:
             job = self._latest.get(key)
             if job is None or job is self._running:
                 return 0
-            ahead = next((index for index, queued in enumerate(self._pending) if queued is job), len(self._pending))
+            queues = {owner: list(jobs) for owner, jobs in self._pending.items()}
+            turns, ahead = deque(self._turns), 0
+            while turns:  # replay the turns until this job would start
+                owner = turns.popleft()
+                if queues[owner].pop(0) is job:
+                    break
+                ahead += 1
+                if queues[owner]:
+                    turns.append(owner)
             return ahead + (self._running is not None)
 
     def close(self, *, timeout: float | None = 5.0) -> None:
@@ -134,7 +153,11 @@ class JobQueue:
         previous._stale.set()
         if previous is self._running:
             return None
-        self._pending.remove(previous)
+        queue = self._pending[previous.owner]
+        queue.remove(previous)
+        if not queue:
+            del self._pending[previous.owner]
+            self._turns.remove(previous.owner)
         return previous
 
     def _loop(self) -> None:
@@ -144,7 +167,12 @@ class JobQueue:
                     self._condition.wait()
                 if self._closed and not self._pending:
                     return
-                job = self._pending.popleft()
+                owner = self._turns.popleft()
+                job = self._pending[owner].popleft()
+                if self._pending[owner]:
+                    self._turns.append(owner)
+                else:
+                    del self._pending[owner]
                 self._running = job
             try:
                 self._run(job)

@@ -144,7 +144,8 @@ class Session:
         with tabs.add_tab("Bodies", viser.Icon.USERS):
             self.bodies_panel = BodiesPanel(gui, beta_names=self.beta_names, max_bodies=MAX_BODIES,
                                             on_select=self.select, on_shape=self.edit_shape,
-                                            on_edit=self._edit_bodies, on_sweep=self.sweep)
+                                            on_edit=self._edit_bodies, on_sweep=self.sweep,
+                                            on_refused=lambda message: self.notify("Value refused", message))
         with tabs.add_tab("Export", viser.Icon.DOWNLOAD):
             self.export_panel = ExportPanel(gui, on_export=self.export)
 
@@ -179,13 +180,20 @@ class Session:
     # ------------------------------------------------------------------------------------- generation
     def generate(self) -> None:
         """Every body's motion under the condition in the panel, in one batched call."""
-        spec = self.conditions.spec()
-        problem = spec.validate()
-        if problem:
+        spec, problem = self._panel_condition()
+        if spec is None or problem:
             self.notify("Cannot generate yet", problem, color="yellow")
             return
         with self._lock:
             self._submit_motion(spec, list(self.bodies), whole=True)
+
+    def _panel_condition(self) -> tuple[ConditionSpec | None, str | None]:
+        """The panel's condition and what keeps it from being generated (None when nothing does)."""
+        try:
+            spec = self.conditions.spec()
+        except ConditionInputError as error:
+            return None, str(error)
+        return spec, spec.validate()
 
     def edit_shape(self, shape: Shape) -> None:
         """A control changed the selected body: show it now, regenerate once edits pause."""
@@ -215,9 +223,8 @@ class Session:
 
     def sweep(self, axis: str, start: float, stop: float, count: int) -> None:
         """Replace the bodies by a sweep of the selected body's shape, generated in ONE batch."""
-        spec = self.conditions.spec()
-        problem = spec.validate()
-        if problem:
+        spec, problem = self._panel_condition()
+        if spec is None or problem:
             self.notify("Cannot sweep yet", problem, color="yellow")
             return
         with self._lock:
@@ -606,7 +613,7 @@ class Session:
             if idle:
                 self.progress.visible = False
 
-        self.jobs.submit(key, work, on_done=done, on_error=self._report, on_start=start,
+        self.jobs.submit(key, work, owner=self.key, on_done=done, on_error=self._report, on_start=start,
                          on_progress=lambda fraction: setattr(self.progress, "value", 100.0 * fraction),
                          on_settled=settled)
         ahead = self.jobs.jobs_ahead(key)

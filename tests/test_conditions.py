@@ -342,7 +342,7 @@ def test_music_rejects_bad_audio(music_encoder: MusicEncoder, tmp_path: Path) ->
         music_encoder.encode(_write_clicks(tmp_path), offset_s=9.0)
     with pytest.raises(ConditionInputError, match="crop of clicks.wav is 0.50 s long"):
         music_encoder.encode(_write_clicks(tmp_path), offset_s=1.0, duration_s=0.5)
-    with pytest.raises(ConditionInputError, match="must not be negative"):
+    with pytest.raises(ConditionInputError, match="must be a non-negative number"):
         music_encoder.encode(_write_clicks(tmp_path), offset_s=-1.0)
     with pytest.raises(ConditionInputError, match="NaN"):
         music_encoder.encode_waveform(np.full(44100, np.nan, dtype=np.float32), 44100)

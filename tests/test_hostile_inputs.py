@@ -81,3 +81,63 @@ def test_a_spoiled_checkpoint_is_a_checkpoint_error(
     spoil(directory)
     with pytest.raises(CheckpointError, match=message):
         load_checkpoint(directory)
+
+
+# ----------------------------------------------------------------------------------------------- API
+@pytest.fixture(scope="module")
+def model():  # noqa: ANN201
+    from odoriko_core.pipeline import Odoriko
+
+    return Odoriko.untrained()
+
+
+TRACK = Path(__file__).resolve().parents[1] / "assets" / "audio" / "calm_acoustic_1.ogg"
+GENERATE_CASES: list[tuple[str, dict, str]] = [
+    ("guidance 1e9", {"guidance": 1e9}, r"guidance must be a number in \[0, 20\]"),
+    ("guidance NaN", {"guidance": float("nan")}, "guidance must be"),
+    ("smoothing 1e6", {"smoothing": 1e6}, r"smoothing must be a number of frames in \[0, 10\]"),
+    ("seed -1", {"seed": -1}, "seed must be an integer"),
+    ("seed 2**64", {"seed": 2**64}, "seed must be an integer"),
+    ("seed 1.5", {"seed": 1.5}, "seed must be an integer"),
+    ("frames 10.5", {"num_frames": 10.5}, "num_frames must be an integer"),
+    ("frames 10**9", {"num_frames": 10**9}, "num_frames must be an integer"),
+    ("steps 2.5", {"steps": 2.5}, "steps must be an integer"),
+    ("steps 0", {"steps": 0}, "steps must be an integer"),
+    ("NUL prompt", {"text": "\x00\x00"}, "prompt is empty"),
+    ("zero-width prompt", {"text": "\u200b\u200c\u2060"}, "prompt is empty"),
+    ("punctuation prompt", {"text": "?!…"}, "prompt is empty"),
+    ("music offset NaN", {"text": None, "music": str(TRACK), "music_offset_s": float("nan")}, "non-negative number"),
+    ("no shapes", {"shapes": []}, "shapes must be 1 to"),
+]
+
+
+@pytest.mark.parametrize(("case", "arguments", "message"), GENERATE_CASES, ids=[c[0] for c in GENERATE_CASES])
+def test_generate_refuses_out_of_range_arguments(model, case: str, arguments: dict, message: str) -> None:  # noqa: ANN001
+    with pytest.raises(ValueError, match=message):
+        model.generate(**{"text": "a person walks", "num_frames": 20, "steps": 2, **arguments})
+
+
+@pytest.mark.parametrize("betas", [[1e9] + [0] * 9, [float("inf")] + [0] * 9, [0] * 9, ["tall"] * 10])
+def test_a_shape_out_of_the_body_space_is_refused(betas: list) -> None:
+    from odoriko_core.body import Shape
+
+    with pytest.raises(ValueError, match="betas must"):
+        Shape("female", betas)
+
+
+def test_a_lone_surrogate_is_dropped_not_a_crash() -> None:
+    from odoriko_core.conditions.text import clean_prompt
+
+    assert clean_prompt("a person\ud800 walks\u200b\x00 away") == "a person walks away"
+
+
+def test_keypoints_far_outside_any_image_are_refused() -> None:
+    import numpy as np
+
+    from odoriko_core.conditions import ConditionInputError
+    from odoriko_core.conditions.keypoints import KeypointEncoder
+
+    keypoints = np.random.default_rng(0).uniform(0, 500, (30, 18, 3))
+    keypoints[3, 4, 0] = 1e308
+    with pytest.raises(ConditionInputError, match="pixels from the origin"):
+        KeypointEncoder().encode(keypoints)

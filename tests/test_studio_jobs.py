@@ -180,6 +180,22 @@ def test_jobs_ahead_counts_the_queue(queue: JobQueue) -> None:
     gate.release.set()
 
 
+def test_owners_take_turns(queue: JobQueue) -> None:
+    """A tab that queues five jobs delays another tab's job by one of its own, not by all five."""
+    gate = Gate()
+    ran: list[str] = []
+    queue.submit("hold", gate, owner="busy", on_done=lambda _: None, on_error=lambda _: None)
+    assert gate.started.wait(WAIT_S)
+    busy = [queue.submit(f"busy-{i}", lambda _, i=i: ran.append(f"busy-{i}"), owner="busy",
+                         on_done=lambda _: None, on_error=lambda _: None) for i in range(5)]
+    other = queue.submit("other", lambda _: ran.append("other"), owner="other",
+                         on_done=lambda _: None, on_error=lambda _: None)
+    assert queue.jobs_ahead("other") == 2 and queue.jobs_ahead("busy-4") == 6
+    gate.release.set()
+    assert other.wait(WAIT_S) and all(job.wait(WAIT_S) for job in busy)
+    assert ran == ["busy-0", "other", "busy-1", "busy-2", "busy-3", "busy-4"]
+
+
 def test_close_drops_pending_jobs() -> None:
     queue = JobQueue()
     gate = Gate()

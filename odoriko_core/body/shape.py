@@ -12,6 +12,11 @@ GENDERS: tuple[str, ...] = ("female", "male", "neutral")
 NUM_BETAS = 10
 
 
+# β are standard deviations of the body model's shape space: real bodies lie within about ±3, and past
+# ±10 the mesh is no body at all (β = 1e9 would move vertices by 10^7 m).
+MAX_ABS_BETA = 10.0
+
+
 def _as_betas(values: object) -> tuple[float, ...]:
     try:
         array = np.asarray(values, dtype=np.float64)
@@ -19,8 +24,8 @@ def _as_betas(values: object) -> tuple[float, ...]:
         raise ValueError(f"betas must be {NUM_BETAS} numbers, got {values!r}") from error
     if array.shape != (NUM_BETAS,):
         raise ValueError(f"betas must have shape ({NUM_BETAS},), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"betas must be finite, got {array.tolist()}")
+    if not np.all(np.isfinite(array)) or np.abs(array).max() > MAX_ABS_BETA:
+        raise ValueError(f"betas must be finite and within ±{MAX_ABS_BETA:g}, got {array.tolist()}")
     return tuple(float(value) for value in array)
 
 

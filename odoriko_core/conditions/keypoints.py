@@ -38,6 +38,10 @@ def body25_to_openpose18(keypoints: np.ndarray) -> np.ndarray:
     return keypoints[..., BODY25_TO_OPENPOSE18, :]
 
 
+MAX_PIXEL = 1e6
+"""Keypoints are image pixels; far beyond any image they are an error (at 1e308 the box's size overflows)."""
+
+
 def _as_openpose18(keypoints: np.ndarray, *, name: str) -> np.ndarray:
     """(T, 18|25, 2|3) → (T, 18, 3) float64; 2-channel input counts every finite non-(0, 0) point as seen."""
     keypoints = np.asarray(keypoints, dtype=np.float64)
@@ -52,6 +56,12 @@ def _as_openpose18(keypoints: np.ndarray, *, name: str) -> np.ndarray:
         )
     if keypoints.shape[0] == 0:
         raise ConditionInputError(f"{name} has no frames.")
+    coordinates = keypoints[..., :2][np.isfinite(keypoints[..., :2])]
+    if coordinates.size and np.abs(coordinates).max() > MAX_PIXEL:
+        raise ConditionInputError(
+            f"{name} has keypoints {np.abs(coordinates).max():.3g} pixels from the origin; image coordinates "
+            f"lie within {MAX_PIXEL:.0e}."
+        )
     if keypoints.shape[1] == NUM_BODY25_JOINTS:
         keypoints = body25_to_openpose18(keypoints)
     if keypoints.shape[2] == 2:

@@ -18,6 +18,7 @@ do), which would hand the model a beat phase that training, which reads whole so
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from pathlib import Path
 
@@ -46,10 +47,10 @@ def _too_long(name: str, duration: float, limit: float) -> str:
 
 def _crop_frames(total: int, offset_s: float, duration_s: float | None, name: str) -> slice:
     """The 20 fps frames [start, stop) of a crop of a `total`-frame file; the offset rounds to a frame."""
-    if offset_s < 0:
-        raise ConditionInputError(f"The start offset for {name} must not be negative, got {offset_s} s.")
-    if duration_s is not None and duration_s <= 0:
-        raise ConditionInputError(f"The duration for {name} must be positive, got {duration_s} s.")
+    if not math.isfinite(offset_s) or offset_s < 0:
+        raise ConditionInputError(f"The start offset for {name} must be a non-negative number, got {offset_s} s.")
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise ConditionInputError(f"The duration for {name} must be a positive number, got {duration_s} s.")
     start = round(offset_s * MOTION_FPS)
     if start >= total:
         raise ConditionInputError(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import threading
+import unicodedata
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,6 +32,8 @@ BackboneKind = Literal["minilm", "t5", "clip"]
 MINILM_SOURCE = "all-MiniLM-L6-v2"
 _MINILM_MAX_SEQUENCE = 256  # the model's sentence_bert_config max_seq_length: the global sees this much
 _T5_MAX_SEQUENCE = 512
+# Unicode categories that show nothing: controls, format marks (zero-width, direction), surrogates, unassigned.
+_INVISIBLE = frozenset({"Cc", "Cf", "Cs", "Co", "Cn"})
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,26 @@ class _Backbone:
         return _Output(states, n_tokens, sentence)
 
 
+def clean_prompt(prompt: object) -> str:
+    """The prompt with invisible characters gone and whitespace collapsed; refused when no word is left.
+
+    Control and format characters (NUL, zero-width spaces, direction marks) and lone surrogates, which
+    cannot even be encoded as UTF-8, are dropped; a prompt of only those, or of punctuation alone, says
+    nothing the encoder could read, exactly as an empty one.
+    """
+    if not isinstance(prompt, str):
+        raise ConditionInputError(f"The text prompt must be a string, got {type(prompt).__name__}.")
+    visible = "".join(
+        " " if character.isspace() else character
+        for character in prompt
+        if character.isspace() or unicodedata.category(character) not in _INVISIBLE
+    )
+    cleaned = " ".join(visible.split())
+    if not any(character.isalnum() for character in cleaned):
+        raise ConditionInputError("The text prompt is empty: describe the motion in a few words.")
+    return cleaned
+
+
 class TextEncoder:
     """Prompt → `EncodedCondition`: (L, D) token states, an all-True mask, a (G,) unit sentence embedding.
 
@@ -188,11 +211,7 @@ class TextEncoder:
         return self._global_backbone.source
 
     def _clean(self, prompt: object) -> str:
-        if not isinstance(prompt, str):
-            raise ConditionInputError(f"The text prompt must be a string, got {type(prompt).__name__}.")
-        cleaned = " ".join(prompt.split())
-        if not cleaned:
-            raise ConditionInputError("The text prompt is empty: describe the motion in a few words.")
+        cleaned = clean_prompt(prompt)
         if len(cleaned) > self.max_chars:
             raise ConditionInputError(
                 f"The text prompt is {len(cleaned)} characters long; at most {self.max_chars} are accepted."

@@ -12,8 +12,6 @@ re-orthonormalises each 6D rotation and integrates the smoothed velocities.
 
 from __future__ import annotations
 
-import math
-
 import torch
 from scipy.ndimage import gaussian_filter1d
 from torch import Tensor
@@ -21,9 +19,13 @@ from torch import Tensor
 __all__ = ["check_smoothing", "smooth_features"]
 
 
+MAX_SMOOTHING = 10.0
+"""Frames; a σ of half a second already blurs every motion into a drift, and the kernel's cost grows with it."""
+
+
 def check_smoothing(sigma: float) -> None:
-    if not math.isfinite(sigma) or sigma < 0:
-        raise ValueError(f"smoothing must be a non-negative number of frames, got {sigma}")
+    if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not 0 <= sigma <= MAX_SMOOTHING:
+        raise ValueError(f"smoothing must be a number of frames in [0, {MAX_SMOOTHING:g}], got {sigma!r}")
 
 
 def smooth_features(features: Tensor, *, sigma: float) -> Tensor:
