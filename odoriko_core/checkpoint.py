@@ -23,6 +23,7 @@ import torch
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
+from odoriko_core.io import read_json
 from odoriko_core.model import OdorikoModel
 from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.motion.normalization import MotionStats
@@ -84,16 +85,10 @@ MAX_CONFIG_BYTES = 1 << 20
 def _read_config(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise CheckpointError(f"{path.parent} is not a checkpoint: config.json missing")
-    if path.stat().st_size > MAX_CONFIG_BYTES:
-        raise CheckpointError(f"{path}: {path.stat().st_size} bytes, more than a config ({MAX_CONFIG_BYTES})")
     try:
-        config = json.loads(path.read_bytes().decode("utf-8"))
-    except UnicodeDecodeError as error:
-        raise CheckpointError(f"{path}: not UTF-8 text ({error.reason} at byte {error.start})") from error
-    except json.JSONDecodeError as error:
-        raise CheckpointError(f"{path}: invalid JSON ({error})") from error
-    except RecursionError as error:
-        raise CheckpointError(f"{path}: JSON nested too deeply") from error
+        config = read_json(path, max_bytes=MAX_CONFIG_BYTES)
+    except (OSError, ValueError) as error:
+        raise CheckpointError(str(error)) from error
     if not isinstance(config, dict) or config.get("format") != FORMAT or config.get("version") != FORMAT_VERSION:
         raise CheckpointError(f"{path}: not an {FORMAT} v{FORMAT_VERSION} file")
     if not isinstance(config.get("metadata", {}), dict) or not isinstance(config.get("body_model_id", ""), str):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -36,6 +37,14 @@ def _load_model(args: argparse.Namespace):  # noqa: ANN202 - imports torch lazil
     from odoriko_core.pipeline import Odoriko
 
     return Odoriko.from_pretrained(args.checkpoint, smpl_dir=args.smpl_dir)
+
+
+def _finite(text: str) -> float:
+    """argparse's float, without inf and nan (which would overflow or poison what they reach)."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
 
 
 def _write(clips: list, args: argparse.Namespace) -> None:
@@ -293,7 +302,6 @@ def _add_dataset_flags(parser: argparse.ArgumentParser) -> None:
 
 def _dataset_samples(args: argparse.Namespace, *, split: str | None) -> list:
     """The samples of every dataset folder named on the command line (none: an empty list)."""
-    import json
 
     real = {
         "amass": args.amass,
@@ -307,7 +315,7 @@ def _dataset_samples(args: argparse.Namespace, *, split: str | None) -> list:
         return []
     from odoriko_core.data.datasets import iter_samples, open_datasets
 
-    genders = json.loads(Path(args.aistpp_genders).read_text()) if args.aistpp_genders else None
+    genders = Path(args.aistpp_genders) if args.aistpp_genders else None
     loaders = open_datasets(**{k: Path(v) for k, v in real.items() if v}, aistpp_genders=genders, split=split)
     samples = list(iter_samples(loaders))
     for loader in loaders:
@@ -351,15 +359,15 @@ def build_parser() -> argparse.ArgumentParser:
     generate = commands.add_parser("generate", help="motion from text and/or music for one or more bodies")
     generate.add_argument("--text", default=None, help="a prompt, e.g. 'a person walks forward then waves'")
     generate.add_argument("--music", default=None, help="an audio file (wav, flac, ogg, mp3 where supported)")
-    generate.add_argument("--music-offset", type=float, default=0.0, help="start of the music, seconds")
+    generate.add_argument("--music-offset", type=_finite, default=0.0, help="start of the music, seconds")
     generate.add_argument(
         "--shape",
         type=parse_shape,
         action="append",
         help="a body: 'female', 'male:1.5,-0.5' (leading betas); repeat for a comparison",
     )
-    generate.add_argument("--seconds", type=float, default=None, help="duration (default: 6 s, or the music's)")
-    generate.add_argument("--guidance", type=float, default=2.5, help="classifier-free guidance scale (default 2.5)")
+    generate.add_argument("--seconds", type=_finite, default=None, help="duration (default: 6 s, or the music's)")
+    generate.add_argument("--guidance", type=_finite, default=2.5, help="classifier-free guidance scale (default 2.5)")
     generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
     generate.add_argument(
         "--independent-noise",
@@ -375,7 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     source = estimate.add_mutually_exclusive_group(required=True)
     source.add_argument("--keypoints", default=None, help="OpenPose JSON folder or .npy/.npz (frames, 18, 3)")
     source.add_argument("--video", default=None, help="a video file (needs the optional pose detector)")
-    estimate.add_argument("--fps", type=float, default=None, help="frame rate of the keypoints (default: 20)")
+    estimate.add_argument("--fps", type=_finite, default=None, help="frame rate of the keypoints (default: 20)")
     _add_model_flags(estimate)
     _add_smoothing_flag(estimate)
     _add_output_flags(estimate)
@@ -497,6 +505,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.handler(args))
     except (ValueError, FileNotFoundError, FileExistsError) as error:
         print(f"odoriko {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # permission denied, name too long, disk full: the system's words and the path
+        where = f": {error.filename}" if error.filename else ""
+        print(f"odoriko {args.command}: error: {error.strerror or error}{where}", file=sys.stderr)
         return 2
 
 

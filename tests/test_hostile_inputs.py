@@ -141,3 +141,82 @@ def test_keypoints_far_outside_any_image_are_refused() -> None:
     keypoints[3, 4, 0] = 1e308
     with pytest.raises(ConditionInputError, match="pixels from the origin"):
         KeypointEncoder().encode(keypoints)
+
+
+# ------------------------------------------------------------------------------------------ CLI, files
+def _one_clip(tmp_path: Path) -> Path:
+    import numpy as np
+
+    from odoriko_core.body import Shape
+    from odoriko_core.export.npz import npz_bytes
+    from odoriko_core.motion import MotionClip
+
+    clip = MotionClip(global_orient=np.zeros((5, 3)), body_pose=np.zeros((5, 21, 3)), transl=np.zeros((5, 3)),
+                      shape=Shape("female"))
+    path = tmp_path / "clip.npz"
+    path.write_bytes(npz_bytes(clip, body_model_id="test"))
+    return path
+
+
+def _cli_case(tmp_path: Path, case: str) -> list[str]:
+    import numpy as np
+
+    if case == "a .npy array":
+        np.save(tmp_path / "arr.npy", np.zeros(3))
+        return ["export", str(tmp_path / "arr.npy"), "--out", str(tmp_path / "out")]
+    if case == "a folder":
+        (tmp_path / "folder.npz").mkdir()
+        return ["export", str(tmp_path / "folder.npz"), "--out", str(tmp_path / "out")]
+    if case == "a text file":
+        (tmp_path / "notes.npz").write_text("hello")
+        return ["export", str(tmp_path / "notes.npz"), "--out", str(tmp_path / "out")]
+    if case == "an output name too long":
+        return ["export", str(_one_clip(tmp_path)), "--format", "bvh", "--out", str(tmp_path / ("x" * 300))]
+    raise AssertionError(case)
+
+
+CLI_CASES = [
+    ("a .npy array", "a single .npy array"),
+    ("a folder", "cannot be read"),
+    ("a text file", "not an .npz archive"),
+    ("an output name too long", "File name too long"),
+]
+
+
+@pytest.mark.parametrize(("case", "message"), CLI_CASES, ids=[c[0] for c in CLI_CASES])
+def test_the_cli_answers_bad_files_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], case: str, message: str
+) -> None:
+    from odoriko_core.cli import main
+
+    assert main(_cli_case(tmp_path, case)) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+    assert "unsafe" not in lines[0] and "pickle" not in lines[0]
+
+
+@pytest.mark.parametrize("value", ["inf", "nan", "-inf"])
+def test_the_cli_refuses_non_finite_numbers(value: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from odoriko_core.cli import main
+
+    with pytest.raises(SystemExit) as exited:
+        main(["generate", "--text", "a person walks", f"--seconds={value}"])
+    assert exited.value.code == 2 and "finite" in capsys.readouterr().err
+
+
+def test_a_crafted_sparse_regressor_is_refused_before_it_is_made_dense(tmp_path: Path) -> None:
+    import pickle
+
+    import scipy.sparse
+    from conftest import toy_body_arrays
+
+    from odoriko_core.body.files import BodyModelFileError, read_body_model_file
+
+    arrays = toy_body_arrays()
+    sparse = scipy.sparse.csc_matrix(arrays["J_regressor"])
+    sparse._shape = (24, 10**9)  # 128 GiB once dense
+    arrays["J_regressor"] = sparse
+    path = tmp_path / "SMPL_NEUTRAL.pkl"
+    path.write_bytes(pickle.dumps(arrays, protocol=2))
+    with pytest.raises(BodyModelFileError, match="not a body's"):
+        read_body_model_file(path, gender="neutral")

@@ -92,6 +92,11 @@ class _RestrictedUnpickler(pickle.Unpickler):
         raise pickle.UnpicklingError(f"refusing to load {module}.{name} from a body-model pickle")
 
 
+# A sparse J_regressor is 24 × V; V is 6,890 for SMPL and 10,475 for SMPL-X. A stored shape far beyond
+# that (a crafted file asked for 128 GiB) is refused before anything is made dense.
+MAX_DENSE_ENTRIES = 24 * 100_000
+
+
 def _plain_array(value: object, key: str, path: Path) -> np.ndarray:
     """Turn a chumpy stand-in, a scipy sparse stand-in or an array into a dense numpy array."""
     if isinstance(value, _Inert):
@@ -100,7 +105,17 @@ def _plain_array(value: object, key: str, path: Path) -> np.ndarray:
             return np.asarray(state["x"])
         if {"data", "indices", "indptr"} <= state.keys():
             shape = state.get("_shape", state.get("shape"))
-            matrix = scipy.sparse.csc_matrix((state["data"], state["indices"], state["indptr"]), shape=shape)
+            if (
+                not isinstance(shape, tuple | list)
+                or len(shape) != 2
+                or not all(isinstance(n, int) and n > 0 for n in shape)
+                or shape[0] * shape[1] > MAX_DENSE_ENTRIES
+            ):
+                raise BodyModelFileError(f"{path}: {key!r} is a sparse matrix of shape {shape!r}, not a body's")
+            try:
+                matrix = scipy.sparse.csc_matrix((state["data"], state["indices"], state["indptr"]), shape=shape)
+            except (TypeError, ValueError) as error:
+                raise BodyModelFileError(f"{path}: {key!r} is not a valid sparse matrix ({error})") from error
             return matrix.toarray()
         raise BodyModelFileError(f"{path}: cannot read {key!r} (unknown stored object)")
     if scipy.sparse.issparse(value):

@@ -12,7 +12,6 @@ OpenPose's (0, 0, 0)) is (0, 0, 0), and a frame with no confident joint is maske
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from pathlib import Path
@@ -21,6 +20,7 @@ import numpy as np
 import torch
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
+from odoriko_core.io import read_json
 from odoriko_core.motion.clip import MOTION_FPS
 from odoriko_core.skeleton import NUM_OPENPOSE_JOINTS
 
@@ -87,7 +87,7 @@ def read_openpose_json_folder(folder: str | os.PathLike[str]) -> np.ndarray:
     frames = []
     for path in files:
         try:
-            people = json.loads(path.read_text(encoding="utf-8"))["people"]
+            people = read_json(path)["people"]  # type: ignore[index]
             flat = people[0]["pose_keypoints_2d"] if people else [0.0] * TOKEN_DIM
             values = np.asarray(flat, dtype=np.float64)
         except (OSError, UnicodeDecodeError, ValueError, KeyError, IndexError, TypeError) as error:

@@ -15,7 +15,6 @@ the male model); an unlisted dancer gets the placeholder token (shape_known=Fals
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -35,6 +34,7 @@ from odoriko_core.data.sample import (
     require_mapping,
     require_scalar,
 )
+from odoriko_core.io import read_json
 from odoriko_core.motion.clip import MOTION_FPS, MotionClip
 from odoriko_core.skeleton import NUM_BODY_JOINTS
 
@@ -51,7 +51,7 @@ def read_dancer_genders(source: Mapping[str, str] | Path) -> dict[str, str]:
         raw: object = dict(source)
     else:
         try:
-            raw = json.loads(Path(source).read_text(encoding="utf-8"))
+            raw = read_json(Path(source))
         except (OSError, ValueError) as error:
             raise ValueError(f"{source}: not a readable JSON dancer → gender mapping ({error})") from error
     if not isinstance(raw, dict):
