@@ -25,7 +25,6 @@ import viser
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.export import ExportedFile
-from odoriko_core.io import safe_filename
 from odoriko_core.motion import MOTION_DIM, MotionClip, ground
 from odoriko_core.pipeline import EstimationResult, Odoriko
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
@@ -45,6 +44,7 @@ from studio.jobs import Debouncer, JobContext, JobQueue
 from studio.markup import literal
 from studio.playback import Clock, PlaybackPanel
 from studio.scene import BodyRig, add_stage, frame_camera, lane_offsets, palette_color
+from studio.uploads import save_upload, unpack_openpose
 
 logger = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -536,11 +536,21 @@ class Session:
 
     def _upload_audio(self, name: str, content: bytes) -> None:
         path = self._save_upload(name, content)
+        if path is None:
+            return
         self.conditions.add_track(path.name, path)
         self._choose_track(path.name)
 
     def _upload_pose(self, name: str, content: bytes) -> None:
         path = self._save_upload(name, content)
+        if path is None:
+            return
+        previous = self.conditions.pose_source
+        if previous is not None and previous != path:  # one pose upload at a time stays on disk
+            if previous.is_dir():
+                shutil.rmtree(previous, ignore_errors=True)
+            else:
+                previous.unlink(missing_ok=True)
         suffix = path.suffix.lower()
         if suffix == ".zip":
             try:
@@ -549,30 +559,27 @@ class Session:
                 self.notify("Cannot read the upload", str(error))
                 return
         elif suffix not in (*KEYPOINT_SUFFIXES, *VIDEO_SUFFIXES):
+            path.unlink(missing_ok=True)
             self.notify("Unsupported upload", f"{name} is neither a video ({', '.join(VIDEO_SUFFIXES)}) nor "
                         "keypoints (.npy, .npz, or a .zip of OpenPose JSON files).")
             return
         kind = "video" if suffix in VIDEO_SUFFIXES else "keypoints"
         self.conditions.set_pose_source(path, f"Ready to estimate from **{literal(name)}** ({kind}).")
 
-    def _save_upload(self, name: str, content: bytes) -> Path:
-        stem, _, suffix = name.rpartition(".")
-        path = self.workdir / f"{safe_filename(stem or name)}.{safe_filename(suffix, fallback='bin')}"
-        path.write_bytes(content)
-        return path
+    def _save_upload(self, name: str, content: bytes) -> Path | None:
+        """The upload in this tab's folder, or None (and a message) when it cannot be kept."""
+        try:
+            return save_upload(self.workdir, name, content)
+        except ConditionInputError as error:
+            self.notify("Cannot keep the upload", str(error))
+            return None
 
     def _unpack_openpose(self, archive: Path) -> Path:
-        """Extract the `*_keypoints.json` members, flattened by name (no member chooses where it lands)."""
-        folder = self.workdir / f"{archive.stem}_openpose"
-        shutil.rmtree(folder, ignore_errors=True)
-        folder.mkdir()
-        with zipfile.ZipFile(archive) as bundle:
-            members = [info for info in bundle.infolist() if info.filename.endswith("_keypoints.json")]
-            if not members:
-                raise ConditionInputError(f"{archive.name} holds no OpenPose *_keypoints.json files.")
-            for info in members:
-                (folder / safe_filename(Path(info.filename).name)).write_bytes(bundle.read(info))
-        return folder
+        def closed() -> bool:
+            with self._lock:
+                return self._closed
+
+        return unpack_openpose(archive, cancelled=closed)
 
     # ------------------------------------------------------------------------------------------- export
     def export(self, format: str, everyone: bool) -> None:

@@ -220,3 +220,80 @@ def test_a_crafted_sparse_regressor_is_refused_before_it_is_made_dense(tmp_path:
     path.write_bytes(pickle.dumps(arrays, protocol=2))
     with pytest.raises(BodyModelFileError, match="not a body's"):
         read_body_model_file(path, gender="neutral")
+
+
+# ---------------------------------------------------------------------------------------------- uploads
+def _zip(path: Path, members: dict[str, bytes]) -> Path:
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as bundle:
+        for name, data in members.items():
+            bundle.writestr(name, data)
+    return path
+
+
+def test_an_upload_over_the_limit_is_not_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from odoriko_core.conditions import ConditionInputError
+    from studio import uploads
+
+    monkeypatch.setattr(uploads, "MAX_UPLOAD_BYTES", 1000)
+    with pytest.raises(ConditionInputError, match="at most"):
+        uploads.save_upload(tmp_path, "song.ogg", b"x" * 1001)
+    assert list(tmp_path.iterdir()) == []
+    saved = uploads.save_upload(tmp_path, "../../etc/<b>.ogg", b"x" * 10)
+    assert saved.parent == tmp_path and saved.suffix == ".ogg"
+
+
+def test_a_zip_bomb_stops_at_the_unpacked_limit(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from odoriko_core.conditions import ConditionInputError
+    from studio import uploads
+
+    monkeypatch.setattr(uploads, "MAX_UNPACKED_BYTES", 1 << 20)
+    archive = _zip(tmp_path / "bomb.zip", {f"f{i}_keypoints.json": b"0" * (1 << 19) for i in range(5)})
+    assert archive.stat().st_size < 20_000  # 2.5 MiB of zeros deflate to a few KiB
+    with pytest.raises(ConditionInputError, match="unpacks to more than 1 MiB"):
+        uploads.unpack_openpose(archive)
+    assert list(tmp_path.iterdir()) == []  # neither the archive nor a half-unpacked folder is left
+
+
+def test_too_many_members_and_a_closed_tab_stop_the_unpacking(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from odoriko_core.conditions import ConditionInputError
+    from studio import uploads
+
+    monkeypatch.setattr(uploads, "MAX_ARCHIVE_MEMBERS", 3)
+    members = {f"../../x/{i:03d}_keypoints.json": b"{}" for i in range(4)}
+    with pytest.raises(ConditionInputError, match="at most 3"):
+        uploads.unpack_openpose(_zip(tmp_path / "many.zip", members))
+    with pytest.raises(ConditionInputError, match="cancelled"):
+        uploads.unpack_openpose(_zip(tmp_path / "few.zip", dict(list(members.items())[:2])), cancelled=lambda: True)
+    folder = uploads.unpack_openpose(_zip(tmp_path / "ok.zip", dict(list(members.items())[:2])))
+    assert sorted(p.name for p in folder.iterdir()) == ["000_keypoints.json", "001_keypoints.json"]
+    assert folder.parent == tmp_path and not (tmp_path / "ok.zip").exists()
+
+
+def test_audio_with_more_channels_than_music_is_refused_before_decoding(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import numpy as np
+    import soundfile
+
+    from odoriko_core.conditions import ConditionInputError
+    from odoriko_core.conditions.music import load_audio
+
+    path = tmp_path / "wide.wav"
+    soundfile.write(path, np.zeros((100, 40), dtype=np.float32), 8000)
+    with pytest.raises(ConditionInputError, match="40 channels"):
+        load_audio(path)
+    six = tmp_path / "six.wav"
+    rng = np.random.default_rng(0)
+    samples = rng.uniform(-0.5, 0.5, (4000, 6)).astype(np.float32)
+    soundfile.write(six, samples, 8000)
+    from odoriko_core.conditions import music
+
+    for whole_read in (10**9, 0):  # one read, then block by block
+        monkeypatch.setattr(music, "_WHOLE_READ_SAMPLES", whole_read)
+        mono, rate = load_audio(six)
+        assert rate == 8000 and mono.shape == (4000,)
+        np.testing.assert_allclose(mono, samples.mean(axis=1), atol=1e-4)

@@ -60,10 +60,20 @@ def _crop_frames(total: int, offset_s: float, duration_s: float | None, name: st
     return slice(start, stop)
 
 
-def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = None) -> tuple[np.ndarray, int]:
-    """Samples (N, channels) float32 and their rate, read with libsndfile (wav, flac, ogg, mp3, aiff, …).
+MAX_CHANNELS = 32
+MAX_SAMPLE_RATE = 384_000
+_BLOCK_FRAMES = 1 << 16
+# Up to this many samples (ten minutes of 48 kHz stereo, 230 MB) a file is decoded in one read; beyond it,
+# block by block. One read is needed for mp3: libsndfile's mp3 decoding differs when read in pieces.
+_WHOLE_READ_SAMPLES = 600 * 48_000 * 2
 
-    A file longer than `max_duration_s` is refused before it is decoded.
+
+def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = None) -> tuple[np.ndarray, int]:
+    """Mono samples (N,) float32 and their rate, read with libsndfile (wav, flac, ogg, mp3, aiff, …).
+
+    The header is checked before anything is decoded: a file longer than `max_duration_s`, or with more
+    channels or a higher rate than any music, is refused. A large file (many channels, a high rate) is then
+    decoded block by block and mixed down as it comes, so memory holds one mono track.
     """
     import soundfile
 
@@ -75,10 +85,22 @@ def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = N
         with soundfile.SoundFile(path) as audio:
             if audio.frames == 0:
                 raise ConditionInputError(f"{name} has no audio samples.")
+            if not 0 < audio.samplerate <= MAX_SAMPLE_RATE or not 0 < audio.channels <= MAX_CHANNELS:
+                raise ConditionInputError(
+                    f"{name} has {audio.channels} channels at {audio.samplerate} Hz; music has at most "
+                    f"{MAX_CHANNELS} channels at {MAX_SAMPLE_RATE} Hz."
+                )
             duration = audio.frames / audio.samplerate
             if max_duration_s is not None and duration > max_duration_s:
                 raise ConditionInputError(_too_long(name, duration, max_duration_s))
-            return audio.read(dtype="float32", always_2d=True), audio.samplerate
+            if audio.frames * audio.channels <= _WHOLE_READ_SAMPLES:
+                return audio.read(dtype="float32", always_2d=True).mean(axis=1), audio.samplerate
+            mono = np.empty(audio.frames, dtype=np.float32)
+            filled = 0
+            for block in audio.blocks(blocksize=_BLOCK_FRAMES, dtype="float32", always_2d=True):
+                mono[filled : filled + len(block)] = block.mean(axis=1)
+                filled += len(block)
+            return mono[:filled], audio.samplerate
     except soundfile.LibsndfileError as error:
         raise ConditionInputError(
             f"Cannot read the audio file {name}: {error.error_string}. Use wav, flac, ogg or mp3."
