@@ -13,6 +13,7 @@ from pathlib import Path
 
 import viser
 
+from odoriko_core.body import GENDERS
 from odoriko_core.body.files import BodyModelFileError
 from odoriko_core.checkpoint import CheckpointError
 from odoriko_core.pipeline import Odoriko
@@ -49,15 +50,21 @@ def build_parser() -> argparse.ArgumentParser:
 def load_model(checkpoint: Path | None, *, smpl_dir: Path | None) -> tuple[Odoriko, bool]:
     """The named checkpoint, else the demo one; an untrained model (flagged True) when no demo exists.
 
-    A named checkpoint that fails to load is an error: the user asked for it.
+    A named checkpoint that fails to load is an error: the user asked for it. Every gender's body is
+    loaded here, so that a body folder missing one fails the launch with its message instead of leaving
+    each tab's panel inert.
     """
     if checkpoint is not None:
-        return Odoriko.from_pretrained(checkpoint, smpl_dir=smpl_dir), False
-    try:
-        return Odoriko.from_pretrained(smpl_dir=smpl_dir), False
-    except CheckpointError as error:
-        logger.warning("%s: starting with an untrained model", error)
-        return Odoriko.untrained(smpl_dir=smpl_dir), True
+        model, untrained = Odoriko.from_pretrained(checkpoint, smpl_dir=smpl_dir), False
+    else:
+        try:
+            model, untrained = Odoriko.from_pretrained(smpl_dir=smpl_dir), False
+        except CheckpointError as error:
+            logger.warning("%s: starting with an untrained model", error)
+            model, untrained = Odoriko.untrained(smpl_dir=smpl_dir), True
+    for gender in GENDERS:
+        model.body(gender)
+    return model, untrained
 
 
 class StudioStartError(RuntimeError):

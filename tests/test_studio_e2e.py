@@ -416,3 +416,42 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     assert session.selected == estimated.uid
     pause_at(page, session, 20)
     scene_shot(page, "08_estimated_body")
+
+
+HOSTILE_PROMPT = ('<img src=x onerror="window.__odoriko_pwned=1">'
+                  '<div id="odoriko-cover" style="position:fixed;inset:0;z-index:99999">covered</div> walks')
+
+
+def test_hostile_strings_show_as_text(tab, tmp_path) -> None:  # noqa: ANN001
+    """A prompt and upload names made of HTML are shown as the characters typed: no script runs, no
+    element they describe appears, and the page stays clickable."""
+    page, session = tab
+
+    def injected() -> object:
+        return page.evaluate("() => [window.__odoriko_pwned ?? null, document.querySelectorAll("
+                             "'#odoriko-cover, img[src=x]').length]")
+
+    choose(page, "Mode", "text")
+    set_number(page, "Duration (s)", 2)
+    row(page, "Prompt").locator("input").fill(HOSTILE_PROMPT)
+    page.get_by_role("button", name="Generate").click()
+    wait_until(lambda: session.condition is not None and session.condition.text == HOSTILE_PROMPT
+               and "Showing" in session.status.content, what="the hostile prompt's motion")
+    page.get_by_text('onerror="window.__odoriko_pwned=1"', exact=False).first.wait_for(timeout=TIMEOUT_S * 1000)
+    assert injected() == [None, 0]
+
+    choose(page, "Mode", "music")
+    page.locator("input[type=file][accept='audio/*']").set_input_files(
+        {"name": '<img src=x onerror="window.__odoriko_pwned=2">.wav', "mimeType": "audio/wav",
+         "buffer": beat_track(tmp_path / "beats.wav").read_bytes()})
+    wait_until(lambda: session.conditions.music is not None and "pwned" in session.conditions.music.name,
+               what="the hostile song")
+    choose(page, "Mode", "video / keypoints")
+    page.locator("input[type=file][accept*='.npy']").set_input_files(
+        {"name": '<img src=x onerror="window.__odoriko_pwned=3">.npy', "mimeType": "application/octet-stream",
+         "buffer": walking_keypoints(tmp_path / "walk.npy").read_bytes()})
+    page.get_by_text("Ready to estimate from").wait_for(timeout=TIMEOUT_S * 1000)
+    page.wait_for_timeout(500)
+    assert injected() == [None, 0]
+    page.get_by_role("tab", name="Bodies").click()  # nothing covers the page: a click still lands
+    page.get_by_role("tab", name="Condition").click()

@@ -105,6 +105,13 @@ def test_a_bad_checkpoint_ends_the_launch_with_one_line(tmp_path, capsys: pytest
     assert len(error) == 1 and error[0].startswith("launch_studio.py: error:")
 
 
+def test_a_body_folder_missing_a_gender_ends_the_launch(toy_smpl_dir, capsys: pytest.CaptureFixture[str]) -> None:  # noqa: ANN001
+    (toy_smpl_dir / "SMPL_MALE.npz").unlink()
+    assert main(["--smpl-dir", str(toy_smpl_dir), "--port", str(_free_port())]) == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "male" in error[0].lower(), error
+
+
 @pytest.mark.parametrize(("host", "loopback"), [("127.0.0.1", True), ("localhost", True), ("::1", True),
                                                 ("0.0.0.0", False), ("192.168.1.4", False)])
 def test_loopback_hosts(host: str, loopback: bool) -> None:
