@@ -239,6 +239,9 @@ class AmassHumanML3D(DatasetLoader):
             except SKIPPABLE_ERRORS as error:
                 self._skip(path, error)
                 continue
+            if amass.fps < HUMANML3D_FPS:  # HumanML3D keeps every int(fps / 20)-th frame: none below 20 fps
+                self._skip(path, DatasetFileError(f"{amass.fps:g} fps, below HumanML3D's {HUMANML3D_FPS:g}"))
+                continue
             for row in rows:
                 yield from self._row_samples(amass, row)
 

@@ -91,6 +91,24 @@ class TrainConfig:
     log_every: int = 10
     save_every: int = 500
 
+    def __post_init__(self) -> None:
+        """Ranges checked where a bad value would otherwise fail deep in a step (a zero `save_every`
+        divides by zero, a zero batch builds an empty tensor) or quietly train nothing."""
+        for name in ("steps", "batch_size", "log_every", "save_every", "estimation_min_frames"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.estimation_batch_size < 0 or self.estimation_max_frames < self.estimation_min_frames:
+            raise ValueError("estimation_batch_size must be >= 0 and estimation_max_frames >= estimation_min_frames")
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError(f"learning_rate must be a positive number, got {self.learning_rate}")
+        probabilities = ("condition_drop_probability", "placeholder_probability", "music_only_probability",
+                         "text_token_drop_probability", "music_high_noise_probability", "low_noise_probability")
+        for name in probabilities:
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
 
