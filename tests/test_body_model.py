@@ -155,3 +155,27 @@ def test_bundled_body_loads_through_the_same_path(monkeypatch: pytest.MonkeyPatc
         vertices = body.shaped_vertices(np.zeros(10))[0]
         heights[gender] = float(vertices[:, 1].max() - vertices[:, 1].min())
     assert heights["female"] < heights["neutral"] < heights["male"]
+
+
+def test_the_lowest_height_is_the_full_meshs_within_a_millimetre() -> None:
+    """`lowest_height` ranks frames on the support vertices and poses the full mesh only at the lowest;
+    on corpus motion, a clip that turns and tumbles, and a single frame, it is the full mesh's answer."""
+    from conftest import smooth_turning_clip
+
+    from odoriko_core.body import Shape
+    from odoriko_core.data.corpus import generate_clip
+    from odoriko_core.motion import clip_vertices
+
+    body = BodyModel.load("male")
+    rng = np.random.default_rng(1)
+    tumbling = smooth_turning_clip(frames=120, seed=4)
+    tumbling = tumbling.__class__(global_orient=rng.normal(size=(120, 3)) * 1.5, body_pose=tumbling.body_pose,
+                                  transl=tumbling.transl, shape=tumbling.shape)
+    clips = [generate_clip(index, seed=0).clip for index in (0, 5, 11)] + [tumbling, tumbling.slice(7, 8)]
+    assert len(body.support_vertex_ids) < body.num_vertices / 5
+    for clip in clips:
+        clip = clip.with_shape(Shape("male", rng.uniform(-3, 3, 10)))
+        full = float(clip_vertices(clip, body)[..., 2].min())
+        fast = body.lowest_height(global_orient=clip.global_orient, body_pose=clip.body_pose,
+                                  betas=np.tile(clip.shape.betas_array(), (clip.num_frames, 1)), transl=clip.transl)
+        assert abs(fast - full) < 1e-3, (clip.num_frames, fast, full)

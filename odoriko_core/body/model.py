@@ -15,6 +15,9 @@ from odoriko_core.body.shape import NUM_BETAS
 from odoriko_core.rotations import axis_angle_to_matrix
 from odoriko_core.skeleton import NUM_SMPL_JOINTS
 
+_SUPPORT_DIRECTIONS = 100  # a Fibonacci sphere's: 20° apart
+_EXACT_FRAMES = 8
+
 
 @dataclass(frozen=True)
 class BodyOutput:
@@ -161,6 +164,65 @@ class BodyModel:
         return BodyOutput(vertices=vertices + offset, joints=joints + offset)
 
     __call__ = forward
+
+    def lowest_height(
+        self,
+        *,
+        global_orient: torch.Tensor | np.ndarray,
+        body_pose: torch.Tensor | np.ndarray,
+        betas: torch.Tensor | np.ndarray | None = None,
+        transl: torch.Tensor | np.ndarray | None = None,
+    ) -> float:
+        """The lowest vertex height over every frame of a posed sequence, at a tenth of `forward`'s cost.
+
+        Every frame is first posed on the support vertices alone (`support_vertex_ids`: the few that are
+        extreme in some direction for some body part), in float32, to rank the frames; then the full mesh
+        is posed at the `_EXACT_FRAMES` lowest-ranked frames in this model's dtype. The answer is the full
+        mesh's, unless the true lowest frame ranks below those on the support vertices, and even then it is
+        off by no more than the support's error at that frame (tests/test_body_model.py bounds it).
+        """
+        pose = self._full_pose(global_orient, body_pose)
+        batch = pose.shape[0]
+        betas_tensor = self._betas(betas, batch)
+        offset = self._translation(transl, batch)
+        ids = torch.as_tensor(self.support_vertex_ids)
+        one_shape = bool(torch.all(betas_tensor == betas_tensor[:1]))  # a clip's: shape once, not per frame
+        shape_rows = betas_tensor[:1] if one_shape else betas_tensor
+        shaped = self._v_template[ids] + blend_shapes(shape_rows, self._shapedirs[ids])
+        rest = self.rest_joints(shape_rows).expand(batch, -1, -1)
+        pose_feature = (pose[:, 1:] - torch.eye(3, dtype=self.dtype)).reshape(batch, -1)
+        columns = (ids[:, None] * 3 + torch.arange(3)).reshape(-1)
+        posed = shaped + (pose_feature @ self._posedirs[:, columns]).reshape(batch, -1, 3)
+        _, transforms = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
+        skinning = (self._weights[ids].float() @ transforms.float().reshape(batch, NUM_SMPL_JOINTS, 16)).reshape(
+            batch, -1, 4, 4
+        )
+        heights = (skinning[..., 2, :3] * posed.float()).sum(-1) + skinning[..., 2, 3] + offset[:, None, 2].float()
+        frames = torch.argsort(heights.min(dim=1).values)[:_EXACT_FRAMES]
+        exact = self.forward(
+            global_orient=pose[frames, :1],
+            body_pose=pose[frames, 1:],
+            betas=betas_tensor[frames],
+            transl=offset[frames],
+        )
+        return float(exact.vertices[..., 2].min())
+
+    @functools.cached_property
+    def support_vertex_ids(self) -> np.ndarray:
+        """Vertices extreme along one of `_SUPPORT_DIRECTIONS` directions for one body part (the vertices a
+        joint moves), in the rest pose: where a posed body's lowest point lies, bar a few millimetres."""
+        count = _SUPPORT_DIRECTIONS
+        index = np.arange(count) + 0.5
+        polar, azimuth = np.arccos(1 - 2 * index / count), np.pi * (1 + 5**0.5) * index
+        directions = np.stack(
+            [np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1
+        )
+        ids: set[int] = set()
+        for joint in range(NUM_SMPL_JOINTS):
+            part = np.flatnonzero(self.data.weights[:, joint] > 0.05)
+            if part.size:
+                ids.update(part[np.argmax(self.data.v_template[part] @ directions.T, axis=0)].tolist())
+        return np.array(sorted(ids))
 
     def joints(
         self,

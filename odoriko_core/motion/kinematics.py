@@ -38,7 +38,7 @@ def clip_vertices(clip: MotionClip, body: BodyModel) -> torch.Tensor:
 
 
 def ground(clip: MotionClip, body: BodyModel, *, over: str = "all_frames") -> MotionClip:
-    """Shift the clip vertically so the lowest mesh vertex touches z = 0.
+    """Shift the clip vertically so the lowest mesh vertex touches z = 0 (`BodyModel.lowest_height`).
 
     `over="first_frame"` grounds the first frame (the body starts standing on the floor); `"all_frames"`
     grounds the lowest point of the whole clip. Either way it is one constant offset, so jumps keep
@@ -46,8 +46,14 @@ def ground(clip: MotionClip, body: BodyModel, *, over: str = "all_frames") -> Mo
     """
     if over not in ("first_frame", "all_frames"):
         raise ValueError(f"over must be 'first_frame' or 'all_frames', got {over!r}")
+    _check_body(clip, body)
     source = clip.slice(0, 1) if over == "first_frame" else clip
-    lowest = float(clip_vertices(source, body)[..., 2].min())
+    lowest = body.lowest_height(
+        global_orient=source.global_orient,
+        body_pose=source.body_pose,
+        betas=np.tile(source.shape.betas_array(), (source.num_frames, 1)),
+        transl=source.transl,
+    )
     transl = clip.transl.copy()
     transl[:, 2] -= lowest
     return MotionClip(
