@@ -51,6 +51,10 @@ T = TypeVar("T")
 
 MAX_BODIES = 6
 DEBOUNCE_S = 0.25
+DRAFT_STEPS = 5
+"""Denoising steps of the draft shown while a slider is dragged: benchmarks/bench_model.py's steps table
+puts five steps of one body inside the 0.4 s a draft may take on these machines (docs/performance.md)."""
+DRAFT_INTERVAL_S = 0.4
 MODE_HINTS: dict[str, str] = {
     "text": "Type a prompt (or pick an example) and press **Generate**.",
     "music": "Choose a demo track or upload a song, then press **Generate**.",
@@ -123,6 +127,7 @@ class Session:
         self._closed = False
         self._edit_started = 0.0
         self._edited = 0
+        self._last_draft = 0.0
         self.latencies: list[float] = []
         """Seconds from the last edit of a body's shape to its regenerated motion being on screen."""
         self._debouncer = Debouncer(self._commit_shape_edit, delay_s=DEBOUNCE_S)
@@ -198,11 +203,41 @@ class Session:
     def edit_shape(self, shape: Shape) -> None:
         """A control changed the selected body: show it now, regenerate once edits pause."""
         with self._lock:
-            self.body(self.selected).shape = shape
+            body = self.body(self.selected)
+            body.shape = shape
             self._edited = self.selected
             self._edit_started = time.monotonic()
             self._refresh_labels()
+            if (not body.estimated and self._requested is not None
+                    and self._edit_started - self._last_draft >= DRAFT_INTERVAL_S):
+                self._last_draft = self._edit_started
+                self._submit_draft(self._requested, body)
         self._debouncer.trigger()
+
+    def _submit_draft(self, spec: ConditionSpec, body: BodyState) -> None:
+        """While a slider moves: the body's motion at `DRAFT_STEPS` steps from the same noise. It is shown
+        only if no full job was submitted for the body after it (`version`), so a draft never replaces a
+        newer full result; the full motion follows when the slider is released."""
+        version, shape, noise = body.version, body.shape, noise_for(spec, [body])
+        steps = min(DRAFT_STEPS, spec.steps)
+
+        def work(context: JobContext) -> MotionClip:
+            return self.model.generate(
+                text=spec.text, music=spec.music.encoded if spec.music else None, shapes=[shape],
+                num_frames=spec.num_frames, steps=steps, guidance=spec.guidance, sampler=spec.sampler,
+                seed=spec.seed, noise=noise, lock_noise=spec.lock_noise, smoothing=spec.smoothing)[0]
+
+        def done(clip: MotionClip) -> None:
+            with self._lock:
+                if body not in self.bodies or body.version != version:
+                    return
+                body.clip = clip if body.shape == shape else self._retarget(clip, body.shape, over="first_frame")
+                self._build_rig(body)  # the mesh takes the dragged shape with its draft motion
+                self._sync_timeline()
+                self._set_status(f"Draft of body {self._index(body.uid) + 1} ({steps} steps) while the slider "
+                                 f"moves; release it for the full {spec.steps}-step motion.")
+
+        self.jobs.submit(("draft", self.key, body.uid), work, owner=self.key, on_done=done, on_error=self._report)
 
     def _commit_shape_edit(self) -> None:
         with self._lock:

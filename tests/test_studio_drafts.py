@@ -1,0 +1,117 @@
+"""Drafts while a slider moves, against a real studio session (a raw WebSocket client stands in for the
+browser): a draft shows the dragged shape's motion, and never replaces a newer full result."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import replace
+
+import msgspec
+import numpy as np
+import pytest
+import viser
+from viser._messages import ViewerCameraMessage
+from websockets.sync.client import connect
+
+from odoriko_core.body import Shape
+from odoriko_core.pipeline import Odoriko
+from studio.app import Studio
+from studio.condition_panel import ConditionSpec
+from studio.session import DRAFT_STEPS, Session, noise_for
+
+WAIT_S = 60.0
+
+
+@pytest.fixture(scope="module")
+def session() -> Iterator[tuple[Studio, Session]]:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    studio = Studio(Odoriko.untrained(), untrained=True, port=port)
+    before = set(studio.sessions)
+    client = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+                     origin=f"http://127.0.0.1:{port}", max_size=None)  # type: ignore[arg-type]
+    stop = threading.Event()
+
+    def drain() -> None:  # read what the server sends, as a browser would
+        while not stop.is_set():
+            try:
+                client.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+            except Exception:
+                return
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    camera = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, -4.0, 1.0), fov=1.0, near=0.01, far=100.0,
+                                 image_height=600, image_width=800, look_at=(0.0, 0.0, 1.0),
+                                 up_direction=(0.0, 0.0, 1.0))
+    client.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser's "this tab is live"
+    deadline = time.monotonic() + WAIT_S
+    while not set(studio.sessions) - before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    (key,) = set(studio.sessions) - before
+    yield studio, studio.sessions[key]
+    stop.set()
+    client.close()
+    studio.stop()
+
+
+def _spec() -> ConditionSpec:
+    return ConditionSpec(mode="text", text="a person waves", music=None, num_frames=20, steps=10, guidance=2.5,
+                         smoothing=0.0, sampler="unipc", seed=3, lock_noise=True)
+
+
+def _settle(studio: Studio, tab: Session) -> None:
+    """Wait for the tab's queued jobs: a job of the same owner runs after them."""
+    done = threading.Event()
+    studio.jobs.submit("barrier", lambda _: None, owner=tab.key, on_done=lambda _: done.set(), on_error=print)
+    assert done.wait(WAIT_S)
+
+
+def _expected(studio: Studio, session: Session, shape: Shape, steps: int) -> np.ndarray:
+    spec, body = _spec(), session.bodies[0]
+    clip = studio.model.generate(text=spec.text, shapes=[shape], num_frames=spec.num_frames, steps=steps,
+                                 guidance=spec.guidance, seed=spec.seed, noise=noise_for(spec, [body]),
+                                 smoothing=spec.smoothing)[0]
+    return clip.body_pose
+
+
+def test_a_draft_shows_the_dragged_shape(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    tab._requested = _spec()
+    dragged = Shape("female", [1.5] + [0.0] * 9)
+    tab._last_draft = 0.0
+    tab.edit_shape(dragged)
+    tab._debouncer.cancel()  # still dragging: no release yet
+    _settle(studio, tab)
+    np.testing.assert_allclose(tab.bodies[0].clip.body_pose, _expected(studio, tab, dragged, DRAFT_STEPS), atol=1e-5)
+    assert "Draft" in tab.status.content
+
+
+def test_a_draft_never_replaces_a_newer_full_result(
+    session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    studio, tab = session
+    shown: list[str] = []
+    set_status = tab._set_status
+    monkeypatch.setattr(tab, "_set_status", lambda text: (shown.append(text), set_status(text)))
+    tab._requested = _spec()
+    gate = threading.Event()
+    studio.jobs.submit("hold", lambda _: gate.wait(WAIT_S), owner="test", on_done=lambda _: None, on_error=print)
+    released = Shape("female", [-1.0] + [0.0] * 9)
+    tab._last_draft = 0.0
+    tab.edit_shape(released)  # a draft is queued behind the held job ...
+    tab._debouncer.cancel()
+    tab._commit_shape_edit()  # ... then the slider is released: the full job is queued after it
+    gate.set()
+    _settle(studio, tab)
+    full = _expected(studio, tab, released, _spec().steps)
+    np.testing.assert_allclose(tab.bodies[0].clip.body_pose, full, atol=1e-5)
+    assert "regenerated" in tab.status.content
+    assert not any(text.startswith("Draft") for text in shown), shown  # the stale draft never showed
+    assert replace(_spec(), steps=DRAFT_STEPS).steps < _spec().steps
