@@ -17,6 +17,8 @@ from odoriko_core.body import GENDERS
 from odoriko_core.body.files import BodyModelFileError
 from odoriko_core.checkpoint import CheckpointError
 from odoriko_core.pipeline import Odoriko
+from studio.audio import TrackLibrary
+from studio.condition_panel import MAX_SECONDS, demo_tracks
 from studio.guard import AccessPolicy, guarded_server, is_loopback, new_token
 from studio.jobs import JobQueue
 from studio.scene import camera_pose
@@ -92,6 +94,7 @@ class Studio:
         self.token = token
         self.jobs = JobQueue()
         self.sessions: dict[int, Session] = {}
+        self.tracks = TrackLibrary()
         with guarded_server(AccessPolicy(loopback=is_loopback(host), token=token)):
             self.server = viser.ViserServer(host=host, port=port, label="Odoriko Studio", verbose=False)
         if port != 0 and self.server.get_port() != port:  # viser moves on to the next free port by itself
@@ -121,7 +124,7 @@ class Studio:
         workdir = self._workdir / str(client.client_id)
         workdir.mkdir(parents=True, exist_ok=True)
         self.sessions[client.client_id] = Session(client, model=self.model, jobs=self.jobs,
-                                                  untrained=self.untrained, workdir=workdir)
+                                                  untrained=self.untrained, workdir=workdir, tracks=self.tracks)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         session = self.sessions.pop(client.client_id, None)
@@ -129,9 +132,14 @@ class Studio:
             session.close()
 
     def _warm_up(self) -> None:
-        """Load the text encoder on the worker now (a few seconds), not on the first Generate."""
+        """On the worker, now rather than on a first click: load the text encoder (a few seconds), then read
+        the bundled songs' beats and samples for every tab."""
         self.jobs.submit("warm-up", lambda _: self.model.text_encoder, on_done=lambda _: None,
                          on_error=lambda error: logger.warning("text encoder unavailable: %s", error))
+        self.jobs.submit("bundled tracks",
+                         lambda _: self.tracks.read(self.model, demo_tracks().values(), max_seconds=MAX_SECONDS),
+                         on_done=lambda _: None,
+                         on_error=lambda error: logger.warning("bundled tracks unreadable: %s", error))
 
     def stop(self) -> None:
         for session in list(self.sessions.values()):

@@ -10,11 +10,17 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import threading
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import viser
+
+if TYPE_CHECKING:
+    from odoriko_core.conditions.base import EncodedCondition
+    from odoriko_core.pipeline import Odoriko
 
 logger = logging.getLogger(__name__)
 
@@ -22,6 +28,26 @@ AUDIO_RATE = 22050
 """Rate of the PCM sent to the browser: enough for music, a quarter of 44.1 kHz stereo on the wire."""
 UNAVAILABLE_NOTE = "Audio playback not available in this browser build: install `viser-audio` to hear the music."
 AVAILABLE = importlib.util.find_spec("viser_audio") is not None
+
+
+class TrackLibrary:
+    """The bundled songs' features and browser samples, read once (on the worker, at launch) for every tab,
+    so that choosing one is immediate. `read` is the job; `get` is None until it has read that song."""
+
+    def __init__(self) -> None:
+        self._tracks: dict[Path, tuple[EncodedCondition, np.ndarray]] = {}
+        self._lock = threading.Lock()
+
+    def read(self, model: Odoriko, paths: Iterable[Path], *, max_seconds: float) -> None:
+        for path in paths:
+            samples = read_samples(path, max_seconds=max_seconds) if AVAILABLE else np.zeros(0, dtype=np.float32)
+            entry = (model.encode_music(path), samples)
+            with self._lock:
+                self._tracks[path] = entry
+
+    def get(self, path: Path) -> tuple[EncodedCondition, np.ndarray] | None:
+        with self._lock:
+            return self._tracks.get(path)
 
 
 def read_samples(path: Path, *, max_seconds: float) -> np.ndarray:

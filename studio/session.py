@@ -28,7 +28,7 @@ from odoriko_core.export import ExportedFile
 from odoriko_core.motion import MOTION_DIM, MotionClip, ground
 from odoriko_core.pipeline import EstimationResult, Odoriko
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
-from studio.audio import UNAVAILABLE_NOTE, MusicPlayer, read_samples
+from studio.audio import UNAVAILABLE_NOTE, MusicPlayer, TrackLibrary, read_samples
 from studio.bodies_panel import BodiesPanel, BodyRow
 from studio.condition_panel import (
     KEYPOINT_SUFFIXES,
@@ -104,8 +104,9 @@ class Session:
     """The studio of one browser tab."""
 
     def __init__(self, client: viser.ClientHandle, *, model: Odoriko, jobs: JobQueue, untrained: bool,
-                 workdir: Path) -> None:
+                 workdir: Path, tracks: TrackLibrary | None = None) -> None:
         self.client = client
+        self.tracks = tracks or TrackLibrary()
         self.model = model
         self.jobs = jobs
         self.workdir = workdir
@@ -567,6 +568,10 @@ class Session:
             self.conditions.set_music(track)
             self._set_status(f"Loaded {literal(track.name)}: press **Generate** to dance to it.")
 
+        bundled = self.tracks.get(path)
+        if bundled is not None:  # read once at launch for every tab
+            done((MusicTrack(name=name, path=path, encoded=bundled[0]), bundled[1]))
+            return
         self._submit(("music", self.key), work, done, f"Reading the beats of {name}")
 
     def _upload_audio(self, name: str, content: bytes) -> None:

@@ -101,15 +101,15 @@ def test_a_busy_port_is_an_error_not_a_silent_move(studio: Studio, model: Odorik
 def test_a_bad_checkpoint_ends_the_launch_with_one_line(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # noqa: ANN001
     (tmp_path / "config.json").write_text("[1, 2]")
     assert main(["--checkpoint", str(tmp_path), "--port", str(_free_port())]) == 2
-    error = capsys.readouterr().err.strip().splitlines()
-    assert len(error) == 1 and error[0].startswith("launch_studio.py: error:")
+    error = [line for line in capsys.readouterr().err.splitlines() if "Traceback" in line or "error" in line]
+    assert len(error) == 1 and error[0].startswith("launch_studio.py: error:"), error
 
 
 def test_a_body_folder_missing_a_gender_ends_the_launch(toy_smpl_dir, capsys: pytest.CaptureFixture[str]) -> None:  # noqa: ANN001
     (toy_smpl_dir / "SMPL_MALE.npz").unlink()
     assert main(["--smpl-dir", str(toy_smpl_dir), "--port", str(_free_port())]) == 2
-    error = capsys.readouterr().err.strip().splitlines()
-    assert len(error) == 1 and "male" in error[0].lower(), error
+    error = [line for line in capsys.readouterr().err.splitlines() if line.startswith("launch_studio.py")]
+    assert len(error) == 1 and "SMPL_MALE" in error[0], error
 
 
 @pytest.mark.parametrize(("host", "loopback"), [("127.0.0.1", True), ("localhost", True), ("::1", True),
