@@ -50,8 +50,9 @@ def _finite(text: str) -> float:
 def _write(clips: list, args: argparse.Namespace) -> None:
     from odoriko_core.export import export_clips
 
+    # args.out stays a str: Path() would drop the trailing "/" that marks a folder not made yet
     for path in export_clips(
-        clips, format=args.format, path=Path(args.out), smpl_dir=args.smpl_dir, overwrite=args.overwrite
+        clips, format=args.format, path=args.out, smpl_dir=args.smpl_dir, overwrite=args.overwrite
     ):
         print(path)
 

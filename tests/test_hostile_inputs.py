@@ -297,3 +297,12 @@ def test_audio_with_more_channels_than_music_is_refused_before_decoding(
         mono, rate = load_audio(six)
         assert rate == 8000 and mono.shape == (4000,)
         np.testing.assert_allclose(mono, samples.mean(axis=1), atol=1e-4)
+
+
+def test_an_out_folder_that_does_not_exist_yet_is_a_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from odoriko_core.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    clip = _one_clip(tmp_path)
+    assert main(["export", str(clip), "--format", "bvh", "--out", "fresh/"]) == 0
+    assert [p.parent.name for p in tmp_path.rglob("*.bvh")] == ["fresh"]
