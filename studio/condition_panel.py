@@ -78,7 +78,7 @@ class ConditionSpec:
 
     def describe(self) -> str:
         """A short name for files and labels: the prompt, the song, or both."""
-        parts = [part for part in (self.text, self.music.name if self.music else None) if part]
+        parts = [part for part in (self.text, Path(self.music.name).stem if self.music else None) if part]
         return " + ".join(parts) or self.mode
 
     def validate(self) -> str | None:

@@ -76,6 +76,9 @@ class BodyState:
     male_probability: float | None = None
     """ĝ, while the body's motion is the one estimated from a video or keypoints (None otherwise)."""
     version: int = 0
+    made_from: str = ""
+    """What the shown motion was made from (its prompt and song, or the upload it was estimated from):
+    the body's own, for its export name, whatever the panel holds now."""
 
     @property
     def estimated(self) -> bool:
@@ -317,10 +320,12 @@ class Session:
                 body.clip = clips[body.uid]
                 if spec is not None:
                     body.male_probability = None
+                    body.made_from = spec.describe()
                 self._rig_of(body.uid).set_clip(body.clip, body=self.body_model(body.shape),
                                               **self._view_options(), frame=self.clock.frame)
             if spec is not None:
                 self._use_music(spec.music)
+                self._refresh_labels()  # an estimated body regenerated from text is no longer "estimated"
             self._sync_timeline()
             if restart:  # a new condition plays from the start; a shape edit keeps the timeline as it is
                 self.clock.seek(0)
@@ -351,6 +356,7 @@ class Session:
                     self._remove_body(self.selected)
                 body = self._new_body(result.shape)
                 body.male_probability = result.male_probability
+                body.made_from = f"estimated from {source.stem}"
                 body.version += 1
                 self.selected = body.uid
                 self._layout()
@@ -388,6 +394,7 @@ class Session:
                 self.selected = body.uid
                 if duplicate and (source.estimated or self._requested is not None and self._requested.lock_noise):
                     body.clip, body.male_probability = source.clip, source.male_probability  # the same motion
+                    body.made_from = source.made_from
                 self._layout()
                 if body.clip is None and self._requested is not None:
                     self._submit_motion(self._requested, [body], whole=False)
@@ -624,9 +631,11 @@ class Session:
     # ------------------------------------------------------------------------------------------- export
     def export(self, format: str, everyone: bool) -> None:
         with self._lock:
-            bodies = list(self.bodies) if everyone else [self.body(self.selected)]
-            clips = [body.clip for body in bodies if body.clip is not None]
-            condition = self.condition.describe() if self.condition else "estimate"
+            chosen = self.bodies if everyone else [self.body(self.selected)]
+            bodies = [body for body in chosen if body.clip is not None]
+            clips = [body.clip for body in bodies]
+            origins = {body.made_from for body in bodies}
+            condition = origins.pop() if len(origins) == 1 else "comparison"
         if not clips:
             self.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
             return

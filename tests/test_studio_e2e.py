@@ -417,6 +417,14 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     pause_at(page, session, 20)
     scene_shot(page, "08_estimated_body")
 
+    # The estimated body exports under its own origin, not the song the panel last held.
+    page.get_by_role("tab", name="Export").click()
+    with page.expect_download(timeout=TIMEOUT_S * 1000) as download:
+        page.get_by_role("button", name="Download selected body").click()
+    name = download.value.suggested_filename
+    assert name.startswith("estimated_from_walk") and ".wav" not in name and "beats" not in name, name
+    page.get_by_role("tab", name="Condition").click()
+
 
 HOSTILE_PROMPT = ('<img src=x onerror="window.__odoriko_pwned=1">'
                   '<div id="odoriko-cover" style="position:fixed;inset:0;z-index:99999">covered</div> walks')
