@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import socket
 import statistics
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
@@ -66,6 +68,7 @@ def main() -> None:
                 set_number(page, "β0 size", round(-2.0 + 4.0 * (edit % 5) / 4, 2) + 0.1 * (edit // 5))
                 wait_until(lambda before=before: len(session.latencies) > before, what=f"edit {edit}'s motion")
             latencies, steps = session.latencies[: args.edits], session.condition.steps
+            tab_open, reload = _second_tab(browser, running, page)
             if args.screenshot is not None:
                 page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
                 row(page, "In place").locator("input[type=checkbox]").check()
@@ -89,8 +92,37 @@ def main() -> None:
     )
     print("| measurement | median (s) | min (s) | max (s) |")
     print("|---|---:|---:|---:|")
-    for name, values in (("β edit → new motion in the scene", latencies), ("generate call alone", generate_s)):
+    rows = (
+        ("β edit → new motion in the scene", latencies),
+        ("generate call alone", generate_s),
+        ("a new tab usable while another generates", [tab_open]),
+        ("that tab reloaded", [reload]),
+    )
+    for name, values in rows:
         print(f"| {name} | {statistics.median(values):.2f} | {min(values):.2f} | {max(values):.2f} |")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    print(f"\npeak memory of the studio process (model, two tabs, the benchmark's own calls): {peak:.2f} GiB")
+
+
+def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa: ANN001 - Playwright objects
+    """Seconds until a second tab shows its body and answers, while the first tab's Generate runs; then
+    until that tab, reloaded, does so again."""
+    first.get_by_role("tab", name="Condition").click()
+    first.get_by_role("button", name="Generate").click()
+    page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+
+    def usable(action: Callable[[], object]) -> float:
+        before = set(running.sessions)
+        started = time.perf_counter()
+        action()
+        page.get_by_role("button", name="Generate").wait_for(timeout=120_000)
+        wait_until(lambda: set(running.sessions) - before, what="the tab's session")
+        return time.perf_counter() - started
+
+    tab_open = usable(lambda: page.goto(running.url))
+    reload = usable(page.reload)
+    page.context.close()
+    return tab_open, reload
 
 
 if __name__ == "__main__":
