@@ -99,7 +99,8 @@ class BodiesPanel:
                 hint="One β direction from → to, or the same β as female and as male")
             self.sweep_from = gui.add_slider("From", min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=-2.0)
             self.sweep_to = gui.add_slider("To", min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=2.0)
-            self.sweep_count = gui.add_slider("Bodies", min=2, max=max_bodies, step=1, initial_value=3)
+            self.sweep_count = gui.add_slider("Count", min=2, max=max_bodies, step=1, initial_value=3,
+                                              hint="How many bodies the sweep makes")
             self.sweep = gui.add_button("Generate sweep", icon=viser.Icon.ARROWS_HORIZONTAL,
                                         hint="Replace the bodies by the sweep, generated in one batch")
 
@@ -162,7 +163,7 @@ class BodiesPanel:
         try:
             axis = chosen(self.sweep_axis, "Along")
             start, stop = within(self.sweep_from, "From"), within(self.sweep_to, "To")
-            count = int(within(self.sweep_count, "Bodies"))
+            count = int(within(self.sweep_count, "Count"))
         except ConditionInputError as error:
             self._on_refused(str(error))
             return

@@ -152,7 +152,7 @@ class PlaybackPanel:
         self.scrubber = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0,
                                        hint="Scrub the timeline (20 frames per second)")
         self.beat_strip = gui.add_html("", visible=False)
-        self.time = gui.add_markdown("0.0 s / 0.0 s")
+        self.time = gui.add_markdown("No motion yet: generate one.")
         self.audio_note = gui.add_markdown("", visible=False)
         with gui.add_folder("View", expand_by_default=False):
             self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1×",
@@ -177,7 +177,12 @@ class PlaybackPanel:
         self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
 
     def set_length(self, num_frames: int) -> None:
+        """A one-frame timeline is the standing pose before anything is generated: nothing to play."""
         self.scrubber.max = max(num_frames - 1, 1)
+        empty = num_frames <= 1
+        self.play.disabled = self.scrubber.disabled = empty
+        if empty:
+            self.time.content = "No motion yet: generate one."
 
     def set_beats(self, beats: tuple[Sequence[int], float | None] | None, *, num_frames: int) -> None:
         self._beats = beats

@@ -658,7 +658,7 @@ class Session:
             self._pending += 1
 
         def start() -> None:
-            self._set_status(f"⏳ {literal(label)}…")
+            self._set_status(f"Working: {literal(label)}…")
             self.progress.value = 0.0
             self.progress.visible = True
 
