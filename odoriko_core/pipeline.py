@@ -60,7 +60,7 @@ MAX_GUIDANCE = 20.0
 MAX_SEED = 2**63 - 1
 GENERATION_SMOOTHING = 0.75
 """σ (frames) of the default jitter filter on generated motion (`odoriko_core.motion.smoothing`): the σ at
-which the demo generator's dances shake as much as the corpus's (docs/training.md)."""
+which the demo generator's dances shake as much as the corpus's (docs/training-notebook.md)."""
 ESTIMATION_SMOOTHING = 0.75
 """The same filter on estimated motion, which without it shakes 2.4× as hard as the corpus clip it came from
 (16 held-out clips: 2.36 cm/frame² against 1.00; 0.81 with this filter)."""

@@ -4,7 +4,7 @@ optionally MDM's velocity term (Tevet et al. 2023, Eq. 3) on the features' frame
 The velocity term is not in the paper. The demo generator, trained on x0 L2 alone, made dances nearly
 three times as jerky as the corpus that sped up around the beat frames instead of settling on them: a
 short bump that temporal smoothing removes, driven in part by the one-frame beat and onset flags of the
-music features and amplified by guidance (docs/training.md). x0 L2 charges a blip of size e once, e²;
+music features and amplified by guidance (docs/training-notebook.md). x0 L2 charges a blip of size e once, e²;
 the velocity term charges it again on both sides, which a smooth error barely pays.
 
 The speed term is not in the paper either: (‖Δx̂0‖ − ‖Δx0‖)² per frame pair, the norm over the features.

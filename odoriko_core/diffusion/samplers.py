@@ -42,7 +42,7 @@ class SampleResult:
     The first step sees x_T, pure noise (ᾱ ≈ 1e−6), so its shape estimate rests on the conditions (the
     keypoints) alone, which is how training supervises the heads. Later steps see a partly denoised motion
     that already carries a body's kinematics, and averaging them in (the paper's trajectory mean) lets
-    the heads echo the motion prior instead of the keypoints; see docs/training.md.
+    the heads echo the motion prior instead of the keypoints; see docs/training-notebook.md.
     """
 
     x0: Tensor

@@ -119,7 +119,7 @@ class SAMTConfig:
         width of the earlier one-token-per-frame demo (latent 128, 3 + 3 blocks, 1.47M parameters) at a
         lower sampling cost (benchmarks/bench_model.py). No dropout: the demo generator underfits its
         corpus rather than overfitting it, and on CPU dropout is costly (benchmarks/bench_training.py on a
-        shared machine: 3.79 s per demo step with it, 2.89 s without; docs/training.md, run 11)."""
+        shared machine: 3.79 s per demo step with it, 2.89 s without; docs/training-notebook.md, run 11)."""
         return cls(
             latent_dim=256,
             ff_dim=512,
@@ -181,7 +181,7 @@ class OdorikoConfig:
     @classmethod
     def demo(cls) -> OdorikoConfig:
         """The demo halves the estimator's width too (latent 128): at the paper's 256 it cost more CPU time
-        per training step than the whole demo generator. Without dropout, as the generator (docs/training.md,
+        per training step than the whole demo generator. Without dropout, as the generator (docs/training-notebook.md,
         run 11, has what it cost)."""
         return cls(generator=SAMTConfig.demo(), estimator=EstimatorConfig(latent_dim=128, ff_dim=256, dropout=0.0))
 

@@ -5,7 +5,7 @@ segment's 2D length shrinks as it turns from the camera. Each feature is therefo
 the frames where both segments are seen, Σ_t |a_t| / Σ_t |b_t|: frames that show more of the body weigh
 more, one side-on frame cannot blow the ratio up, and translating or scaling the keypoints changes
 nothing. Hip over shoulder width turns with the body as a whole, so that ratio hardly depends on the
-view; it is the strongest single gender cue in the corpus (docs/training.md). The attention stack could
+view; it is the strongest single gender cue in the corpus (docs/training-notebook.md). The attention stack could
 learn these ratios, but in the demo run it did not (its shape heads stayed at chance for 800 steps),
 while a hand-made ratio alone tells gender apart for 0.82 of held-out clips.
 """

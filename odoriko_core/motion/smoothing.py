@@ -1,7 +1,7 @@
 """Temporal smoothing of motion features: a Gaussian along time, applied before decoding.
 
 The demo model's samples carry frame-to-frame noise: its dances shake about twice as hard as the
-corpus's and its estimates 2.4 times (mean joint acceleration, docs/training.md), and each shake adds
+corpus's and its estimates 2.4 times (mean joint acceleration, docs/training-notebook.md), and each shake adds
 a spurious dip in joint speed, which is what a kinematic beat is. A Gaussian of σ frames keeps
 exp(−2π²σ²/P²) of an oscillation of period P frames: at σ = 0.75, 6 % of a two-frame shake, 50 % of a
 four-frame one, and 90 % of a beat-long bounce (a beat lasts 8–12 frames).

@@ -156,7 +156,8 @@ def music_window(data: PreparedData, sample: PreparedSample, start: int, frames:
 def save_prepared(data: PreparedData, path: Path, *, key: str) -> None:
     """Write prepared tensors to one safetensors file (atomically), tagged with `key`: what they were
     prepared from (corpus manifest, text encoder, body). Preparing the corpus's training clips takes minutes
-    of text encoding and kinematics (docs/training.md, run 11); a later run on the same data loads this instead."""
+    of text encoding and kinematics (docs/training-notebook.md, run 11); a later run on the same data loads
+    this instead."""
     tensors: dict[str, Tensor] = {}
     index: list[dict[str, object]] = []
     for i, sample in enumerate(data.samples):

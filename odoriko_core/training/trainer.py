@@ -61,7 +61,7 @@ class TrainConfig:
     text_token_drop_probability: float = 0.0
     """Each caption token but the first is masked out this often (0: the paper). With every token kept the
     demo generator takes the action from the token stream alone: with only the first token left, 23 of 24
-    held-out walks stood still (docs/training.md), and a held-out verb there is a word it never saw."""
+    held-out walks stood still (docs/training-notebook.md), and a held-out verb there is a word it never saw."""
     shape_loss_weight: float = 1.0
     """λ_β = λ_g for the shape heads, trained on the pure-noise readout pass only. The paper's 0.1 left the
     gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
@@ -73,13 +73,13 @@ class TrainConfig:
     """A generation sample with music draws its timestep from the upper half of the schedule this often
     (0 is the paper's uniform draw). At high t, x_t no longer shows the beat and only the music can, while
     at lower t the noisy input still carries the target's timing. Run 7 of the demo tested it (p = 0.5)
-    and the beat did not improve (docs/training.md)."""
+    and the beat did not improve (docs/training-notebook.md)."""
     low_noise_probability: float = 0.0
     """A sample draws its timestep from the lowest noise levels (t < `LOW_NOISE_TIMESTEPS`) this often (0
     is the paper's uniform draw). Their x0 loss is a hundredth of the top levels', so a uniform draw
     barely trains them: the demo generator's x0 error there stays at about 0.01 whatever the noise, worse
-    than returning its input at t ≤ 1 (`benchmarks/x0_error_floor.py`), and the sampler's last step
-    hands that error to every sample. Run 8 of the demo (docs/training.md) used 0.5. Applied after
+    than returning its input at t ≤ 1 (`benchmarks/probes/x0_error_floor.py`), and the sampler's last step
+    hands that error to every sample. Run 8 of the demo (docs/training-notebook.md) used 0.5. Applied after
     `music_high_noise_probability`."""
     dance_fraction: float | None = None
     """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and

@@ -6,7 +6,7 @@ half a beat away (k ≈ ±4 at the corpus's ~9-frame beat). One that ignores the
 every k. Each dance is noised once at every timestep 0…49 with fixed noise; the table gives the mean
 squared x0 error over t ≥ 40 (where the motion is still open) and over all t, relative to k = 0.
 
-    python benchmarks/music_shift_loss.py --dances 16
+    python benchmarks/probes/music_shift_loss.py --dances 16
 """
 
 from __future__ import annotations

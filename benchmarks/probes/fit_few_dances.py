@@ -8,7 +8,7 @@ chain is broken. A model that memorises a few dances must land their accents whe
 Shuffled music is no control here: shuffling keeps the music's temporal mean, which tells a few memorised
 dances apart, so the model replays the right dance anyway.
 
-    python benchmarks/fit_few_dances.py --dances 16 --steps 1500 --out runs/fit16
+    python benchmarks/probes/fit_few_dances.py --dances 16 --steps 1500 --out runs/fit16
 """
 
 from __future__ import annotations

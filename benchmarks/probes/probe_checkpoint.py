@@ -10,7 +10,7 @@ corpus indices from 200,000 on (the evaluation's start at 100,000). It prints:
 - with `--estimations N`, how hard motion estimated from the clips' projected keypoints shakes, raw and
   with the pipeline's filter, against the corpus clips (mean joint acceleration).
 
-    python benchmarks/probe_checkpoint.py --checkpoint runs/demo10/checkpoint --dances 24 --walks 24
+    python benchmarks/probes/probe_checkpoint.py --checkpoint runs/demo10/checkpoint --dances 24 --walks 24
 """
 
 from __future__ import annotations

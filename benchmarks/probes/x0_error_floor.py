@@ -9,7 +9,7 @@ squared difference of the error between frames), which is what makes a motion ji
 minima where the corpus has none. Fixed noise per clip, each clip with its own condition (music for
 dances, the first caption otherwise).
 
-    python benchmarks/x0_error_floor.py --clips 24
+    python benchmarks/probes/x0_error_floor.py --clips 24
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ phase comes from the music and not from somewhere else. `--guidance` sets the cl
 A second table folds the mean joint speed over the beat: eight bins of the beat phase (0 = on the
 beat), each relative to the clip's mean speed. The corpus slows into the beat and moves between beats.
 
-    python benchmarks/beat_lag.py --dances 12 [--shift 3] [--guidance 1]
+    python benchmarks/probes/beat_lag.py --dances 12 [--shift 3] [--guidance 1]
 """
 
 from __future__ import annotations

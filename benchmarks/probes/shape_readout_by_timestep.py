@@ -4,10 +4,10 @@ readout at each timestep t, from pure-noise motion and the keypoints of held-out
 At t = T − 1 the motion input is noise, so whatever the heads know there comes from the keypoints. A
 model whose heads were trained at every t (the paper's recipe) can score well in training by reading
 the shape off the noised true motion at small t, and then shows no skill at t = T − 1; that is what this
-script measured on the 3,200-step demo run (docs/training.md). For scale, it also scores one of the
+script measured on the 3,200-step demo run (docs/training-notebook.md). For scale, it also scores one of the
 estimator's proportion features alone: the clip's 2D hip / shoulder width ratio, split at its median.
 
-    python benchmarks/shape_readout_by_timestep.py --checkpoint runs/demo/checkpoint --clips 48
+    python benchmarks/probes/shape_readout_by_timestep.py --checkpoint runs/demo/checkpoint --clips 48
 """
 
 from __future__ import annotations
