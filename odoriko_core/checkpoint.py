@@ -152,3 +152,29 @@ def load_checkpoint(directory: Path) -> Checkpoint:
         body_model_id=str(config.get("body_model_id", "unknown")),
         metadata=dict(config.get("metadata", {})),
     )
+
+
+def assemble(*, generator: Checkpoint, estimator: Checkpoint) -> Checkpoint:
+    """One checkpoint from the generator half of one and the estimation half of another.
+
+    The two networks share nothing but the body their β refer to, so a run that trained the generator
+    alone (`--estimation-batch-size 0`) pairs with a previous checkpoint's estimator: config, weights and
+    statistics of each half come from its source, and the metadata names both.
+    """
+    if generator.body_model_id != estimator.body_model_id:
+        raise CheckpointError(
+            f"the halves refer to different bodies: {generator.body_model_id!r} and {estimator.body_model_id!r}"
+        )
+
+    def half(checkpoint: Checkpoint, prefix: str) -> dict[str, torch.Tensor]:
+        return {name: tensor for name, tensor in checkpoint.state_dict.items() if name.startswith(prefix)}
+
+    return Checkpoint(
+        config=OdorikoConfig(generator=generator.config.generator, estimator=estimator.config.estimator),
+        state_dict={**half(generator, "generator."), **half(estimator, "estimator.")},
+        generation_stats=generator.generation_stats,
+        estimation_stats=estimator.estimation_stats,
+        music_stats=generator.music_stats,
+        body_model_id=generator.body_model_id,
+        metadata={"generator": generator.metadata, "estimator": estimator.metadata},
+    )

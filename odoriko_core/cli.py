@@ -94,6 +94,19 @@ def _estimate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _assemble(args: argparse.Namespace) -> int:
+    from odoriko_core.checkpoint import assemble, load_checkpoint, save_checkpoint
+
+    out = Path(args.out)
+    if out.exists() and not args.overwrite:
+        raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
+    generator, estimator = load_checkpoint(Path(args.generator)), load_checkpoint(Path(args.estimator))
+    combined = assemble(generator=generator, estimator=estimator)
+    save_checkpoint(combined, out)
+    print(out)
+    return 0
+
+
 def _export(args: argparse.Namespace) -> int:
     from odoriko_core.export import load_npz
 
@@ -395,6 +408,15 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
     _add_output_flags(export)
     export.set_defaults(handler=_export)
+
+    assembled = commands.add_parser(
+        "assemble-checkpoint", help="one checkpoint from one's generator and another's estimator"
+    )
+    assembled.add_argument("--generator", required=True, help="checkpoint whose generator half is taken")
+    assembled.add_argument("--estimator", required=True, help="checkpoint whose estimation half is taken")
+    assembled.add_argument("--out", required=True, help="the new checkpoint folder")
+    assembled.add_argument("--overwrite", action="store_true")
+    assembled.set_defaults(handler=_assemble)
 
     train = commands.add_parser("train", help="train a model (t2m, m2d and v2m mixed); resumes from --out")
     train.add_argument("--out", required=True, help="run folder: checkpoint/ and the resumable state go here")

@@ -306,3 +306,22 @@ def test_an_out_folder_that_does_not_exist_yet_is_a_folder(tmp_path: Path, monke
     clip = _one_clip(tmp_path)
     assert main(["export", str(clip), "--format", "bvh", "--out", "fresh/"]) == 0
     assert [p.parent.name for p in tmp_path.rglob("*.bvh")] == ["fresh"]
+
+
+def test_assemble_takes_each_half_from_its_checkpoint(tmp_path: Path) -> None:
+    from odoriko_core.checkpoint import assemble
+    from odoriko_core.cli import main
+    from odoriko_core.pipeline import Odoriko
+
+    Odoriko.untrained(seed=1).save_pretrained(tmp_path / "a")
+    Odoriko.untrained(seed=2).save_pretrained(tmp_path / "b")
+    assert main(["assemble-checkpoint", "--generator", str(tmp_path / "a"), "--estimator", str(tmp_path / "b"),
+                 "--out", str(tmp_path / "c")]) == 0
+    a, b, c = (load_checkpoint(tmp_path / name) for name in "abc")
+    for name, tensor in c.state_dict.items():
+        source = a if name.startswith("generator.") else b
+        assert torch.equal(tensor, source.state_dict[name]), name
+    assert set(c.state_dict) == set(a.state_dict)
+    other = a.__class__(**{**a.__dict__, "body_model_id": "another body"})
+    with pytest.raises(CheckpointError, match="different bodies"):
+        assemble(generator=other, estimator=b)
