@@ -245,10 +245,23 @@ def camera_pose(count: int) -> tuple[tuple[float, float, float], tuple[float, fl
     return (shift, distance, 1.5), (shift, 0.0, 0.95)
 
 
-def frame_camera(client: viser.ClientHandle, count: int) -> None:
+def path_camera_pose(paths: Sequence[np.ndarray]) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(position, look_at) seeing every point of the bodies' ground paths ((T, 3) world pelvis positions
+    each) from the front: a walk that travels stays in view from its first frame to its last."""
+    points = np.concatenate([np.asarray(path, dtype=np.float64)[:, :2] for path in paths])
+    low, high = points.min(axis=0) - 0.6, points.max(axis=0) + 0.6  # half a body around the pelvis
+    centre = (low + high) / 2
+    extent = float(max(high[0] - low[0], (high[1] - low[1]) * 0.8, 1.6))
+    distance = max(3.6, (extent + 1.2) / 1.05)
+    shift = -0.2 * distance
+    return (centre[0] + shift, high[1] + distance, 1.5 + 0.15 * extent), (centre[0] + shift, centre[1], 0.95)
+
+
+def frame_camera(client: viser.ClientHandle, count: int, *, paths: Sequence[np.ndarray] = ()) -> None:
+    """Point the camera at the row of `count` bodies or, given their paths, at every place they reach."""
     if client.camera.update_timestamp == 0.0:  # the browser has not reported its camera yet
         return
-    position, look_at = camera_pose(count)
+    position, look_at = path_camera_pose(paths) if len(paths) else camera_pose(count)
     client.camera.position = position
     client.camera.look_at = look_at
 

@@ -144,7 +144,7 @@ class Session:
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
         self.playback = PlaybackPanel(gui, on_play=self._play, on_seek=self._seek, on_speed=self._speed,
                                       on_loop=lambda loop: self.clock.set_loop(loop), on_view=self._view,
-                                      on_frame_camera=lambda: frame_camera(client, len(self.bodies)))
+                                      on_frame_camera=self._frame_camera)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Condition", viser.Icon.SPARKLES):
             self.conditions = ConditionPanel(gui, on_generate=self.generate, on_estimate=self.estimate,
@@ -274,7 +274,7 @@ class Session:
             self.selected = self.bodies[0].uid
             self._rebuild_all()
             self._submit_motion(spec, list(self.bodies), whole=True)
-        frame_camera(self.client, len(self.bodies))
+        self._frame_camera()
 
     def _submit_motion(self, spec: ConditionSpec, bodies: list[BodyState], *, whole: bool,
                        edit_started: float | None = None) -> None:
@@ -330,6 +330,7 @@ class Session:
             if restart:  # a new condition plays from the start; a shape edit keeps the timeline as it is
                 self.clock.seek(0)
                 self._play(True)
+                self._frame_camera()  # a walk that travels stays in view to its last step
             if edit_started is not None:
                 self.latencies.append(time.monotonic() - edit_started)
                 self._set_status(f"Body {self._index(current[0].uid) + 1} regenerated "
@@ -362,7 +363,7 @@ class Session:
                 self._layout()
                 self._deliver({body.uid: result.clip}, {body.uid: body.version}, None, restart=True)
                 self._refresh_labels()
-            frame_camera(self.client, len(self.bodies))
+            self._frame_camera()
 
         self._submit(("estimate", self.key), work, done, f"Estimating shape and motion from {source.name}")
 
@@ -400,7 +401,7 @@ class Session:
                     self._submit_motion(self._requested, [body], whole=False)
             self._sync_timeline()
             self._refresh_labels()
-        frame_camera(self.client, len(self.bodies))
+        self._frame_camera()
 
     def _new_body(self, shape: Shape) -> BodyState:
         body = BodyState(uid=self._next_uid, shape=shape, noise_seed=self._next_uid,
@@ -439,6 +440,16 @@ class Session:
 
     def _active_rigs(self) -> list[BodyRig]:
         return self._rigs[: len(self.bodies)]
+
+    def _frame_camera(self) -> None:
+        """The camera on every place the bodies reach (their lanes alone when they play in place)."""
+        with self._lock:
+            offsets = lane_offsets(len(self.bodies))
+            paths = [] if self.playback.in_place.value else [
+                body.clip.transl + offsets[index] for index, body in enumerate(self.bodies) if body.clip is not None
+            ]
+            count = len(self.bodies)
+        frame_camera(self.client, count, paths=paths)
 
     def _build_rig(self, body: BodyState) -> None:
         index = self._index(body.uid)

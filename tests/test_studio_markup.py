@@ -46,3 +46,4 @@ def test_literal_leaves_no_tag_link_or_block_to_open() -> None:
         assert "](" not in shown and not shown.lstrip().startswith("#")
         for special in "*_`[]()!#|~":
             assert special not in shown.replace(f"\\{special}", "")
+
