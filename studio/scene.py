@@ -200,6 +200,12 @@ class BodyRig:
             self._label.position = self._label_position(positions[0])
         if self._skeleton is not None and self._skeleton.visible:
             self._skeleton.points = self._bones(frame, in_place=in_place)
+        if self._trajectory is not None and self._trajectory.visible:
+            # In place the body stays in its lane, so its path slides under it like a treadmill: the point
+            # of this frame is always beneath the pelvis.
+            index = min(frame, self._track.num_frames - 1)
+            travel = self._track.positions[index, 0] - self._track.positions[0, 0] if in_place else np.zeros(3)
+            self._trajectory.position = self._offset - np.array([travel[0], travel[1], 0.0])
 
     def hide(self) -> None:
         self._remove_overlays()
