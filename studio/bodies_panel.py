@@ -93,6 +93,8 @@ class BodiesPanel:
         self.preset = gui.add_button_group("Preset", presets, hint="Set the selected body to a named shape")
         self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"),
                                           hint="Random β in [−2, 2], or back to β = 0")
+        with gui.add_folder("Measures", expand_by_default=True):
+            self.measures = gui.add_markdown("Generate a motion to measure it.")
         with gui.add_folder("Sweep", expand_by_default=False):
             self.sweep_axis = gui.add_dropdown(
                 "Along", (*(beta_label(i, name) for i, name in enumerate(self._beta_names)), GENDER_SWEEP),

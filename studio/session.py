@@ -42,6 +42,7 @@ from studio.condition_panel import (
 from studio.export_panel import ExportPanel, build_export
 from studio.jobs import Debouncer, JobContext, JobQueue
 from studio.markup import literal
+from studio.measures import measure, measures_table
 from studio.playback import Clock, PlaybackPanel
 from studio.scene import BodyRig, add_stage, frame_camera, lane_offsets, palette_color
 from studio.uploads import save_upload, unpack_openpose
@@ -326,6 +327,7 @@ class Session:
             if spec is not None:
                 self._use_music(spec.music)
                 self._refresh_labels()  # an estimated body regenerated from text is no longer "estimated"
+            self._refresh_measures()
             self._sync_timeline()
             if restart:  # a new condition plays from the start; a shape edit keeps the timeline as it is
                 self.clock.seek(0)
@@ -502,6 +504,17 @@ class Session:
             rows, selected=self.selected, shape=self.body(self.selected).shape,
             note=f"**{count} bod{'y' if count == 1 else 'ies'}** side by side. Moving a slider regenerates the "
             "selected body under the same condition and noise. Click a body in the scene to select it.")
+
+    def _refresh_measures(self) -> None:
+        """The Measures table: every body with a motion, measured on its own body (studio.measures)."""
+        music = self.condition.music if self.condition is not None else None
+        beats = music.beat_frames if music is not None else None
+        rows = [
+            (self.title(index, body), measure(body.clip, self.body_model(body.shape),
+                                              music_beats=beats if body.made_from and not body.estimated else None))
+            for index, body in enumerate(self.bodies) if body.clip is not None
+        ]
+        self.bodies_panel.measures.content = measures_table(rows) if rows else "Generate a motion to measure it."
 
     # ----------------------------------------------------------------------------------------- playback
     def _sync_timeline(self) -> None:

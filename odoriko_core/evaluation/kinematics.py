@@ -123,6 +123,17 @@ def mediolateral_com_displacement(joints: np.ndarray) -> float:
     return float(lateral.max() - lateral.min())
 
 
+def hip_excursion(joints: np.ndarray, *, walking: bool) -> dict[str, float]:
+    """HEA, HSA and MCD of one clip, as the results tables read them: a walk on the treadmill frame (its
+    path taken out, so curved and wandering walks compare), anything else as it moves."""
+    frame = treadmill_frame(joints) if walking else joints
+    return {
+        "HEA": hip_ellipse_amplitude(frame),
+        "HSA": hip_semi_major_axis(frame),
+        "MCD": mediolateral_com_displacement(frame),
+    }
+
+
 LEFT_ANKLE, RIGHT_ANKLE = 7, 8
 
 

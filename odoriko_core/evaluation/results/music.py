@@ -13,12 +13,7 @@ import torch
 from odoriko_core.evaluation import dance
 from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.demo_protocol import generate_for
-from odoriko_core.evaluation.kinematics import (
-    hip_ellipse_amplitude,
-    hip_semi_major_axis,
-    mediolateral_com_displacement,
-    treadmill_frame,
-)
+from odoriko_core.evaluation.kinematics import hip_excursion
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
@@ -102,15 +97,6 @@ def music_to_dance(
     return lines, {"rows": table, "dances": len(samples)}, first_true_shape
 
 
-def _biomechanics(joints: np.ndarray, *, walking: bool) -> Values:
-    frame = treadmill_frame(joints) if walking else joints
-    return {
-        "HEA": hip_ellipse_amplitude(frame),
-        "HSA": hip_semi_major_axis(frame),
-        "MCD": mediolateral_com_displacement(frame),
-    }
-
-
 def biomechanics(
     reader: Reader, held: HeldOut, config: ResultsConfig, dances: Sequence[MotionClip]
 ) -> tuple[list[str], dict[str, Any]]:
@@ -134,7 +120,7 @@ def biomechanics(
     summary: dict[str, Any] = {}
     for (motion, source), (samples, clips) in sets.items():
         is_female = np.array([s.clip.shape.gender == "female" for s in samples])
-        measures = [_biomechanics(reader.joints(clip), walking=motion == "walks") for clip in clips]
+        measures = [hip_excursion(reader.joints(clip), walking=motion == "walks") for clip in clips]
         cells, row = [], {}
         for name in ("HEA", "HSA", "MCD"):
             values = np.array([m[name] for m in measures])

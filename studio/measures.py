@@ -1,0 +1,90 @@
+"""Numbers beside the bodies: what each body's motion measures, by the evaluation module's own functions.
+
+The studio exists to show that bodies move differently under one condition; this table says by how
+much. Every figure comes from `odoriko_core.evaluation` (the same gait, hip-excursion and beat measures
+the results tables use, a walk's hips on its treadmill frame), read off the body's joints; none is
+re-implemented here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from odoriko_core.body import BodyModel
+from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
+from odoriko_core.evaluation.kinematics import gait_parameters, hip_excursion, jump_height
+from odoriko_core.motion import MotionClip, clip_joints
+from studio.markup import literal
+
+__all__ = ["BodyMeasures", "measure", "measures_table"]
+
+
+@dataclass(frozen=True)
+class BodyMeasures:
+    """One body's figures; None where a measure does not apply (no steady gait, no music)."""
+
+    height_m: float
+    stride_m: float | None
+    cadence_spm: float | None
+    speed_ms: float | None
+    hip_ellipse_m: float
+    hip_axis_m: float
+    com_sway_m: float
+    jump_m: float
+    beat_hits: float | None
+
+
+def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | None = None) -> BodyMeasures:
+    joints = clip_joints(clip, body).numpy()[:, :22]
+    rest = body.shaped_vertices(clip.shape.betas_array())[0, :, 1]  # SMPL's rest pose stands along +y
+    try:
+        gait = gait_parameters(joints, fps=clip.fps)
+        stride, cadence, speed = gait.stride_length, gait.cadence, gait.speed
+    except ValueError:  # fewer than two plants of each foot: no steady gait to measure
+        stride = cadence = speed = None
+    hips = hip_excursion(joints, walking=stride is not None)
+    hits = None
+    if music_beats is not None and len(music_beats):
+        beats = np.asarray(music_beats)
+        hits = beat_hit_rate(kinematic_beats(joints), beats[beats < clip.num_frames])
+    return BodyMeasures(
+        height_m=float(rest.max() - rest.min()),
+        stride_m=stride,
+        cadence_spm=cadence,
+        speed_ms=speed,
+        hip_ellipse_m=hips["HEA"],
+        hip_axis_m=hips["HSA"],
+        com_sway_m=hips["MCD"],
+        jump_m=jump_height(joints),
+        beat_hits=hits,
+    )
+
+
+def _cell(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
+    return "–" if value is None else f"{value * scale:.{digits}f}"
+
+
+def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
+    """A markdown table, one row per body (its title shown as text)."""
+    dance = any(measures.beat_hits is not None for _, measures in rows)
+    header = "| body | height m | stride m | steps/min | m/s | HEA cm | HSA cm | MCD cm | jump cm |"
+    lines = [header + (" beat hits |" if dance else ""), "|---" * (9 + dance) + "|"]
+    for title, m in rows:
+        cells = [
+            literal(title),
+            _cell(m.height_m),
+            _cell(m.stride_m),
+            _cell(m.cadence_spm, digits=0),
+            _cell(m.speed_ms),
+            _cell(m.hip_ellipse_m, 100, 1),
+            _cell(m.hip_axis_m, 100, 1),
+            _cell(m.com_sway_m, 100, 1),
+            _cell(m.jump_m, 100, 1),
+        ]
+        if dance:
+            cells.append(_cell(m.beat_hits))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)

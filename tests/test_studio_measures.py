@@ -1,0 +1,37 @@
+"""The Measures table reads each body's motion with the evaluation module's measures."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from odoriko_core.body import BodyModel
+from odoriko_core.data.corpus import generate_clip
+from odoriko_core.evaluation.kinematics import gait_parameters
+from odoriko_core.motion import clip_joints
+from studio.measures import measure, measures_table
+
+
+def _walk_and_still() -> tuple:
+    walk = next(sample for i in range(200) if (sample := generate_clip(i, seed=0)).families == ("walk",))
+    still = walk.clip.slice(0, 1)
+    still = still.__class__(
+        global_orient=np.repeat(still.global_orient, 60, 0),
+        body_pose=np.repeat(still.body_pose, 60, 0),
+        transl=np.repeat(still.transl, 60, 0),
+        shape=still.shape,
+    )
+    return walk.clip, still
+
+
+def test_a_walk_has_a_gait_and_a_still_body_has_none() -> None:
+    walk, still = _walk_and_still()
+    body = BodyModel.load(walk.shape.gender)
+    walking, standing = measure(walk, body), measure(still, body, music_beats=[10, 20, 30])
+    expected = gait_parameters(clip_joints(walk, body).numpy()[:, :22], fps=walk.fps)
+    assert walking.stride_m == expected.stride_length and walking.cadence_spm == expected.cadence
+    assert 1.3 < walking.height_m < 2.1 and walking.beat_hits is None
+    assert standing.stride_m is None and standing.jump_m == 0.0 and standing.beat_hits == 0.0
+    table = measures_table([("<b>1</b> · female", walking), ("2 · male", standing)])
+    lines = table.splitlines()
+    assert len(lines) == 4 and "beat hits" in lines[0] and "<b>" not in table
+    assert f"{expected.stride_length:.2f}" in lines[2] and "| – |" in lines[3]
