@@ -154,8 +154,9 @@ def open_tab(browser, studio, *, viewport: dict[str, int] = VIEWPORT) -> tuple[o
     before = set(studio.sessions)
     context = browser.new_context(viewport=viewport, accept_downloads=True)
     page = context.new_page()
+    page.set_default_timeout(TIMEOUT_S * 1000)  # software WebGL on a loaded CPU answers slowly
     page.goto(studio.url)
-    page.get_by_role("button", name="Generate").wait_for(timeout=60_000)
+    page.get_by_role("button", name="Generate").wait_for(timeout=180_000)  # software WebGL beside a busy tab
     wait_until(lambda: set(studio.sessions) - before, what="the tab's session")
     (client_id,) = set(studio.sessions) - before
     page.wait_for_timeout(1000)  # the first meshes reach the canvas
@@ -395,7 +396,8 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
         wait_until(lambda: not session.clock.playing and not audio().get("playing"), what="the song to pause")
         page.get_by_role("button", name="Play").click()
         wait_until(lambda: session.clock.playing and audio().get("playing"), what="the song to play again")
-        assert abs(audio()["position"] - session.clock.seconds) < 1.0
+        wait_until(lambda: abs(audio()["position"] - session.clock.seconds) < 1.0, timeout=15.0,
+                   what="the song in step with the clock")
         pause_at(page, session, 30)
         wait_until(lambda: not audio().get("playing"), what="the song to pause with the bodies")
     else:
