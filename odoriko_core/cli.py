@@ -1,4 +1,7 @@
-"""The `odoriko` command. Each subcommand parses its flags here and calls into the library."""
+"""The `odoriko` command. Each subcommand parses its flags here and calls into the library.
+
+One file for every subcommand's flags and its short handler: the handlers hold no logic of their own
+(that is the library's), and one parser in one place is what `--help` and the docs are read from."""
 
 from __future__ import annotations
 

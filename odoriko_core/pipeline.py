@@ -1,5 +1,8 @@
 """`Odoriko`: the one entry point for generation and estimation, used by the CLI and the studio.
 
+It is long because it is the facade: input checks at the boundary, windowing of long clips, decoding and
+grounding, each short, each delegating to the package that owns the idea.
+
     model = Odoriko.from_pretrained()                # the shipped demo checkpoint
     clips = model.generate(text="a person jumps", shapes=[Shape("female"), Shape("male", betas=...)])
     result = model.estimate(keypoints="openpose_json_folder/")

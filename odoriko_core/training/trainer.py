@@ -4,6 +4,9 @@ Determinism is by construction: step s draws its batch, noise, timesteps and dro
 seeded with (seed, s), and the checkpoint stores weights, EMA weights and the optimizer state, so a run
 resumed from step k continues exactly as if it had never stopped. Under `torchrun` each rank builds
 the same global batch and trains on its own share; DDP averages the gradients.
+
+The step, the EMA, saving and resuming live in one class on purpose: exact resume depends on every one
+of them agreeing about the state, and `tests/test_training.py` checks them together.
 """
 
 from __future__ import annotations

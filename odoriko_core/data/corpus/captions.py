@@ -4,6 +4,9 @@ Every template (subject frame, verb phrase, connector) has an id and belongs to 
 `heldout`. Clips of the held-out split are captioned only from held-out templates and training clips
 never see them, so held-out captions test paraphrase generalisation, not memory. Slots take the
 action's words — direction, speed, manner, count, side — with several surface forms each.
+
+Most of this file's length is those tables, 17 families × 20-odd phrasings: they are data, kept beside
+the few functions that draw from them so a new phrasing is one line next to its siblings.
 """
 
 from __future__ import annotations
