@@ -159,7 +159,8 @@ def assemble(*, generator: Checkpoint, estimator: Checkpoint) -> Checkpoint:
 
     The two networks share nothing but the body their β refer to, so a run that trained the generator
     alone (`--estimation-batch-size 0`) pairs with a previous checkpoint's estimator: config, weights and
-    statistics of each half come from its source, and the metadata names both.
+    statistics of each half come from its source; the metadata is the generator's, with the estimator's
+    under "estimator_from".
     """
     if generator.body_model_id != estimator.body_model_id:
         raise CheckpointError(
@@ -176,5 +177,5 @@ def assemble(*, generator: Checkpoint, estimator: Checkpoint) -> Checkpoint:
         estimation_stats=estimator.estimation_stats,
         music_stats=generator.music_stats,
         body_model_id=generator.body_model_id,
-        metadata={"generator": generator.metadata, "estimator": estimator.metadata},
+        metadata={**generator.metadata, "estimator_from": estimator.metadata},
     )
