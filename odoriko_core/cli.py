@@ -15,7 +15,7 @@ from pathlib import Path
 
 from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
 
-EXPORT_FORMATS = ("npz", "bvh", "glb", "mp4")
+EXPORT_FORMATS = ("npz", "bvh", "bvh-m", "glb", "mp4")  # bvh-m: BVH in metres, for Blender
 _ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 

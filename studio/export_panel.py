@@ -14,7 +14,8 @@ from odoriko_core.motion import MotionClip
 
 FORMAT_LABELS = {
     "npz": "AMASS .npz (SMPL parameters)",
-    "bvh": "BVH (skeleton animation)",
+    "bvh": "BVH (skeleton animation, centimetres)",
+    "bvh-m": "BVH in metres (for Blender)",
     "glb": "GLB (animated skinned mesh)",
     "mp4": "MP4 (rendered video)",
 }
@@ -50,6 +51,8 @@ class ExportPanel:
         self.selected = gui.add_button("Download selected body", icon=viser.Icon.DOWNLOAD)
         self.everyone = gui.add_button("Download all bodies", icon=viser.Icon.DOWNLOAD, color="gray")
         self.note = gui.add_markdown("npz and BVH hold one body each: several come as a .zip. "
-                                     "GLB and MP4 place every body side by side.")
+                                     "GLB and MP4 place every body side by side. **Blender**: import "
+                                     "GLB as it is; for BVH choose *BVH in metres* and, in the importer, "
+                                     "tick *Update Scene FPS* (the clips run at 20 fps).")
         self.selected.on_click(lambda _: on_export(labels[self.format.value], False))
         self.everyone.on_click(lambda _: on_export(labels[self.format.value], True))

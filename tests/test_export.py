@@ -401,3 +401,14 @@ def test_bodies_must_match_the_clips(bodies: dict[str, BodyModel]) -> None:
         export_to_bytes(dance_clip(TALL, frames=2), format="npz", body_models=[bodies["male"]])
     with pytest.raises(ValueError, match="format must be one of"):
         export_to_bytes(dance_clip(TALL, frames=2), format="fbx", body_models=[bodies["female"]])
+
+
+def test_bvh_in_metres_is_the_centimetre_file_scaled(tmp_path: Path, comparison: tuple) -> None:
+    """bvh-m: the same hierarchy and rotations, every length (offsets and root positions) a hundredth."""
+    clips, models = comparison
+    (centimetres,) = export_clips(clips[:1], format="bvh", path=tmp_path / "cm", body_models=models[:1])
+    (metres,) = export_clips(clips[:1], format="bvh-m", path=tmp_path / "m", body_models=models[:1])
+    assert metres.suffix == ".bvh"
+    in_metres = bvh_world_joints(metres.read_text())
+    for name, joints in bvh_world_joints(centimetres.read_text()).items():
+        np.testing.assert_allclose(in_metres[name] * 100.0, joints, atol=1e-4)  # the reader assumes cm

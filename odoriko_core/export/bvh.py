@@ -70,8 +70,10 @@ def _end_sites(body: BodyModel, betas: np.ndarray, rest: np.ndarray) -> dict[int
     return sites
 
 
-def bvh_text(clip: MotionClip, body: BodyModel) -> str:
-    """The clip on its own shaped skeleton as BVH text."""
+def bvh_text(clip: MotionClip, body: BodyModel, *, metres: bool = False) -> str:
+    """The clip on its own shaped skeleton as BVH text, in centimetres (the convention of most tools) or,
+    with `metres`, in metres (what Blender's importer assumes, so the body comes in at its GLB size)."""
+    unit = 1.0 if metres else CENTIMETRES_PER_METRE
     betas = clip.shape.betas_array()
     rest = body.rest_joints(betas)[0].numpy()
     end_sites = _end_sites(body, betas, rest)
@@ -85,13 +87,13 @@ def bvh_text(clip: MotionClip, body: BodyModel) -> str:
         channels = ("Xposition", "Yposition", "Zposition") * (joint == 0) + ROTATION_CHANNELS
         lines.append(f"{indent}{'ROOT' if joint == 0 else 'JOINT'} {SMPL_JOINT_NAMES[joint]}")
         lines.append(f"{indent}{{")
-        lines.append(f"{indent}\tOFFSET {_numbers(offset * CENTIMETRES_PER_METRE)}")
+        lines.append(f"{indent}\tOFFSET {_numbers(offset * unit)}")
         lines.append(f"{indent}\tCHANNELS {len(channels)} {' '.join(channels)}")
         for child in _CHILDREN[joint]:
             write_joint(child, depth + 1)
         if joint in end_sites:
             lines.extend((f"{indent}\tEnd Site", f"{indent}\t{{"))
-            lines.append(f"{indent}\t\tOFFSET {_numbers(end_sites[joint] * CENTIMETRES_PER_METRE)}")
+            lines.append(f"{indent}\t\tOFFSET {_numbers(end_sites[joint] * unit)}")
             lines.append(f"{indent}\t}}")
         lines.append(f"{indent}}}")
 
@@ -102,7 +104,7 @@ def bvh_text(clip: MotionClip, body: BodyModel) -> str:
     local[:, 0] = WORLD_TO_Y_UP @ axis_angle_to_matrix(torch.as_tensor(clip.global_orient)).numpy()
     local[:, 1:22] = axis_angle_to_matrix(torch.as_tensor(clip.body_pose)).numpy()
     degrees = np.degrees(continuous_euler(euler_yxz(local)))
-    root_position = (clip.transl + rest[0]) @ WORLD_TO_Y_UP.T * CENTIMETRES_PER_METRE
+    root_position = (clip.transl + rest[0]) @ WORLD_TO_Y_UP.T * unit
     lines.extend(("MOTION", f"Frames: {frames}", f"Frame Time: {1.0 / clip.fps:.8f}"))
     for frame in range(frames):
         values = np.concatenate((root_position[frame], degrees[frame, order].reshape(-1)))

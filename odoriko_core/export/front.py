@@ -28,11 +28,18 @@ from odoriko_core.motion.clip import MotionClip
 MEDIA_TYPES = {
     "npz": "application/octet-stream",
     "bvh": "text/plain",
+    "bvh-m": "text/plain",
     "glb": "model/gltf-binary",
     "mp4": "video/mp4",
 }
 FORMATS = tuple(MEDIA_TYPES)
-_ONE_FILE_PER_BODY = ("npz", "bvh")  # formats with no place for a second body
+"""bvh-m is BVH in metres: Blender's importer reads BVH units as metres, so a centimetre file comes in at
+100 times the GLB's size."""
+_ONE_FILE_PER_BODY = ("npz", "bvh", "bvh-m")  # formats with no place for a second body
+
+
+def _extension(format: str) -> str:
+    return ".bvh" if format == "bvh-m" else f".{format}"
 
 
 @dataclass(frozen=True)
@@ -94,8 +101,8 @@ def _write(job: _Job, target: Path, *, format: str, spacing: float, size: tuple[
     (clip, *_), (body, *_) = job.clips, job.bodies
     if format == "npz":
         target.write_bytes(npz_bytes(clip, body_model_id=body.body_model_id))
-    elif format == "bvh":
-        target.write_text(bvh_text(clip, body), encoding="ascii")
+    elif format in ("bvh", "bvh-m"):
+        target.write_text(bvh_text(clip, body, metres=format == "bvh-m"), encoding="ascii")
     elif format == "glb":
         target.write_bytes(glb_bytes(job.clips, job.bodies, offsets=side_by_side(len(job.clips), spacing=spacing)))
     else:
@@ -122,7 +129,7 @@ def export_clips(
     `spacing` (metres) separates compared bodies in GLB and MP4; `size` is the MP4's (width, height).
     """
     clips = _as_list(clips)
-    extension = f".{format}"
+    extension = _extension(format)
     if Path(path).is_dir() or str(path).endswith(("/", os.sep)):
         folder, stem = Path(path), _default_stem(clips)
     else:
@@ -160,7 +167,7 @@ def export_to_bytes(
     clips = _as_list(clips)
     stem = safe_filename(name) if name else _default_stem(clips)
     jobs = _prepare(clips, format=format, stem=stem, body_models=body_models, smpl_dir=smpl_dir)
-    extension = f".{format}"
+    extension = _extension(format)
     with tempfile.TemporaryDirectory(prefix="odoriko-export-") as folder:
         files = []
         for job in jobs:
