@@ -11,6 +11,7 @@ import numpy as np
 import viser
 
 from odoriko_core.conditions.base import EncodedCondition
+from odoriko_core.conditions.video import video_estimation_available
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
 from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
 from studio.bounds import chosen, within
@@ -130,7 +131,12 @@ class ConditionPanel:
             self.upload_pose = gui.add_upload_button(
                 "Upload video / keypoints", icon=viser.Icon.MOVIE, mime_type=",".join(("video/*", *KEYPOINT_SUFFIXES)),
                 hint="A video, OpenPose-18 keypoints (.npy/.npz, frames×18×3) or a .zip of OpenPose *_keypoints.json")
-            self.pose_info = gui.add_markdown("No video or keypoints uploaded yet.")
+            self.pose_info = gui.add_markdown(
+                "No video or keypoints uploaded yet."
+                if video_estimation_available()
+                else "No keypoints uploaded yet. Videos need the optional `video` extra "
+                "(`pip install 'odoriko-studio[video]'`); keypoints work without it."
+            )
             self.estimate = gui.add_button("Estimate shape and motion", icon=viser.Icon.WAND, color="violet")
         self.seconds = gui.add_slider("Duration (s)", min=1.0, max=MAX_SECONDS, step=0.1,
                                       initial_value=DEFAULT_SECONDS,

@@ -24,6 +24,7 @@ import viser
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.conditions.base import ConditionInputError
+from odoriko_core.conditions.video import MISSING_DETECTOR_MESSAGE, video_estimation_available
 from odoriko_core.export import ExportedFile
 from odoriko_core.motion import MOTION_DIM, MotionClip, ground
 from odoriko_core.pipeline import EstimationResult, Odoriko
@@ -623,6 +624,10 @@ class Session:
             else:
                 previous.unlink(missing_ok=True)
         suffix = path.suffix.lower()
+        if suffix in VIDEO_SUFFIXES and not video_estimation_available():  # say so now, not after Estimate
+            path.unlink(missing_ok=True)
+            self.notify("Video estimation is not installed", MISSING_DETECTOR_MESSAGE)
+            return
         if suffix == ".zip":
             try:
                 path = self._unpack_openpose(path)

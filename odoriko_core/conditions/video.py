@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import importlib.util
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -53,6 +54,11 @@ BLAZEPOSE_TO_OPENPOSE18: tuple[int | None, ...] = (
     8,  # right_ear
     7,  # left_ear
 )
+
+
+def video_estimation_available() -> bool:
+    """Whether a video can be read here: the optional `video` extra (OpenCV and MediaPipe) is installed."""
+    return all(importlib.util.find_spec(name) is not None for name in ("cv2", "mediapipe"))
 
 
 def blazepose_to_openpose18(landmarks: np.ndarray) -> np.ndarray:
