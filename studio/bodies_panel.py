@@ -81,7 +81,7 @@ class BodiesPanel:
         self._shape = Shape()
         self.summary = gui.add_markdown("")
         self.body = gui.add_dropdown("Selected", ("1",), hint="The body the controls below edit (or click it)")
-        self.edit = gui.add_button_group("Bodies", ("Add", "Duplicate", "Remove"),
+        self.edit = gui.add_button_group("Bodies", ("Add", "Duplicate", "Remove", "Undo"),
                                          hint=f"Compare 1 to {max_bodies} bodies under one condition")
         self.gender = gui.add_dropdown("Gender", GENDERS, initial_value="female")
         self.betas = [

@@ -57,6 +57,7 @@ DRAFT_STEPS = 5
 """Denoising steps of the draft shown while a slider is dragged: benchmarks/bench_model.py's steps table
 puts five steps of one body inside the 0.4 s a draft may take on these machines (docs/performance.md)."""
 DRAFT_INTERVAL_S = 0.4
+UNDO_DEPTH = 20
 MODE_HINTS: dict[str, str] = {
     "text": "Type a prompt (or pick an example) and press **Generate**.",
     "music": "Choose a demo track or upload a song, then press **Generate**.",
@@ -134,6 +135,7 @@ class Session:
         self._edit_started = 0.0
         self._edited = 0
         self._last_draft = 0.0
+        self._undo: list[tuple[list[BodyState], int]] = []
         self.latencies: list[float] = []
         """Seconds from the last edit of a body's shape to its regenerated motion being on screen."""
         self._debouncer = Debouncer(self._commit_shape_edit, delay_s=DEBOUNCE_S)
@@ -270,6 +272,8 @@ class Session:
             return
         with self._lock:
             shapes = self.bodies_panel.sweep_shapes(axis, start, stop, count, self.body(self.selected).shape)
+            replaced = len(self.bodies)
+            self._remember_row()
             self._clear_bodies()
             for shape in shapes:
                 self._new_body(shape)
@@ -277,6 +281,8 @@ class Session:
             self._rebuild_all()
             self._submit_motion(spec, list(self.bodies), whole=True)
         self._frame_camera()
+        self.notify("Sweep", f"The sweep replaced the row of {replaced} bod{'y' if replaced == 1 else 'ies'}: "
+                    "Undo (Bodies) brings it back.", color="blue")
 
     def _submit_motion(self, spec: ConditionSpec, bodies: list[BodyState], *, whole: bool,
                        edit_started: float | None = None) -> None:
@@ -377,7 +383,32 @@ class Session:
                 self.selected = uid
                 self._refresh_labels()
 
+    def _remember_row(self) -> None:
+        """Keep the row as it is now, for Undo (a sweep, an added or removed body)."""
+        self._undo.append(([replace(body) for body in self.bodies], self.selected))
+        del self._undo[:-UNDO_DEPTH]
+
+    def undo(self) -> None:
+        """Bring back the row before the last sweep, addition or removal, motions included."""
+        with self._lock:
+            if not self._undo:
+                self.notify("Nothing to undo", "Undo brings back the row before a sweep, an added or a removed "
+                            "body.", color="yellow")
+                return
+            bodies, selected = self._undo.pop()
+            self.jobs.cancel(lambda key: isinstance(key, tuple) and key[1] == self.key and key[0] != "export")
+            for body in bodies:
+                body.version += 1  # no result still on its way may land on a restored body
+            self.bodies, self.selected = bodies, selected
+            self._rebuild_all()
+            self._refresh_measures()
+        self._frame_camera()
+        self._set_status(f"Undone: the row of {len(bodies)} bod{'y' if len(bodies) == 1 else 'ies'} is back.")
+
     def _edit_bodies(self, action: str) -> None:
+        if action == "Undo":
+            self.undo()
+            return
         with self._lock:
             if action in ("Add", "Duplicate") and len(self.bodies) >= MAX_BODIES:
                 self.notify("Row is full", f"Compare at most {MAX_BODIES} bodies; remove one first.",
@@ -387,10 +418,12 @@ class Session:
                 if len(self.bodies) == 1:
                     self.notify("One body stays", "The last body cannot be removed.", color="yellow")
                     return
+                self._remember_row()
                 self._remove_body(self.selected)
                 self.selected = self.bodies[-1].uid
                 self._layout()
             else:
+                self._remember_row()
                 source = self.body(self.selected)
                 duplicate = action == "Duplicate"
                 other = "male" if source.shape.gender == "female" else "female"

@@ -1,5 +1,5 @@
-"""Drafts while a slider moves, against a real studio session (a raw WebSocket client stands in for the
-browser): a draft shows the dragged shape's motion, and never replaces a newer full result."""
+"""A real studio session driven from the server side (a raw WebSocket client stands in for the browser):
+drafts while a slider moves, and undo of a sweep."""
 
 from __future__ import annotations
 
@@ -115,3 +115,22 @@ def test_a_draft_never_replaces_a_newer_full_result(
     assert "regenerated" in tab.status.content
     assert not any(text.startswith("Draft") for text in shown), shown  # the stale draft never showed
     assert replace(_spec(), steps=DRAFT_STEPS).steps < _spec().steps
+
+
+def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Session]) -> None:
+    from studio.bodies_panel import beta_label
+
+    studio, tab = session
+    tab.conditions.prompt.value = "a person walks"
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
+    before = [(body.uid, body.shape, body.clip) for body in tab.bodies]
+    tab.sweep(beta_label(0, tab.beta_names[0]), -1.0, 1.0, 3)
+    assert len(tab.bodies) == 3
+    _settle(studio, tab)
+    tab.undo()
+    assert [(body.uid, body.shape, body.clip) for body in tab.bodies] == before
+    _settle(studio, tab)  # the sweep's result, if still on its way, does not land on the restored row
+    assert [(body.uid, body.shape, body.clip) for body in tab.bodies] == before
+    tab.undo()  # nothing left: a message, no change
+    assert [body.uid for body in tab.bodies] == [uid for uid, _, _ in before]
