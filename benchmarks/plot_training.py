@@ -71,10 +71,11 @@ def draw(history: dict, out: Path, *, marks: list[int] = ()) -> list[str]:
     for row, (name, values) in enumerate(logs.items()):
         smooth = moving_average(values, max(1, len(values) // 50))
         offset = len(values) - len(smooth)
-        pen.line([point(s, v) for s, v in zip(steps[offset:], smooth, strict=True)], fill=COLOURS[name], width=2)
+        logged = steps[: len(values)]  # a term logged only while it trained (estimation, say) ends early
+        pen.line([point(s, v) for s, v in zip(logged[offset:], smooth, strict=True)], fill=COLOURS[name], width=2)
         pen.text((MARGIN + 10, MARGIN + 10 + 16 * row), f"{name} loss (log10)", fill=COLOURS[name])
         notes.append(f"{name}: last {curves[name][-20:].mean():.4f}, plateau from step "
-                     f"{plateau_step(steps, curves[name])}")
+                     f"{plateau_step(steps[: len(curves[name])], curves[name])}")
     image.save(out)
     return notes
 
