@@ -53,9 +53,10 @@ T = TypeVar("T")
 
 MAX_BODIES = 6
 DEBOUNCE_S = 0.25
-DRAFT_STEPS = 5
-"""Denoising steps of the draft shown while a slider is dragged: benchmarks/bench_model.py's steps table
-puts five steps of one body inside the 0.4 s a draft may take on these machines (docs/performance.md)."""
+DRAFT_STEPS = 4
+"""Denoising steps of the draft shown while a slider is dragged. benchmarks/bench_generate.py's steps
+table (docs/performance.md): one body of the shipped checkpoint takes 0.419 s at 5 steps, just over the
+0.4 s a draft may take on these machines, and 0.173 s at 1; 4 fit."""
 DRAFT_INTERVAL_S = 0.4
 UNDO_DEPTH = 20
 MODE_HINTS: dict[str, str] = {
