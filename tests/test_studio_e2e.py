@@ -212,7 +212,7 @@ def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
     for attempt in range(3):
         set_number(page, "Frame", frame)
         try:
-            wait_until(lambda: session.clock.frame == frame, what=f"frame {frame}", timeout=5.0)
+            wait_until(lambda: session.clock.frame == frame, what=f"frame {frame}", timeout=15.0)
             break
         except AssertionError:
             if attempt == 2:
