@@ -136,10 +136,11 @@ class Studio:
         the bundled songs' beats and samples for every tab."""
         self.jobs.submit("warm-up", lambda _: self.model.text_encoder, on_done=lambda _: None,
                          on_error=lambda error: logger.warning("text encoder unavailable: %s", error))
-        self.jobs.submit("bundled tracks",
-                         lambda _: self.tracks.read(self.model, demo_tracks().values(), max_seconds=MAX_SECONDS),
-                         on_done=lambda _: None,
-                         on_error=lambda error: logger.warning("bundled tracks unreadable: %s", error))
+        for path in demo_tracks().values():  # one job per song: a tab's first job waits for one read at most
+            self.jobs.submit(("bundled track", path),
+                             lambda _, path=path: self.tracks.read(self.model, [path], max_seconds=MAX_SECONDS),
+                             on_done=lambda _: None,
+                             on_error=lambda error: logger.warning("bundled track unreadable: %s", error))
 
     def stop(self) -> None:
         for session in list(self.sessions.values()):

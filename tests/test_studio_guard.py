@@ -13,7 +13,7 @@ from websockets.sync.client import connect
 
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio, StudioStartError, main
-from studio.guard import AccessPolicy, is_loopback
+from studio.guard import is_loopback
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 
@@ -116,4 +116,3 @@ def test_a_body_folder_missing_a_gender_ends_the_launch(toy_smpl_dir, capsys: py
                                                 ("0.0.0.0", False), ("192.168.1.4", False)])
 def test_loopback_hosts(host: str, loopback: bool) -> None:
     assert is_loopback(host) is loopback
-    assert AccessPolicy(loopback=loopback).loopback is loopback

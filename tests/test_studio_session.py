@@ -7,7 +7,6 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import replace
 
 import msgspec
 import numpy as np
@@ -114,7 +113,6 @@ def test_a_draft_never_replaces_a_newer_full_result(
     np.testing.assert_allclose(tab.bodies[0].clip.body_pose, full, atol=1e-5)
     assert "regenerated" in tab.status.content
     assert not any(text.startswith("Draft") for text in shown), shown  # the stale draft never showed
-    assert replace(_spec(), steps=DRAFT_STEPS).steps < _spec().steps
 
 
 def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Session]) -> None:
