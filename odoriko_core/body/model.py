@@ -173,7 +173,7 @@ class BodyModel:
         betas: torch.Tensor | np.ndarray | None = None,
         transl: torch.Tensor | np.ndarray | None = None,
     ) -> float:
-        """The lowest vertex height over every frame of a posed sequence, at a tenth of `forward`'s cost.
+        """The lowest vertex height over every frame of a posed sequence, ×7.6 faster than `forward` (bench_grounding).
 
         Every frame is first posed on the support vertices alone (`support_vertex_ids`: the few that are
         extreme in some direction for some body part), in float32, to rank the frames; then the full mesh
