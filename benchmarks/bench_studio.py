@@ -61,21 +61,27 @@ def main() -> None:
             row(page, "Prompt").locator("input").fill("a person walks forward")
             set_number(page, "Duration (s)", args.seconds)
             page.get_by_role("button", name="Generate").click()
-            wait_until(lambda: session.bodies[0].clip is not None and session.clock.playing, what="the motion")
+            wait_until(
+                lambda: session.lineup.bodies[0].clip is not None and session.viewport.clock.playing, what="the motion"
+            )
             page.get_by_role("tab", name="Bodies").click()
             for edit in range(args.edits):
-                before = len(session.latencies)
+                before = len(session.shape_edits.latencies)
                 set_number(page, "β0 size", round(-2.0 + 4.0 * (edit % 5) / 4, 2) + 0.1 * (edit // 5))
-                wait_until(lambda before=before: len(session.latencies) > before, what=f"edit {edit}'s motion")
-            latencies, steps = session.latencies[: args.edits], session.condition.steps
+                wait_until(
+                    lambda before=before: len(session.shape_edits.latencies) > before, what=f"edit {edit}'s motion"
+                )
+            latencies, steps = session.shape_edits.latencies[: args.edits], session.condition.steps
             tab_open, reload = _second_tab(browser, running, page)
             if args.screenshot is not None:
                 page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
                 row(page, "In place").locator("input[type=checkbox]").check()
                 page.get_by_text("Sweep", exact=True).click()
                 page.get_by_role("button", name="Generate sweep").click()
-                wait_until(lambda: len(session.bodies) == 3 and all(b.clip is not None for b in session.bodies),
-                           what="the sweep")
+                wait_until(
+                    lambda: len(session.lineup.bodies) == 3 and all(b.clip is not None for b in session.lineup.bodies),
+                    what="the sweep",
+                )
                 pause_at(page, session, frames // 2)
                 for close in page.locator(".mantine-Notification-root button").all():  # e.g. the WebGL warning
                     close.click()

@@ -33,19 +33,38 @@ def build_parser() -> argparse.ArgumentParser:
         description="Odoriko Studio: shape-aware motion in the browser. Each browser tab is its own session; "
         "all tabs share one model through one job queue.",
     )
-    parser.add_argument("--checkpoint", type=Path, default=None, metavar="DIR",
-                        help="checkpoint directory (config.json, model.safetensors, statistics); default: the "
-                        "demo checkpoint in assets/checkpoints/demo, or an untrained model if it is missing")
-    parser.add_argument("--smpl-dir", type=Path, default=None, metavar="DIR",
-                        help="folder with real SMPL model files (SMPL_FEMALE/MALE/NEUTRAL .pkl or .npz); "
-                        "default: $ODORIKO_SMPL_DIR, else the bundled body in assets/body")
-    parser.add_argument("--host", default="127.0.0.1",
-                        help="interface to listen on (default: 127.0.0.1, this machine only; 0.0.0.0 exposes the "
-                        "studio to the network)")
+    parser.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="checkpoint directory (config.json, model.safetensors, statistics); default: the "
+        "demo checkpoint in assets/checkpoints/demo, or an untrained model if it is missing",
+    )
+    parser.add_argument(
+        "--smpl-dir",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder with real SMPL model files (SMPL_FEMALE/MALE/NEUTRAL .pkl or .npz); "
+        "default: $ODORIKO_SMPL_DIR, else the bundled body in assets/body",
+    )
+    parser.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="interface to listen on (default: 127.0.0.1, this machine only; 0.0.0.0 exposes the "
+        "studio to the network)",
+    )
     parser.add_argument("--port", type=int, default=8080, help="port to listen on (default: 8080)")
-    parser.add_argument("--token", nargs="?", const="", default=None, metavar="TOKEN",
-                        help="require this access token (a random one if none is given): the studio is then "
-                        "opened only through the printed link. Use it with --host beyond loopback")
+    parser.add_argument(
+        "--token",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="TOKEN",
+        help="require this access token (a random one if none is given): the studio is then "
+        "opened only through the printed link. Use it with --host beyond loopback",
+    )
     return parser
 
 
@@ -103,8 +122,7 @@ class Studio:
             raise StudioStartError(f"port {port} is already in use: stop what holds it, or pass another --port")
         self._workdir = Path(tempfile.mkdtemp(prefix="odoriko-studio-"))
         self.server.scene.set_up_direction("+z")
-        self.server.gui.configure_theme(control_width="large", show_share_button=False,
-                                        brand_color=(86, 148, 220))
+        self.server.gui.configure_theme(control_width="large", show_share_button=False, brand_color=(86, 148, 220))
         position, look_at = camera_pose(1)
         self.server.initial_camera.position = position
         self.server.initial_camera.look_at = look_at
@@ -123,8 +141,9 @@ class Studio:
     def _connect(self, client: viser.ClientHandle) -> None:
         workdir = self._workdir / str(client.client_id)
         workdir.mkdir(parents=True, exist_ok=True)
-        self.sessions[client.client_id] = Session(client, model=self.model, jobs=self.jobs,
-                                                  untrained=self.untrained, workdir=workdir, tracks=self.tracks)
+        self.sessions[client.client_id] = Session(
+            client, model=self.model, jobs=self.jobs, untrained=self.untrained, workdir=workdir, tracks=self.tracks
+        )
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         session = self.sessions.pop(client.client_id, None)
@@ -134,13 +153,19 @@ class Studio:
     def _warm_up(self) -> None:
         """On the worker, now rather than on a first click: load the text encoder (a few seconds), then read
         the bundled songs' beats and samples for every tab."""
-        self.jobs.submit("warm-up", lambda _: self.model.text_encoder, on_done=lambda _: None,
-                         on_error=lambda error: logger.warning("text encoder unavailable: %s", error))
+        self.jobs.submit(
+            "warm-up",
+            lambda _: self.model.text_encoder,
+            on_done=lambda _: None,
+            on_error=lambda error: logger.warning("text encoder unavailable: %s", error),
+        )
         for path in demo_tracks().values():  # one job per song: a tab's first job waits for one read at most
-            self.jobs.submit(("bundled track", path),
-                             lambda _, path=path: self.tracks.read(self.model, [path], max_seconds=MAX_SECONDS),
-                             on_done=lambda _: None,
-                             on_error=lambda error: logger.warning("bundled track unreadable: %s", error))
+            self.jobs.submit(
+                ("bundled track", path),
+                lambda _, path=path: self.tracks.read(self.model, [path], max_seconds=MAX_SECONDS),
+                on_done=lambda _: None,
+                on_error=lambda error: logger.warning("bundled track unreadable: %s", error),
+            )
 
     def stop(self) -> None:
         for session in list(self.sessions.values()):
@@ -157,8 +182,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     started = time.monotonic()
     token = (args.token or new_token()) if args.token is not None else None
     if token is None and not is_loopback(args.host):
-        print(f"warning: {args.host} exposes the studio to the network with no access token; add --token",
-              file=sys.stderr)
+        print(
+            f"warning: {args.host} exposes the studio to the network with no access token; add --token", file=sys.stderr
+        )
     try:
         model, untrained = load_model(args.checkpoint, smpl_dir=args.smpl_dir)
         studio = Studio(model, untrained=untrained, host=args.host, port=args.port, token=token)

@@ -81,38 +81,53 @@ class BodiesPanel:
         self._shape = Shape()
         self.summary = gui.add_markdown("")
         self.body = gui.add_dropdown("Selected", ("1",), hint="The body the controls below edit (or click it)")
-        self.edit = gui.add_button_group("Bodies", ("Add", "Duplicate", "Remove", "Undo"),
-                                         hint=f"Compare 1 to {max_bodies} bodies under one condition")
+        self.edit = gui.add_button_group(
+            "Bodies",
+            ("Add", "Duplicate", "Remove", "Undo"),
+            hint=f"Compare 1 to {max_bodies} bodies under one condition",
+        )
         self.gender = gui.add_dropdown("Gender", GENDERS, initial_value="female")
         self.betas = [
-            gui.add_slider(beta_label(index, name), min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=0.0,
-                           hint=f"Shape direction {index} of the body model: {name}")
+            gui.add_slider(
+                beta_label(index, name),
+                min=-BETA_RANGE,
+                max=BETA_RANGE,
+                step=0.1,
+                initial_value=0.0,
+                hint=f"Shape direction {index} of the body model: {name}",
+            )
             for index, name in enumerate(self._beta_names)
         ]
         presets = [preset.name for preset in PRESETS if preset.available(self._beta_names)]
         self.preset = gui.add_button_group("Preset", presets, hint="Set the selected body to a named shape")
-        self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"),
-                                          hint="Random β in [−2, 2], or back to β = 0")
+        self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"), hint="Random β in [−2, 2], or back to β = 0")
         with gui.add_folder("Measures", expand_by_default=True):
             self.measures = gui.add_markdown("Generate a motion to measure it.")
         with gui.add_folder("Sweep", expand_by_default=False):
             self.sweep_axis = gui.add_dropdown(
-                "Along", (*(beta_label(i, name) for i, name in enumerate(self._beta_names)), GENDER_SWEEP),
-                hint="One β direction from → to, or the same β as female and as male")
+                "Along",
+                (*(beta_label(i, name) for i, name in enumerate(self._beta_names)), GENDER_SWEEP),
+                hint="One β direction from → to, or the same β as female and as male",
+            )
             self.sweep_from = gui.add_slider("From", min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=-2.0)
             self.sweep_to = gui.add_slider("To", min=-BETA_RANGE, max=BETA_RANGE, step=0.1, initial_value=2.0)
-            self.sweep_count = gui.add_slider("Count", min=2, max=max_bodies, step=1, initial_value=3,
-                                              hint="How many bodies the sweep makes")
-            self.sweep = gui.add_button("Generate sweep", icon=viser.Icon.ARROWS_HORIZONTAL,
-                                        hint="Replace the bodies by the sweep, generated in one batch")
+            self.sweep_count = gui.add_slider(
+                "Count", min=2, max=max_bodies, step=1, initial_value=3, hint="How many bodies the sweep makes"
+            )
+            self.sweep = gui.add_button(
+                "Generate sweep",
+                icon=viser.Icon.ARROWS_HORIZONTAL,
+                hint="Replace the bodies by the sweep, generated in one batch",
+            )
 
         self.body.on_update(self._selected)
         self.edit.on_click(lambda _: on_edit(self.edit.value))
         self.gender.on_update(self._edited)
         for slider in self.betas:
             slider.on_update(self._edited)
-        self.preset.on_click(lambda _: self._set_user_shape(self._preset(self.preset.value).apply(
-            self._shape, self._beta_names)))
+        self.preset.on_click(
+            lambda _: self._set_user_shape(self._preset(self.preset.value).apply(self._shape, self._beta_names))
+        )
         self.tools.on_click(lambda _: self._set_user_shape(self._tool(self.tools.value)))
         self.sweep_axis.on_update(lambda _: self._show_sweep_range())
         self.sweep.on_click(lambda _: self._sweep(on_sweep))

@@ -110,27 +110,43 @@ def demo_tracks(directory: Path = DEMO_AUDIO_DIR) -> dict[str, Path]:
 class ConditionPanel:
     """The controls of the condition; the session listens through the callbacks it passes in."""
 
-    def __init__(self, gui: viser.GuiApi, *, on_generate: Callable[[], None], on_estimate: Callable[[], None],
-                 on_track: Callable[[str], None], on_audio_upload: Callable[[str, bytes], None],
-                 on_pose_upload: Callable[[str, bytes], None], on_mode: Callable[[Mode], None]) -> None:
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        *,
+        on_generate: Callable[[], None],
+        on_estimate: Callable[[], None],
+        on_track: Callable[[str], None],
+        on_audio_upload: Callable[[str, bytes], None],
+        on_pose_upload: Callable[[str, bytes], None],
+        on_mode: Callable[[Mode], None],
+    ) -> None:
         self._tracks: dict[str, Path] = demo_tracks()
         self.music: MusicTrack | None = None
         self.pose_source: Path | None = None
-        self.mode = gui.add_dropdown("Mode", MODES, initial_value="text",
-                                     hint="What drives the motion; video / keypoints estimates shape and motion")
+        self.mode = gui.add_dropdown(
+            "Mode",
+            MODES,
+            initial_value="text",
+            hint="What drives the motion; video / keypoints estimates shape and motion",
+        )
         self.example = gui.add_dropdown("Examples", (PICK_EXAMPLE, *EXAMPLE_PROMPTS), hint="Fill the prompt")
         self.prompt = gui.add_text("Prompt", EXAMPLE_PROMPTS[0], hint="Describe the motion in a few words")
         # Each mode's own controls sit in a folder that is shown or hidden whole: viser 1.1.1's upload button
         # ignores its own `visible`.
         with gui.add_folder("Music", visible=False) as self.music_folder:
             self.track = gui.add_dropdown("Track", (NO_TRACK, *self._tracks), hint="A bundled demo song or an upload")
-            self.upload_audio = gui.add_upload_button("Upload song", icon=viser.Icon.FILE_MUSIC, mime_type="audio/*",
-                                                      hint="wav, flac, ogg or mp3")
+            self.upload_audio = gui.add_upload_button(
+                "Upload song", icon=viser.Icon.FILE_MUSIC, mime_type="audio/*", hint="wav, flac, ogg or mp3"
+            )
             self.music_info = gui.add_markdown(self._music_note())
         with gui.add_folder("Video / keypoints", visible=False) as self.pose_folder:
             self.upload_pose = gui.add_upload_button(
-                "Upload video / keypoints", icon=viser.Icon.MOVIE, mime_type=",".join(("video/*", *KEYPOINT_SUFFIXES)),
-                hint="A video, OpenPose-18 keypoints (.npy/.npz, frames×18×3) or a .zip of OpenPose *_keypoints.json")
+                "Upload video / keypoints",
+                icon=viser.Icon.MOVIE,
+                mime_type=",".join(("video/*", *KEYPOINT_SUFFIXES)),
+                hint="A video, OpenPose-18 keypoints (.npy/.npz, frames×18×3) or a .zip of OpenPose *_keypoints.json",
+            )
             self.pose_info = gui.add_markdown(
                 "No video or keypoints uploaded yet."
                 if video_estimation_available()
@@ -138,36 +154,60 @@ class ConditionPanel:
                 "(`pip install 'odoriko-studio[video]'`); keypoints work without it."
             )
             self.estimate = gui.add_button("Estimate shape and motion", icon=viser.Icon.WAND, color="violet")
-        self.seconds = gui.add_slider("Duration (s)", min=1.0, max=MAX_SECONDS, step=0.1,
-                                      initial_value=DEFAULT_SECONDS,
-                                      hint=f"Up to {MAX_WINDOW_FRAMES / MOTION_FPS:.1f} s is one window; "
-                                      "longer clips are generated window by window (slower)")
+        self.seconds = gui.add_slider(
+            "Duration (s)",
+            min=1.0,
+            max=MAX_SECONDS,
+            step=0.1,
+            initial_value=DEFAULT_SECONDS,
+            hint=f"Up to {MAX_WINDOW_FRAMES / MOTION_FPS:.1f} s is one window; "
+            "longer clips are generated window by window (slower)",
+        )
         self.seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
-        self.lock_noise = gui.add_checkbox("Lock noise", True,
-                                           hint="All bodies start from the same noise, so they differ only by shape")
+        self.lock_noise = gui.add_checkbox(
+            "Lock noise", True, hint="All bodies start from the same noise, so they differ only by shape"
+        )
         self.new_seed = gui.add_button("New seed", icon=viser.Icon.DICE, color="gray")
         with gui.add_folder("Sampling", expand_by_default=False):
-            self.guidance = gui.add_slider("Guidance", min=0.0, max=10.0, step=0.1,
-                                           initial_value=GENERATION_GUIDANCE_SCALE,
-                                           hint="Classifier-free guidance scale")
-            self.steps = gui.add_slider("Steps", min=1, max=TRAINING_STEPS, step=1, initial_value=25,
-                                        hint="Denoising steps; the paper's quality saturates around 25")
+            self.guidance = gui.add_slider(
+                "Guidance",
+                min=0.0,
+                max=10.0,
+                step=0.1,
+                initial_value=GENERATION_GUIDANCE_SCALE,
+                hint="Classifier-free guidance scale",
+            )
+            self.steps = gui.add_slider(
+                "Steps",
+                min=1,
+                max=TRAINING_STEPS,
+                step=1,
+                initial_value=25,
+                hint="Denoising steps; the paper's quality saturates around 25",
+            )
             self.sampler = gui.add_dropdown("Sampler", ("unipc", "ddim"), initial_value="unipc")
-            self.smoothing = gui.add_slider("Smoothing (frames)", min=0.0, max=3.0, step=0.25,
-                                            initial_value=GENERATION_SMOOTHING,
-                                            hint="σ of the Gaussian that takes out frame-to-frame jitter; 0 shows "
-                                            "the raw model output")
+            self.smoothing = gui.add_slider(
+                "Smoothing (frames)",
+                min=0.0,
+                max=3.0,
+                step=0.25,
+                initial_value=GENERATION_SMOOTHING,
+                hint="σ of the Gaussian that takes out frame-to-frame jitter; 0 shows the raw model output",
+            )
             self.sampler_note = gui.add_markdown("", visible=False)
-        self.generate = gui.add_button("Generate", icon=viser.Icon.SPARKLES,
-                                       hint="Generate every body's motion under this condition, in one batch")
+        self.generate = gui.add_button(
+            "Generate", icon=viser.Icon.SPARKLES, hint="Generate every body's motion under this condition, in one batch"
+        )
 
         self.example.on_update(self._pick_example)
         self.mode.on_update(lambda _: (self._show_mode(), on_mode(self.current_mode)))
         self.track.on_update(lambda event: on_track(self.track.value) if event.client is not None else None)
-        self.upload_audio.on_upload(lambda _: on_audio_upload(self.upload_audio.value.name,
-                                                              self.upload_audio.value.content))
-        self.upload_pose.on_upload(lambda _: on_pose_upload(self.upload_pose.value.name,
-                                                            self.upload_pose.value.content))
+        self.upload_audio.on_upload(
+            lambda _: on_audio_upload(self.upload_audio.value.name, self.upload_audio.value.content)
+        )
+        self.upload_pose.on_upload(
+            lambda _: on_pose_upload(self.upload_pose.value.name, self.upload_pose.value.content)
+        )
         self.new_seed.on_click(lambda _: setattr(self.seed, "value", int(np.random.default_rng().integers(2**31 - 1))))
         for control in (self.steps, self.sampler):
             control.on_update(lambda _: self._check_sampler())

@@ -95,8 +95,16 @@ class JobQueue:
         on_settled: Callable[[], None] | None = None,
     ) -> Job[T]:
         """Queue `work` for `owner`; it replaces (makes stale) any earlier job with the same key."""
-        job = Job(key=key, owner=owner, work=work, on_done=on_done, on_error=on_error, on_progress=on_progress,
-                  on_start=on_start, on_settled=on_settled)
+        job = Job(
+            key=key,
+            owner=owner,
+            work=work,
+            on_done=on_done,
+            on_error=on_error,
+            on_progress=on_progress,
+            on_start=on_start,
+            on_settled=on_settled,
+        )
         with self._condition:
             if self._closed:
                 raise RuntimeError("the job queue is closed")

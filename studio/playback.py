@@ -21,8 +21,13 @@ class Clock:
     `on_frame(frame)` runs on the clock's thread whenever the frame changes while playing, and on seeks.
     """
 
-    def __init__(self, on_frame: Callable[[int], None], *, on_wrap: Callable[[], None] | None = None,
-                 on_end: Callable[[], None] | None = None) -> None:
+    def __init__(
+        self,
+        on_frame: Callable[[int], None],
+        *,
+        on_wrap: Callable[[], None] | None = None,
+        on_end: Callable[[], None] | None = None,
+    ) -> None:
         self._on_frame = on_frame
         self._on_wrap = on_wrap
         self._on_end = on_end
@@ -130,10 +135,11 @@ def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, 
 
     ticks = "".join(
         f'<line x1="{x(beat):.2f}" x2="{x(beat):.2f}" y1="2" y2="14" stroke="#e76f51" stroke-width="0.6"/>'
-        for beat in beat_frames if 0 <= beat < num_frames
+        for beat in beat_frames
+        if 0 <= beat < num_frames
     )
     playhead = f'<line x1="{x(frame):.2f}" x2="{x(frame):.2f}" y1="0" y2="16" stroke="#222" stroke-width="0.8"/>'
-    caption = (f"{len(beat_frames)} beats · {tempo_bpm:.0f} BPM" if tempo_bpm else f"{len(beat_frames)} beats")
+    caption = f"{len(beat_frames)} beats · {tempo_bpm:.0f} BPM" if tempo_bpm else f"{len(beat_frames)} beats"
     return (
         '<div style="padding:0 0.6em 0.4em 0.6em;font-size:0.75em;color:#666">'
         f'<svg viewBox="0 0 {width} 16" preserveAspectRatio="none" style="width:100%;height:16px;'
@@ -144,26 +150,38 @@ def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, 
 class PlaybackPanel:
     """Play/pause, scrubber, speed, loop and overlay toggles; the beat strip when music drives the motion."""
 
-    def __init__(self, gui: viser.GuiApi, *, on_play: Callable[[bool], None], on_seek: Callable[[int], None],
-                 on_speed: Callable[[float], None], on_loop: Callable[[bool], None],
-                 on_view: Callable[[], None], on_frame_camera: Callable[[], None]) -> None:
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        *,
+        on_play: Callable[[bool], None],
+        on_seek: Callable[[int], None],
+        on_speed: Callable[[float], None],
+        on_loop: Callable[[bool], None],
+        on_view: Callable[[], None],
+        on_frame_camera: Callable[[], None],
+    ) -> None:
         self._beats: tuple[Sequence[int], float | None] | None = None
         self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
-        self.scrubber = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0,
-                                       hint="Scrub the timeline (20 frames per second)")
+        self.scrubber = gui.add_slider(
+            "Frame", min=0, max=1, step=1, initial_value=0, hint="Scrub the timeline (20 frames per second)"
+        )
         self.beat_strip = gui.add_html("", visible=False)
         self.time = gui.add_markdown("No motion yet: generate one.")
         self.audio_note = gui.add_markdown("", visible=False)
         with gui.add_folder("View", expand_by_default=False):
-            self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1×",
-                                          hint="Playback speed (music follows, with its pitch)")
+            self.speed = gui.add_dropdown(
+                "Speed", SPEEDS, initial_value="1×", hint="Playback speed (music follows, with its pitch)"
+            )
             self.loop = gui.add_checkbox("Loop", True)
-            self.in_place = gui.add_checkbox("In place", False,
-                                             hint="Keep every body in its lane: hide the root's travel over the floor")
+            self.in_place = gui.add_checkbox(
+                "In place", False, hint="Keep every body in its lane: hide the root's travel over the floor"
+            )
             self.skeleton = gui.add_checkbox("Skeleton", False, hint="Draw the joints and bones over each body")
             self.trajectory = gui.add_checkbox("Root path", False, hint="Draw each body's pelvis path on the floor")
-            self.frame_camera = gui.add_button("Frame bodies", icon=viser.Icon.FOCUS_CENTERED,
-                                               hint="Point the camera at the row of bodies")
+            self.frame_camera = gui.add_button(
+                "Frame bodies", icon=viser.Icon.FOCUS_CENTERED, hint="Point the camera at the row of bodies"
+            )
         self.play.on_click(lambda _: on_play(self.play.label == "Play"))
         self.scrubber.on_update(lambda event: on_seek(int(self.scrubber.value)) if event.client is not None else None)
         self.speed.on_update(lambda _: on_speed(float(self.speed.value.rstrip("×"))))
@@ -187,8 +205,9 @@ class PlaybackPanel:
     def set_beats(self, beats: tuple[Sequence[int], float | None] | None, *, num_frames: int) -> None:
         self._beats = beats
         if beats is not None:
-            self.beat_strip.content = beat_strip_html(num_frames=num_frames, beat_frames=beats[0], frame=0,
-                                                      tempo_bpm=beats[1])
+            self.beat_strip.content = beat_strip_html(
+                num_frames=num_frames, beat_frames=beats[0], frame=0, tempo_bpm=beats[1]
+            )
         self.beat_strip.visible = beats is not None
 
     def resync(self, frame: int) -> None:
@@ -203,8 +222,9 @@ class PlaybackPanel:
         self.time.content = f"{frame / MOTION_FPS:.1f} s / {num_frames / MOTION_FPS:.1f} s · frame {frame}"
         if self._beats is not None:
             beat_frames, tempo = self._beats
-            self.beat_strip.content = beat_strip_html(num_frames=num_frames, beat_frames=beat_frames, frame=frame,
-                                                      tempo_bpm=tempo)
+            self.beat_strip.content = beat_strip_html(
+                num_frames=num_frames, beat_frames=beat_frames, frame=frame, tempo_bpm=tempo
+            )
 
     def set_audio_note(self, text: str | None) -> None:
         self.audio_note.content = text or ""

@@ -125,9 +125,21 @@ class BodyRig:
         self._color = PALETTE[0]
         self._top = 1.9
 
-    def build(self, body: BodyModel, shape: Shape, *, uid: int, color: tuple[int, int, int], label: str,
-              offset: np.ndarray, clip: MotionClip | None, frame: int, in_place: bool, skeleton: bool,
-              trajectory: bool) -> None:
+    def build(
+        self,
+        body: BodyModel,
+        shape: Shape,
+        *,
+        uid: int,
+        color: tuple[int, int, int],
+        label: str,
+        offset: np.ndarray,
+        clip: MotionClip | None,
+        frame: int,
+        in_place: bool,
+        skeleton: bool,
+        trajectory: bool,
+    ) -> None:
         """(Re)create the mesh for `shape` (β change the rest geometry, so the mesh is sent again)."""
         self.uid = uid
         self._color = color
@@ -149,25 +161,37 @@ class BodyRig:
         )
         if self._on_click is not None:
             self._mesh.on_click(lambda _: self._on_click())  # type: ignore[misc]
-        self._label = self._scene.add_label(f"{self._root}/label", label, position=self._label_position(None),
-                                            anchor="bottom-center")
+        self._label = self._scene.add_label(
+            f"{self._root}/label", label, position=self._label_position(None), anchor="bottom-center"
+        )
         self.set_clip(clip, body=body, frame=frame, in_place=in_place, skeleton=skeleton, trajectory=trajectory)
 
     def set_label(self, text: str) -> None:
         if self._label is not None:
             self._label.text = text
 
-    def set_clip(self, clip: MotionClip | None, *, body: BodyModel, frame: int, in_place: bool, skeleton: bool,
-                 trajectory: bool) -> None:
+    def set_clip(
+        self, clip: MotionClip | None, *, body: BodyModel, frame: int, in_place: bool, skeleton: bool, trajectory: bool
+    ) -> None:
         self._track = None if clip is None else bone_track(clip, body)
         self._remove_overlays()
         if self._track is not None:
             self._trajectory = self._scene.add_spline_catmull_rom(
-                f"{self._root}/trajectory", self._ground_path(), color=self._color, thickness=0.02,
-                position=self._offset, visible=trajectory)
+                f"{self._root}/trajectory",
+                self._ground_path(),
+                color=self._color,
+                thickness=0.02,
+                position=self._offset,
+                visible=trajectory,
+            )
             self._skeleton = self._scene.add_line_segments(
-                f"{self._root}/skeleton", self._bones(frame, in_place=in_place), colors=(30, 30, 30),
-                thickness=0.012, position=self._offset, visible=skeleton)
+                f"{self._root}/skeleton",
+                self._bones(frame, in_place=in_place),
+                colors=(30, 30, 30),
+                thickness=0.012,
+                position=self._offset,
+                visible=skeleton,
+            )
         self.show(frame, in_place=in_place)
 
     def set_offset(self, offset: np.ndarray) -> None:

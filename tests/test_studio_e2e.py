@@ -45,8 +45,12 @@ def test_bone_poses_match_forward_kinematics() -> None:
     """The bone positions the browser skins with are the body model's own posed joints."""
     body = BodyModel.load("female")
     rng = np.random.default_rng(0)
-    clip = MotionClip(global_orient=rng.normal(size=(5, 3)), body_pose=rng.normal(scale=0.4, size=(5, 21, 3)),
-                      transl=rng.normal(size=(5, 3)), shape=Shape("female", betas=rng.normal(size=10)))
+    clip = MotionClip(
+        global_orient=rng.normal(size=(5, 3)),
+        body_pose=rng.normal(scale=0.4, size=(5, 21, 3)),
+        transl=rng.normal(size=(5, 3)),
+        shape=Shape("female", betas=rng.normal(size=10)),
+    )
     track = bone_track(clip, body)
     np.testing.assert_allclose(track.positions, clip_joints(clip, body).numpy(), atol=1e-5)
     np.testing.assert_allclose(np.linalg.norm(track.wxyz, axis=-1), 1.0, atol=1e-5)
@@ -56,18 +60,36 @@ def test_one_body_regenerated_alone_matches_the_batch() -> None:
     """The studio's noise rows make a slider edit's single-body call reproduce that body's motion in the
     batch, locked noise or not, so only the shape differs."""
     from studio.condition_panel import ConditionSpec
-    from studio.session import BodyState, noise_for
+    from studio.lineup import BodyState
+    from studio.sampling import noise_for
 
     model = Odoriko.untrained()
-    bodies = [BodyState(uid=uid, shape=Shape(gender), color=(0, 0, 0), noise_seed=uid)
-              for uid, gender in enumerate(("female", "male"))]
+    bodies = [
+        BodyState(uid=uid, shape=Shape(gender), color=(0, 0, 0), noise_seed=uid)
+        for uid, gender in enumerate(("female", "male"))
+    ]
     for lock in (True, False):
-        spec = ConditionSpec(mode="text", text="a person waves", music=None, num_frames=30, steps=2, guidance=2.5,
-                             smoothing=0.75, sampler="unipc", seed=7, lock_noise=lock)
+        spec = ConditionSpec(
+            mode="text",
+            text="a person waves",
+            music=None,
+            num_frames=30,
+            steps=2,
+            guidance=2.5,
+            smoothing=0.75,
+            sampler="unipc",
+            seed=7,
+            lock_noise=lock,
+        )
 
         def run(group: list[BodyState], spec: ConditionSpec = spec) -> list[MotionClip]:
-            return model.generate(text=spec.text, shapes=[body.shape for body in group], num_frames=30, steps=2,
-                                  noise=noise_for(spec, group))
+            return model.generate(
+                text=spec.text,
+                shapes=[body.shape for body in group],
+                num_frames=30,
+                steps=2,
+                noise=noise_for(spec, group),
+            )
 
         batch, alone = run(bodies), run(bodies[1:])
         np.testing.assert_allclose(alone[0].body_pose, batch[1].body_pose, atol=1e-3)
@@ -206,13 +228,13 @@ def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
 def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
     """Pause and type a frame. If the box already showed that number (it trails the clock by a message or
     two), typing it changes nothing and sends nothing, so another number is typed first."""
-    if session.clock.playing:
+    if session.viewport.clock.playing:
         page.get_by_role("button", name="Pause").click()
-        wait_until(lambda: not session.clock.playing, what="pause")
+        wait_until(lambda: not session.viewport.clock.playing, what="pause")
     for attempt in range(3):
         set_number(page, "Frame", frame)
         try:
-            wait_until(lambda: session.clock.frame == frame, what=f"frame {frame}", timeout=15.0)
+            wait_until(lambda: session.viewport.clock.frame == frame, what=f"frame {frame}", timeout=15.0)
             break
         except AssertionError:
             if attempt == 2:
@@ -232,17 +254,19 @@ def test_two_tabs_keep_their_own_state(tab, browser, studio) -> None:  # noqa: A
     set_number(second, "Duration (s)", 2)
     row(second, "Prompt").locator("input").fill("a person waves")
     second.get_by_role("button", name="Generate").click()
-    wait_until(lambda: second_session.bodies[0].clip is not None and second_session.clock.playing,
-               what="the second tab's motion")
-    assert len(second_session.bodies) == 1 and second_session.condition.text == "a person waves"
-    assert first_session.condition is None and first_session.bodies[0].clip is None
+    wait_until(
+        lambda: second_session.lineup.bodies[0].clip is not None and second_session.viewport.clock.playing,
+        what="the second tab's motion",
+    )
+    assert len(second_session.lineup.bodies) == 1 and second_session.condition.text == "a person waves"
+    assert first_session.condition is None and first_session.lineup.bodies[0].clip is None
 
     first.get_by_role("tab", name="Bodies").click()
     first.get_by_role("button", name="Add", exact=True).click()
-    wait_until(lambda: len(first_session.bodies) == 2, what="the first tab's new body")
-    assert len(second_session.bodies) == 1 and second_session.bodies[0].clip.num_frames == 40
+    wait_until(lambda: len(first_session.lineup.bodies) == 2, what="the first tab's new body")
+    assert len(second_session.lineup.bodies) == 1 and second_session.lineup.bodies[0].clip.num_frames == 40
     first.get_by_role("button", name="Remove", exact=True).click()
-    wait_until(lambda: len(first_session.bodies) == 1, what="the first tab's body to go")
+    wait_until(lambda: len(first_session.lineup.bodies) == 1, what="the first tab's body to go")
     first.get_by_role("tab", name="Condition").click()
     second.context.close()
     wait_until(lambda: second_session.key not in studio.sessions, what="the closed tab's session to end")
@@ -251,7 +275,7 @@ def test_two_tabs_keep_their_own_state(tab, browser, studio) -> None:  # noqa: A
 def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # noqa: ANN001
     page, session = tab
     scene_shot(page, "01_start")
-    assert session.bodies[0].clip is None
+    assert session.lineup.bodies[0].clip is None
 
     # A prompt and Generate give an animated body.
     row(page, "Prompt").locator("input").fill("a person jumps in place twice")
@@ -259,10 +283,10 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     page.get_by_text("View", exact=True).click()  # "In place" keeps the (untrained, wild) body in view
     row(page, "In place").locator("input[type=checkbox]").check()
     page.get_by_role("button", name="Generate").click()
-    wait_until(lambda: session.bodies[0].clip is not None, what="the generated motion")
-    clip = session.bodies[0].clip
+    wait_until(lambda: session.lineup.bodies[0].clip is not None, what="the generated motion")
+    clip = session.lineup.bodies[0].clip
     assert clip.num_frames == 60 and clip.metadata["prompt"] == "a person jumps in place twice"
-    wait_until(lambda: session.clock.playing, what="playback")
+    wait_until(lambda: session.viewport.clock.playing, what="playback")
     pause_at(page, session, 5)
     early = scene_shot(page, "02_generated_frame5")
     pause_at(page, session, 45)
@@ -277,10 +301,14 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     page.mouse.down()
     page.mouse.move(box["x"] + 60, box["y"] + box["height"] / 2, steps=6)
     page.mouse.up()
-    wait_until(lambda: session.bodies[0].clip is not clip and session.bodies[0].clip.shape.betas[0] > 0.5,
-               what="the regenerated motion")
-    wait_until(lambda: session.latencies and not session.progress.visible, what="the last edit's motion")
-    edited = session.bodies[0].clip
+    wait_until(
+        lambda: session.lineup.bodies[0].clip is not clip and session.lineup.bodies[0].clip.shape.betas[0] > 0.5,
+        what="the regenerated motion",
+    )
+    wait_until(
+        lambda: session.shape_edits.latencies and not session.tab.progress.visible, what="the last edit's motion"
+    )
+    edited = session.lineup.bodies[0].clip
     assert edited.metadata["prompt"] == clip.metadata["prompt"] and edited.num_frames == clip.num_frames
     assert not np.allclose(edited.body_pose, clip.body_pose)
     pause_at(page, session, 45)
@@ -288,12 +316,14 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
 
     # Add: a second body, in its own colour, under the same condition.
     page.get_by_role("button", name="Add", exact=True).click()
-    wait_until(lambda: len(session.bodies) == 2 and session.bodies[1].clip is not None, what="the second body")
-    assert session.bodies[1].clip.metadata["prompt"] == clip.metadata["prompt"]
+    wait_until(
+        lambda: len(session.lineup.bodies) == 2 and session.lineup.bodies[1].clip is not None, what="the second body"
+    )
+    assert session.lineup.bodies[1].clip.metadata["prompt"] == clip.metadata["prompt"]
     page.wait_for_timeout(1500)
     two = scene_shot(page, "05_two_bodies")
-    assert coloured_pixels(two, session.bodies[1].color) > 150, "the second body is not visible"
-    assert coloured_pixels(two, session.bodies[0].color) > 150, "the first body is not visible"
+    assert coloured_pixels(two, session.lineup.bodies[1].color) > 150, "the second body is not visible"
+    assert coloured_pixels(two, session.lineup.bodies[0].color) > 150, "the first body is not visible"
 
     # Export: the selected body as an AMASS-style npz that loads back.
     page.get_by_role("tab", name="Export").click()
@@ -303,8 +333,8 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     assert download.value.suggested_filename.endswith(".npz")
     loaded = load_npz(saved)
     assert isinstance(loaded, MotionClip) and loaded.num_frames == 60
-    assert loaded.shape == session.bodies[1].clip.shape
-    np.testing.assert_allclose(loaded.body_pose, session.bodies[1].clip.body_pose, atol=1e-6)
+    assert loaded.shape == session.lineup.bodies[1].clip.shape
+    np.testing.assert_allclose(loaded.body_pose, session.lineup.bodies[1].clip.body_pose, atol=1e-6)
 
     # Sweep: three bodies along β0 from the selected body, in ONE generate call (the README picture).
     calls: list[int] = []
@@ -318,16 +348,20 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     page.get_by_role("tab", name="Bodies").click()
     page.get_by_text("Sweep", exact=True).click()
     click_when_settled(page.get_by_role("button", name="Generate sweep"))
-    wait_until(lambda: len(session.bodies) == 3 and all(body.clip is not None for body in session.bodies),
-               what="the sweep's three bodies",
-               state=lambda: f"bodies with motion {[body.clip is not None for body in session.bodies]}, generate "
-                             f"calls {calls}, status {session.status.content!r}")
+    wait_until(
+        lambda: len(session.lineup.bodies) == 3 and all(body.clip is not None for body in session.lineup.bodies),
+        what="the sweep's three bodies",
+        state=lambda: (
+            f"bodies with motion {[body.clip is not None for body in session.lineup.bodies]}, generate "
+            f"calls {calls}, status {session.tab.status.content!r}"
+        ),
+    )
     assert calls == [3]
-    assert [body.shape.betas[0] for body in session.bodies] == pytest.approx([-2.0, 0.0, 2.0])
-    assert {body.shape.gender for body in session.bodies} == {"male"}  # the selected body's gender
+    assert [body.shape.betas[0] for body in session.lineup.bodies] == pytest.approx([-2.0, 0.0, 2.0])
+    assert {body.shape.gender for body in session.lineup.bodies} == {"male"}  # the selected body's gender
     pause_at(page, session, 20)
     shot = scene_shot(page, "06_sweep_three_bodies")
-    for body in session.bodies:
+    for body in session.lineup.bodies:
         assert coloured_pixels(shot, body.color) > 100, f"body {body.uid} is not visible"
 
 
@@ -347,9 +381,29 @@ def beat_track(path: Path, *, seconds: float = 4.0, bpm: float = 120.0) -> Path:
 
 def walking_keypoints(path: Path, *, frames: int = 40) -> Path:
     """OpenPose-18 pixels of a stick figure swinging its arms, every joint seen."""
-    base = np.array([[0, -160], [0, -130], [-30, -130], [-45, -90], [-50, -50], [30, -130], [45, -90], [50, -50],
-                     [-20, -40], [-22, 20], [-24, 80], [20, -40], [22, 20], [24, 80], [-6, -166], [6, -166],
-                     [-12, -162], [12, -162]], dtype=np.float64) + [320.0, 240.0]
+    base = np.array(
+        [
+            [0, -160],
+            [0, -130],
+            [-30, -130],
+            [-45, -90],
+            [-50, -50],
+            [30, -130],
+            [45, -90],
+            [50, -50],
+            [-20, -40],
+            [-22, 20],
+            [-24, 80],
+            [20, -40],
+            [22, 20],
+            [24, 80],
+            [-6, -166],
+            [6, -166],
+            [-12, -162],
+            [12, -162],
+        ],
+        dtype=np.float64,
+    ) + [320.0, 240.0]
     swing = np.sin(np.linspace(0.0, 4.0 * np.pi, frames))[:, None] * 25.0
     points = np.repeat(base[None], frames, axis=0)
     points[:, [4, 7], 1] += np.concatenate([swing, -swing], axis=1)
@@ -379,25 +433,35 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     assert session.conditions.music.name == "beats.wav" and len(session.conditions.music.beat_frames) >= 5
     set_number(page, "Duration (s)", 3)
     page.get_by_role("button", name="Generate").click()
-    wait_until(lambda: all(body.clip is not None and body.clip.metadata.get("music") == "beats.wav"
-                           for body in session.bodies), what="every body's dance")
-    assert {body.clip.num_frames for body in session.bodies} == {60}
-    wait_until(lambda: session.playback.beat_strip.visible, what="the beat strip")
-    assert "BPM" in session.playback.beat_strip.content
-    if session.music.available:  # the song plays in the browser (Playwright's clicks unlock audio), in step
+    wait_until(
+        lambda: all(
+            body.clip is not None and body.clip.metadata.get("music") == "beats.wav" for body in session.lineup.bodies
+        ),
+        what="every body's dance",
+    )
+    assert {body.clip.num_frames for body in session.lineup.bodies} == {60}
+    wait_until(lambda: session.viewport.panel.beat_strip.visible, what="the beat strip")
+    assert "BPM" in session.viewport.panel.beat_strip.content
+    if session.viewport.music.available:  # the song plays in the browser (Playwright's clicks unlock audio), in step
+
         def audio() -> dict:
             return page.evaluate("() => (window.__VISER_AUDIO__?.engine?.debug() ?? [])[0] ?? {}")
 
-        wait_until(lambda: audio().get("playing") and audio().get("contextState") == "running",
-                   what="the song playing in the browser")
+        wait_until(
+            lambda: audio().get("playing") and audio().get("contextState") == "running",
+            what="the song playing in the browser",
+        )
         # A browser starved of CPU can start a track it has just received late, and the server cannot
         # see that. Once loaded, every play starts the song where the clock is: pause and play again.
         page.get_by_role("button", name="Pause").click()
-        wait_until(lambda: not session.clock.playing and not audio().get("playing"), what="the song to pause")
+        wait_until(lambda: not session.viewport.clock.playing and not audio().get("playing"), what="the song to pause")
         page.get_by_role("button", name="Play").click()
-        wait_until(lambda: session.clock.playing and audio().get("playing"), what="the song to play again")
-        wait_until(lambda: abs(audio()["position"] - session.clock.seconds) < 1.0, timeout=15.0,
-                   what="the song in step with the clock")
+        wait_until(lambda: session.viewport.clock.playing and audio().get("playing"), what="the song to play again")
+        wait_until(
+            lambda: abs(audio()["position"] - session.viewport.clock.seconds) < 1.0,
+            timeout=15.0,
+            what="the song in step with the clock",
+        )
         pause_at(page, session, 30)
         wait_until(lambda: not audio().get("playing"), what="the song to pause with the bodies")
     else:
@@ -408,11 +472,13 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     choose(page, "Mode", "video / keypoints")
     page.locator("input[type=file][accept*='.npy']").set_input_files(walking_keypoints(tmp_path / "walk.npy"))
     page.get_by_text("Ready to estimate from").wait_for(timeout=TIMEOUT_S * 1000)
-    count = len(session.bodies)
+    count = len(session.lineup.bodies)
     page.get_by_role("button", name="Estimate shape and motion").click()
-    wait_until(lambda: len(session.bodies) == count + 1 and session.bodies[-1].clip is not None,
-               what="the estimated body")
-    estimated = session.bodies[-1]
+    wait_until(
+        lambda: len(session.lineup.bodies) == count + 1 and session.lineup.bodies[-1].clip is not None,
+        what="the estimated body",
+    )
+    estimated = session.lineup.bodies[-1]
     assert estimated.male_probability is not None and estimated.clip.num_frames == 40
     assert estimated.shape.gender == ("male" if estimated.male_probability >= 0.5 else "female")
     assert session.selected == estimated.uid
@@ -428,8 +494,10 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     page.get_by_role("tab", name="Condition").click()
 
 
-HOSTILE_PROMPT = ('<img src=x onerror="window.__odoriko_pwned=1">'
-                  '<div id="odoriko-cover" style="position:fixed;inset:0;z-index:99999">covered</div> walks')
+HOSTILE_PROMPT = (
+    '<img src=x onerror="window.__odoriko_pwned=1">'
+    '<div id="odoriko-cover" style="position:fixed;inset:0;z-index:99999">covered</div> walks'
+)
 
 
 def test_hostile_strings_show_as_text(tab, tmp_path) -> None:  # noqa: ANN001
@@ -438,28 +506,45 @@ def test_hostile_strings_show_as_text(tab, tmp_path) -> None:  # noqa: ANN001
     page, session = tab
 
     def injected() -> object:
-        return page.evaluate("() => [window.__odoriko_pwned ?? null, document.querySelectorAll("
-                             "'#odoriko-cover, img[src=x]').length]")
+        return page.evaluate(
+            "() => [window.__odoriko_pwned ?? null, document.querySelectorAll('#odoriko-cover, img[src=x]').length]"
+        )
 
     choose(page, "Mode", "text")
     set_number(page, "Duration (s)", 2)
     row(page, "Prompt").locator("input").fill(HOSTILE_PROMPT)
     page.get_by_role("button", name="Generate").click()
-    wait_until(lambda: session.condition is not None and session.condition.text == HOSTILE_PROMPT
-               and "Showing" in session.status.content, what="the hostile prompt's motion")
+    wait_until(
+        lambda: (
+            session.condition is not None
+            and session.condition.text == HOSTILE_PROMPT
+            and "Showing" in session.tab.status.content
+        ),
+        what="the hostile prompt's motion",
+    )
     page.get_by_text('onerror="window.__odoriko_pwned=1"', exact=False).first.wait_for(timeout=TIMEOUT_S * 1000)
     assert injected() == [None, 0]
 
     choose(page, "Mode", "music")
     page.locator("input[type=file][accept='audio/*']").set_input_files(
-        {"name": '<img src=x onerror="window.__odoriko_pwned=2">.wav', "mimeType": "audio/wav",
-         "buffer": beat_track(tmp_path / "beats.wav").read_bytes()})
-    wait_until(lambda: session.conditions.music is not None and "pwned" in session.conditions.music.name,
-               what="the hostile song")
+        {
+            "name": '<img src=x onerror="window.__odoriko_pwned=2">.wav',
+            "mimeType": "audio/wav",
+            "buffer": beat_track(tmp_path / "beats.wav").read_bytes(),
+        }
+    )
+    wait_until(
+        lambda: session.conditions.music is not None and "pwned" in session.conditions.music.name,
+        what="the hostile song",
+    )
     choose(page, "Mode", "video / keypoints")
     page.locator("input[type=file][accept*='.npy']").set_input_files(
-        {"name": '<img src=x onerror="window.__odoriko_pwned=3">.npy', "mimeType": "application/octet-stream",
-         "buffer": walking_keypoints(tmp_path / "walk.npy").read_bytes()})
+        {
+            "name": '<img src=x onerror="window.__odoriko_pwned=3">.npy',
+            "mimeType": "application/octet-stream",
+            "buffer": walking_keypoints(tmp_path / "walk.npy").read_bytes(),
+        }
+    )
     page.get_by_text("Ready to estimate from").wait_for(timeout=TIMEOUT_S * 1000)
     page.wait_for_timeout(500)
     assert injected() == [None, 0]

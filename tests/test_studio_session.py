@@ -19,7 +19,9 @@ from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.condition_panel import ConditionSpec
-from studio.session import DRAFT_STEPS, Session, noise_for
+from studio.sampling import noise_for
+from studio.session import Session
+from studio.shape_edits import DRAFT_STEPS
 
 WAIT_S = 60.0
 
@@ -31,8 +33,12 @@ def session() -> Iterator[tuple[Studio, Session]]:
         port = probe.getsockname()[1]
     studio = Studio(Odoriko.untrained(), untrained=True, port=port)
     before = set(studio.sessions)
-    client = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
-                     origin=f"http://127.0.0.1:{port}", max_size=None)  # type: ignore[arg-type]
+    client = connect(
+        f"ws://127.0.0.1:{port}",
+        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+        origin=f"http://127.0.0.1:{port}",
+        max_size=None,
+    )  # type: ignore[arg-type]
     stop = threading.Event()
 
     def drain() -> None:  # read what the server sends, as a browser would
@@ -46,9 +52,17 @@ def session() -> Iterator[tuple[Studio, Session]]:
 
     reader = threading.Thread(target=drain, daemon=True)
     reader.start()
-    camera = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, -4.0, 1.0), fov=1.0, near=0.01, far=100.0,
-                                 image_height=600, image_width=800, look_at=(0.0, 0.0, 1.0),
-                                 up_direction=(0.0, 0.0, 1.0))
+    camera = ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(0.0, -4.0, 1.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=600,
+        image_width=800,
+        look_at=(0.0, 0.0, 1.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
     client.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser's "this tab is live"
     deadline = time.monotonic() + WAIT_S
     while not set(studio.sessions) - before and time.monotonic() < deadline:
@@ -61,8 +75,18 @@ def session() -> Iterator[tuple[Studio, Session]]:
 
 
 def _spec() -> ConditionSpec:
-    return ConditionSpec(mode="text", text="a person waves", music=None, num_frames=20, steps=10, guidance=2.5,
-                         smoothing=0.0, sampler="unipc", seed=3, lock_noise=True)
+    return ConditionSpec(
+        mode="text",
+        text="a person waves",
+        music=None,
+        num_frames=20,
+        steps=10,
+        guidance=2.5,
+        smoothing=0.0,
+        sampler="unipc",
+        seed=3,
+        lock_noise=True,
+    )
 
 
 def _settle(studio: Studio, tab: Session) -> None:
@@ -73,10 +97,17 @@ def _settle(studio: Studio, tab: Session) -> None:
 
 
 def _expected(studio: Studio, session: Session, shape: Shape, steps: int) -> np.ndarray:
-    spec, body = _spec(), session.bodies[0]
-    clip = studio.model.generate(text=spec.text, shapes=[shape], num_frames=spec.num_frames, steps=steps,
-                                 guidance=spec.guidance, seed=spec.seed, noise=noise_for(spec, [body]),
-                                 smoothing=spec.smoothing)[0]
+    spec, body = _spec(), session.lineup.bodies[0]
+    clip = studio.model.generate(
+        text=spec.text,
+        shapes=[shape],
+        num_frames=spec.num_frames,
+        steps=steps,
+        guidance=spec.guidance,
+        seed=spec.seed,
+        noise=noise_for(spec, [body]),
+        smoothing=spec.smoothing,
+    )[0]
     return clip.body_pose
 
 
@@ -84,12 +115,14 @@ def test_a_draft_shows_the_dragged_shape(session: tuple[Studio, Session]) -> Non
     studio, tab = session
     tab._requested = _spec()
     dragged = Shape("female", [1.5] + [0.0] * 9)
-    tab._last_draft = 0.0
-    tab.edit_shape(dragged)
-    tab._debouncer.cancel()  # still dragging: no release yet
+    tab.shape_edits._last_draft = 0.0
+    tab.shape_edits.edit(dragged)
+    tab.shape_edits._debouncer.cancel()  # still dragging: no release yet
     _settle(studio, tab)
-    np.testing.assert_allclose(tab.bodies[0].clip.body_pose, _expected(studio, tab, dragged, DRAFT_STEPS), atol=1e-5)
-    assert "Draft" in tab.status.content
+    np.testing.assert_allclose(
+        tab.lineup.bodies[0].clip.body_pose, _expected(studio, tab, dragged, DRAFT_STEPS), atol=1e-5
+    )
+    assert "Draft" in tab.tab.status.content
 
 
 def test_a_draft_never_replaces_a_newer_full_result(
@@ -97,21 +130,21 @@ def test_a_draft_never_replaces_a_newer_full_result(
 ) -> None:
     studio, tab = session
     shown: list[str] = []
-    set_status = tab._set_status
-    monkeypatch.setattr(tab, "_set_status", lambda text: (shown.append(text), set_status(text)))
+    set_status = tab.tab.set_status
+    monkeypatch.setattr(tab.tab, "set_status", lambda text: (shown.append(text), set_status(text)))
     tab._requested = _spec()
     gate = threading.Event()
     studio.jobs.submit("hold", lambda _: gate.wait(WAIT_S), owner="test", on_done=lambda _: None, on_error=print)
     released = Shape("female", [-1.0] + [0.0] * 9)
-    tab._last_draft = 0.0
-    tab.edit_shape(released)  # a draft is queued behind the held job ...
-    tab._debouncer.cancel()
-    tab._commit_shape_edit()  # ... then the slider is released: the full job is queued after it
+    tab.shape_edits._last_draft = 0.0
+    tab.shape_edits.edit(released)  # a draft is queued behind the held job ...
+    tab.shape_edits._debouncer.cancel()
+    tab.shape_edits._commit()  # ... then the slider is released: the full job is queued after it
     gate.set()
     _settle(studio, tab)
     full = _expected(studio, tab, released, _spec().steps)
-    np.testing.assert_allclose(tab.bodies[0].clip.body_pose, full, atol=1e-5)
-    assert "regenerated" in tab.status.content
+    np.testing.assert_allclose(tab.lineup.bodies[0].clip.body_pose, full, atol=1e-5)
+    assert "regenerated" in tab.tab.status.content
     assert not any(text.startswith("Draft") for text in shown), shown  # the stale draft never showed
 
 
@@ -122,13 +155,13 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
     tab.conditions.prompt.value = "a person walks"
     tab.conditions.seconds.value = 1.0
     tab.conditions.steps.value = 2
-    before = [(body.uid, body.shape, body.clip) for body in tab.bodies]
-    tab.sweep(beta_label(0, tab.beta_names[0]), -1.0, 1.0, 3)
-    assert len(tab.bodies) == 3
+    before = [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies]
+    tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
+    assert len(tab.lineup.bodies) == 3
     _settle(studio, tab)
     tab.undo()
-    assert [(body.uid, body.shape, body.clip) for body in tab.bodies] == before
+    assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
     _settle(studio, tab)  # the sweep's result, if still on its way, does not land on the restored row
-    assert [(body.uid, body.shape, body.clip) for body in tab.bodies] == before
+    assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
     tab.undo()  # nothing left: a message, no change
-    assert [body.uid for body in tab.bodies] == [uid for uid, _, _ in before]
+    assert [body.uid for body in tab.lineup.bodies] == [uid for uid, _, _ in before]

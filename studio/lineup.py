@@ -1,0 +1,128 @@
+"""The bodies a tab compares side by side, as plain state: who they are, which one is selected, the rows
+Undo can bring back, and the words that name each body. No GUI and no model here; the session shows
+what this holds and the viewport draws it.
+
+Every request for new motion bumps a body's `version`; a result is shown only for bodies whose version it
+was computed for, so a late result can never overwrite a newer edit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from odoriko_core.body import Shape
+from odoriko_core.motion import MotionClip
+from studio.scene import palette_color
+
+MAX_BODIES = 6
+UNDO_DEPTH = 20
+
+
+@dataclass
+class BodyState:
+    """One compared body. `noise_seed` gives it its own noise when the noise is not locked."""
+
+    uid: int
+    shape: Shape
+    color: tuple[int, int, int]
+    noise_seed: int
+    clip: MotionClip | None = None
+    male_probability: float | None = None
+    """ĝ, while the body's motion is the one estimated from a video or keypoints (None otherwise)."""
+    version: int = 0
+    made_from: str = ""
+    """What the shown motion was made from (its prompt and song, or the upload it was estimated from):
+    the body's own, for its export name, whatever the panel holds now."""
+
+    @property
+    def estimated(self) -> bool:
+        return self.male_probability is not None
+
+
+class Lineup:
+    """The row of bodies. Callers hold the tab's lock around every use."""
+
+    def __init__(self, first: Shape, *, beta_names: Sequence[str]) -> None:
+        self.beta_names = tuple(beta_names)
+        self.bodies: list[BodyState] = [BodyState(uid=0, shape=first, color=palette_color(0), noise_seed=0)]
+        self.selected = 0
+        self._next_uid = 1
+        self._undo: list[tuple[list[BodyState], int]] = []
+
+    def __len__(self) -> int:
+        return len(self.bodies)
+
+    def body(self, uid: int) -> BodyState:
+        return next(body for body in self.bodies if body.uid == uid)
+
+    def find(self, uid: int) -> BodyState | None:
+        return next((body for body in self.bodies if body.uid == uid), None)
+
+    def index(self, uid: int) -> int:
+        return next(index for index, body in enumerate(self.bodies) if body.uid == uid)
+
+    @property
+    def selected_body(self) -> BodyState:
+        return self.body(self.selected)
+
+    @property
+    def num_frames(self) -> int:
+        return max((body.clip.num_frames for body in self.bodies if body.clip is not None), default=1)
+
+    def add(self, shape: Shape) -> BodyState:
+        """A new body at the end of the row, in a colour no other body wears."""
+        body = BodyState(
+            uid=self._next_uid,
+            shape=shape,
+            noise_seed=self._next_uid,
+            color=palette_color(self._next_uid, used=[b.color for b in self.bodies]),
+        )
+        self._next_uid += 1
+        self.bodies.append(body)
+        return body
+
+    def remove(self, uid: int) -> None:
+        self.bodies = [body for body in self.bodies if body.uid != uid]
+
+    def replace_all(self, shapes: Sequence[Shape]) -> None:
+        """A new row of `shapes` (a sweep), the first selected."""
+        self.bodies = []
+        for shape in shapes:
+            self.add(shape)
+        self.selected = self.bodies[0].uid
+
+    def remember(self) -> None:
+        """Keep the row as it is now, for Undo (a sweep, an added or removed body)."""
+        self._undo.append(([replace(body) for body in self.bodies], self.selected))
+        del self._undo[:-UNDO_DEPTH]
+
+    def restore(self) -> bool:
+        """Bring back the last remembered row, motions included; False when there is none. Versions move
+        on, so no result still on its way lands on a restored body."""
+        if not self._undo:
+            return False
+        bodies, self.selected = self._undo.pop()
+        for body in bodies:
+            body.version += 1
+        self.bodies = bodies
+        return True
+
+    def title(self, index: int, body: BodyState) -> str:
+        """One line for the panel: "2 · female · size 1.5"."""
+        summary = body.shape.summary(names=self.beta_names)
+        if body.male_probability is not None:
+            summary = f"estimated {summary} (p male {body.male_probability:.2f})"
+        return f"{index + 1} · {summary}"
+
+    def label(self, index: int, body: BodyState) -> str:
+        """Two short lines over the body in the scene, narrow enough not to cover its neighbours."""
+        gender, _, betas = body.shape.summary(names=self.beta_names).partition(" · ")
+        if body.male_probability is not None:
+            gender = f"{gender}, estimated (p male {body.male_probability:.2f})"
+        return ("▶ " if body.uid == self.selected else "") + f"{index + 1} · {gender}\n{betas}"
+
+    def origin(self, bodies: Sequence[BodyState]) -> str:
+        """What `bodies` were made from, for an export name: their common origin, else "comparison"."""
+        origins = {body.made_from for body in bodies}
+        return origins.pop() if len(origins) == 1 else "comparison"

@@ -1,0 +1,211 @@
+"""What a tab shows of its lineup: one rig per place in the row, the camera, and the playback clock with
+the music that plays along. It reads the lineup and never changes it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from odoriko_core.body import BodyModel, Shape
+from odoriko_core.motion import MotionClip, ground
+from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
+from studio.audio import UNAVAILABLE_NOTE, MusicPlayer
+from studio.condition_panel import MusicTrack
+from studio.jobs import Debouncer
+from studio.lineup import BodyState, Lineup
+from studio.playback import Clock, PlaybackPanel
+from studio.scene import BodyRig, add_stage, frame_camera, lane_offsets
+from studio.tab import Tab
+
+
+def standing_clip(body: BodyModel, shape: Shape) -> MotionClip:
+    """One frame of the rest pose upright on the floor: what a body shows before it has motion."""
+    orient = matrix_to_axis_angle(torch.tensor(SMPL_REST_TO_WORLD, dtype=torch.float64)).numpy()[None]
+    clip = MotionClip(global_orient=orient, body_pose=np.zeros((1, 21, 3)), transl=np.zeros((1, 3)), shape=shape)
+    return ground(clip, body, over="first_frame")
+
+
+class Viewport:
+    """The scene and the timeline of one tab. Adds the playback controls to the panel when made."""
+
+    def __init__(
+        self, tab: Tab, *, lineup: Lineup, body_model: Callable[[Shape], BodyModel], on_select: Callable[[int], None]
+    ) -> None:
+        self._tab = tab
+        self._lineup = lineup
+        self._body_model = body_model
+        self._on_select = on_select
+        self._rigs: list[BodyRig] = []
+        """One per place in the row, in body order; places beyond the bodies are hidden."""
+        self._loaded_audio: Path | None = None
+        self.panel = PlaybackPanel(
+            tab.client.gui,
+            on_play=self.play,
+            on_seek=self._seek,
+            on_speed=self._speed,
+            on_loop=lambda loop: self.clock.set_loop(loop),
+            on_view=self._view,
+            on_frame_camera=self.frame_camera,
+        )
+        self.music = MusicPlayer(tab.client)
+        self.panel.set_audio_note(None if self.music.available else UNAVAILABLE_NOTE)
+        self.clock = Clock(self._show_frame, on_wrap=self._wrapped, on_end=self._ended)
+        self._resync = Debouncer(lambda: self.panel.resync(self.clock.frame), delay_s=0.3)
+        add_stage(tab.client.scene)
+
+    # ------------------------------------------------------------------------------------------- bodies
+    def view_options(self) -> dict[str, bool]:
+        return {
+            "in_place": self.panel.in_place.value,
+            "skeleton": self.panel.skeleton.value,
+            "trajectory": self.panel.trajectory.value,
+        }
+
+    def build(self, body: BodyState) -> None:
+        """(Re)build a body's place: its mesh takes the body's shape, and its motion or the rest pose."""
+        index = self._lineup.index(body.uid)
+        model = self._body_model(body.shape)
+        clip = body.clip if body.clip is not None else standing_clip(model, body.shape)
+        self._rig(index).build(
+            model,
+            body.shape,
+            uid=body.uid,
+            color=body.color,
+            label=self._lineup.label(index, body),
+            offset=lane_offsets(len(self._lineup))[index],
+            clip=clip,
+            frame=self.clock.frame,
+            **self.view_options(),
+        )
+
+    def set_motion(self, body: BodyState) -> None:
+        """A new motion on a body whose mesh is already built."""
+        self._rigs[self._lineup.index(body.uid)].set_clip(
+            body.clip, body=self._body_model(body.shape), frame=self.clock.frame, **self.view_options()
+        )
+
+    def rebuild_all(self) -> None:
+        for body in self._lineup.bodies:
+            self.build(body)
+        for rig in self._rigs[len(self._lineup) :]:
+            rig.hide()
+        self.sync_timeline()
+
+    def layout(self) -> None:
+        """Place the row again after bodies came or went: a place whose body changed is rebuilt, spare
+        places are hidden."""
+        offsets = lane_offsets(len(self._lineup))
+        for index, body in enumerate(self._lineup.bodies):
+            if self._rig(index).uid == body.uid:
+                self._rigs[index].set_offset(offsets[index])
+            else:
+                self.build(body)
+        for rig in self._rigs[len(self._lineup) :]:
+            rig.hide()
+
+    def refresh_labels(self) -> None:
+        for index, body in enumerate(self._lineup.bodies):
+            self._rigs[index].set_label(self._lineup.label(index, body))
+
+    def frame_camera(self) -> None:
+        """The camera on every place the bodies reach (their lanes alone when they play in place)."""
+        with self._tab.lock:
+            bodies = self._lineup.bodies
+            offsets = lane_offsets(len(bodies))
+            paths = (
+                []
+                if self.panel.in_place.value
+                else [body.clip.transl + offsets[index] for index, body in enumerate(bodies) if body.clip is not None]
+            )
+            count = len(bodies)
+        frame_camera(self._tab.client, count, paths=paths)
+
+    def _rig(self, slot: int) -> BodyRig:
+        while len(self._rigs) <= slot:
+            place = len(self._rigs)
+            self._rigs.append(
+                BodyRig(self._tab.client.scene, slot=place, on_click=lambda place=place: self._clicked(place))
+            )
+        return self._rigs[slot]
+
+    def _clicked(self, slot: int) -> None:
+        with self._tab.lock:
+            uid = self._lineup.bodies[slot].uid if slot < len(self._lineup) else None
+        if uid is not None:
+            self._on_select(uid)
+
+    # ----------------------------------------------------------------------------------------- playback
+    def sync_timeline(self) -> None:
+        num_frames = self._lineup.num_frames
+        self.panel.set_length(num_frames)
+        self.clock.set_length(num_frames)
+
+    def restart(self) -> None:
+        """A new condition plays from the start."""
+        self.clock.seek(0)
+        self.play(True)
+
+    def play(self, play: bool) -> None:
+        if play and self._lineup.num_frames > 1:
+            self.clock.play()
+            self.music.play(self.clock.seconds, speed=self.clock.speed)
+        else:
+            self.clock.pause()
+            self.music.pause()
+        self.panel.set_playing(self.clock.playing)
+
+    def use_music(self, music: MusicTrack | None, samples: np.ndarray | None) -> None:
+        """Audio and beat strip follow the motions on screen, not the panel's current choice."""
+        self.panel.set_beats(
+            None if music is None else (music.beat_frames, music.tempo_bpm), num_frames=self._lineup.num_frames
+        )
+        if music is None:
+            self.music.clear()
+            self._loaded_audio = None
+        elif self._loaded_audio != music.path and samples is not None:
+            self.music.load(samples)
+            self._loaded_audio = music.path
+
+    def close(self) -> None:
+        self._resync.cancel()
+        self.clock.close()
+
+    def _show_frame(self, frame: int) -> None:
+        with self._tab.lock:
+            if self._tab.closed:
+                return
+            in_place = self.panel.in_place.value
+            with self._tab.client.atomic():
+                for rig in self._rigs[: len(self._lineup)]:
+                    rig.show(frame, in_place=in_place)
+                self.panel.show_frame(frame, self._lineup.num_frames)
+
+    def _seek(self, frame: int) -> None:
+        self.clock.seek(frame)
+        if self.clock.playing:
+            self.music.play(self.clock.seconds, speed=self.clock.speed)
+        else:
+            self._resync.trigger()
+
+    def _speed(self, speed: float) -> None:
+        self.clock.set_speed(speed)
+        if self.clock.playing:
+            self.music.play(self.clock.seconds, speed=speed)
+
+    def _wrapped(self) -> None:
+        self.music.play(0.0, speed=self.clock.speed)
+
+    def _ended(self) -> None:
+        self.music.pause()
+        self.panel.set_playing(False)
+
+    def _view(self) -> None:
+        with self._tab.lock:
+            options = self.view_options()
+            for rig in self._rigs[: len(self._lineup)]:
+                rig.set_overlays(skeleton=options["skeleton"], trajectory=options["trajectory"])
+        self._show_frame(self.clock.frame)
