@@ -50,12 +50,30 @@ def _finite(text: str) -> float:
     return value
 
 
-def _write(clips: list, args: argparse.Namespace) -> None:
+def _video_size(text: str) -> tuple[int, int]:
+    """ "1280x720" -> (1280, 720)."""
+    width, separator, height = text.lower().partition("x")
+    if not separator or not width.isdigit() or not height.isdigit():
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}")
+    return int(width), int(height)
+
+
+def _write(
+    clips: list, args: argparse.Namespace, *, soundtrack: str | None = None, soundtrack_offset_s: float = 0.0
+) -> None:
+    """Export `clips` as the output flags ask; an MP4 of a dance carries its song from where the dance began."""
     from odoriko_core.export import export_clips
 
     # args.out stays a str: Path() would drop the trailing "/" that marks a folder not made yet
     for path in export_clips(
-        clips, format=args.format, path=args.out, smpl_dir=args.smpl_dir, overwrite=args.overwrite
+        clips,
+        format=args.format,
+        path=args.out,
+        smpl_dir=args.smpl_dir,
+        overwrite=args.overwrite,
+        size=args.video_size,
+        soundtrack=soundtrack,
+        soundtrack_offset_s=soundtrack_offset_s,
     ):
         print(path)
 
@@ -75,7 +93,7 @@ def _generate(args: argparse.Namespace) -> int:
         music_offset_s=args.music_offset,
         **_smoothing(args),
     )
-    _write(clips, args)
+    _write(clips, args, soundtrack=args.music, soundtrack_offset_s=args.music_offset)
     return 0
 
 
@@ -367,6 +385,9 @@ def _add_output_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output file or folder")
     parser.add_argument("--format", choices=EXPORT_FORMATS, default="npz", help="file format (default: npz)")
     parser.add_argument("--overwrite", action="store_true", help="replace existing files")
+    parser.add_argument(
+        "--video-size", type=_video_size, default=(640, 480), help="MP4 width x height (default: 640x480)"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,6 +21,7 @@ from studio.audio import TrackLibrary
 from studio.condition_panel import MAX_SECONDS, demo_tracks
 from studio.guard import AccessPolicy, guarded_server, is_loopback, new_token
 from studio.jobs import JobQueue
+from studio.projects import ClosedTab
 from studio.scene import camera_pose
 from studio.session import Session
 
@@ -114,6 +115,8 @@ class Studio:
         self.jobs = JobQueue()
         self.sessions: dict[int, Session] = {}
         self.tracks = TrackLibrary()
+        self.closed_tab: ClosedTab | None = None
+        """The project of the tab that closed last (with a motion), offered to the next tab to restore."""
         with guarded_server(AccessPolicy(loopback=is_loopback(host), token=token)):
             self.server = viser.ViserServer(host=host, port=port, label="Odoriko Studio", verbose=False)
         if port != 0 and self.server.get_port() != port:  # viser moves on to the next free port by itself
@@ -142,12 +145,22 @@ class Studio:
         workdir = self._workdir / str(client.client_id)
         workdir.mkdir(parents=True, exist_ok=True)
         self.sessions[client.client_id] = Session(
-            client, model=self.model, jobs=self.jobs, untrained=self.untrained, workdir=workdir, tracks=self.tracks
+            client,
+            model=self.model,
+            jobs=self.jobs,
+            untrained=self.untrained,
+            workdir=workdir,
+            tracks=self.tracks,
+            closed_tab=self.closed_tab,
         )
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         session = self.sessions.pop(client.client_id, None)
         if session is not None:
+            try:  # kept for the next tab to offer back: a reload then restores
+                self.closed_tab = session.projects.closed_tab() or self.closed_tab
+            except Exception:  # a project that cannot be written must not keep the tab from closing
+                logger.exception("could not keep the closed tab's project")
             session.close()
 
     def _warm_up(self) -> None:

@@ -7,13 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 import viser
+from viser import uplot
 
 from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
 from studio.bounds import chosen, within
+from studio.lineup import Lineup
+from studio.measures import PLOTTED, BodyMeasures, measures_table, plotted
 
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"
+PLOT_STROKE = "#5694dc"
 
 
 @dataclass(frozen=True)
@@ -103,6 +107,18 @@ class BodiesPanel:
         self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"), hint="Random β in [−2, 2], or back to β = 0")
         with gui.add_folder("Measures", expand_by_default=True):
             self.measures = gui.add_markdown("Generate a motion to measure it.")
+            self.plot_measure = gui.add_dropdown(
+                "Plot", tuple(PLOTTED), visible=False, hint="The measure the sweep plot shows against the swept β"
+            )
+            self.plot = gui.add_uplot(
+                data=(np.zeros(2), np.zeros(2)),
+                series=(uplot.Series(label="β"), uplot.Series(label="measure", stroke=PLOT_STROKE, width=2)),
+                title="After a sweep: a measure against the swept β",
+                aspect=1.6,
+                visible=False,
+            )
+        self._plotted: list[tuple[float, BodyMeasures]] = []
+        self._swept_label = ""
         with gui.add_folder("Sweep", expand_by_default=False):
             self.sweep_axis = gui.add_dropdown(
                 "Along",
@@ -130,6 +146,7 @@ class BodiesPanel:
         )
         self.tools.on_click(lambda _: self._set_user_shape(self._tool(self.tools.value)))
         self.sweep_axis.on_update(lambda _: self._show_sweep_range())
+        self.plot_measure.on_update(lambda _: self._draw_plot())
         self.sweep.on_click(lambda _: self._sweep(on_sweep))
         self._on_select = on_select
         self._on_refused = on_refused
@@ -143,17 +160,64 @@ class BodiesPanel:
         self.show_shape(shape)
         self.summary.content = note
 
+    def show_lineup(self, lineup: Lineup) -> None:
+        """List the lineup's bodies and load the selected one's shape into the controls."""
+        count = len(lineup)
+        self.show_bodies(
+            [BodyRow(uid=body.uid, title=lineup.title(index, body)) for index, body in enumerate(lineup.bodies)],
+            selected=lineup.selected,
+            shape=lineup.selected_body.shape,
+            note=f"**{count} bod{'y' if count == 1 else 'ies'}** side by side. Moving a slider regenerates the "
+            "selected body under the same condition and noise. Click a body in the scene to select it.",
+        )
+
+    def show_measures(self, rows: Sequence[tuple[str, Shape, BodyMeasures]], *, swept_beta: int | None) -> None:
+        """The Measures table and, while the row is a β sweep, the chosen measure against that β."""
+        self.measures.content = (
+            measures_table([(title, measures) for title, _, measures in rows])
+            if rows
+            else "Generate a motion to measure it."
+        )
+        self._plotted = (
+            sorted(((shape.betas[swept_beta], measures) for _, shape, measures in rows), key=lambda row: row[0])
+            if swept_beta is not None
+            else []
+        )
+        if swept_beta is not None:
+            self._swept_label = beta_label(swept_beta, self._beta_names[swept_beta])
+        self.plot.visible = self.plot_measure.visible = len(self._plotted) >= 2
+        self._draw_plot()
+
+    def _draw_plot(self) -> None:
+        """The chosen measure against the swept β, one point per body that has it."""
+        if len(self._plotted) < 2 or self.plot_measure.value not in PLOTTED:
+            return
+        label = self.plot_measure.value
+        points = [(beta, plotted(measures, label)) for beta, measures in self._plotted]
+        points = [(beta, value) for beta, value in points if np.isfinite(value)]  # a measure that does not apply
+        self.plot.data = (np.array([beta for beta, _ in points]), np.array([value for _, value in points]))
+        self.plot.series = (
+            uplot.Series(label=self._swept_label),
+            uplot.Series(label=label, stroke=PLOT_STROKE, width=2),
+        )
+
     def show_shape(self, shape: Shape) -> None:
         self._shape = shape
         self.gender.value = shape.gender
         for slider, value in zip(self.betas, shape.betas, strict=True):
             slider.value = round(value, 1)
 
+    def swept_beta(self, axis: str) -> int | None:
+        """The β index a sweep along `axis` varies (None for the gender sweep)."""
+        if axis == GENDER_SWEEP:
+            return None
+        return [beta_label(i, name) for i, name in enumerate(self._beta_names)].index(axis)
+
     def sweep_shapes(self, axis: str, start: float, stop: float, count: int, base: Shape) -> list[Shape]:
         """The bodies of a sweep, from the selected body's shape."""
-        if axis == GENDER_SWEEP:
+        index = self.swept_beta(axis)
+        if index is None:
             return [Shape("female", base.betas), Shape("male", base.betas)]
-        index = [beta_label(i, name) for i, name in enumerate(self._beta_names)].index(axis)
         return [base.with_beta(index, float(value)) for value in np.linspace(start, stop, count)]
 
     def _selected(self, event: viser.GuiEvent) -> None:

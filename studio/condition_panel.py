@@ -10,12 +10,13 @@ from typing import Literal, get_args
 import numpy as np
 import viser
 
-from odoriko_core.conditions.base import EncodedCondition
+from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
 from odoriko_core.conditions.video import video_estimation_available
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
 from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
 from studio.bounds import chosen, within
 from studio.markup import literal
+from studio.project_file import ProjectCondition
 
 Mode = Literal["text", "music", "text + music", "video / keypoints"]
 MODES: tuple[Mode, ...] = get_args(Mode)
@@ -240,6 +241,50 @@ class ConditionPanel:
             seed=int(within(self.seed, "Seed")),
             lock_noise=bool(self.lock_noise.value),
         )
+
+    def values(self, *, song: str | None) -> ProjectCondition:
+        """The panel as a project keeps it; `song` is the member name of the loaded song, if any."""
+        return ProjectCondition(
+            mode=self.mode.value,
+            prompt=self.prompt.value,
+            seconds=float(self.seconds.value),
+            steps=int(self.steps.value),
+            guidance=float(self.guidance.value),
+            smoothing=float(self.smoothing.value),
+            sampler=self.sampler.value,
+            seed=int(self.seed.value),
+            lock_noise=bool(self.lock_noise.value),
+            song=song,
+        )
+
+    def show_values(self, condition: ProjectCondition) -> None:
+        """Set the panel from a project, after checking every value against its control (an opened file
+        is untrusted): a value outside one is a `ConditionInputError` and nothing changes."""
+        numbers = (
+            (self.seconds, condition.seconds, "Duration (s)"),
+            (self.steps, condition.steps, "Steps"),
+            (self.guidance, condition.guidance, "Guidance"),
+            (self.smoothing, condition.smoothing, "Smoothing"),
+            (self.seed, condition.seed, "Seed"),
+        )
+        for control, value, label in numbers:
+            if not control.min <= value <= control.max:
+                raise ConditionInputError(
+                    f"{label} must be a number from {control.min:g} to {control.max:g}, got {value!r}"
+                )
+        for control, value, label in (
+            (self.mode, condition.mode, "Mode"),
+            (self.sampler, condition.sampler, "Sampler"),
+        ):
+            if value not in control.options:
+                raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {value!r}")
+        self.mode.value = condition.mode
+        self.prompt.value = condition.prompt
+        for control, value, _ in numbers:
+            control.value = value
+        self.sampler.value = condition.sampler
+        self.lock_noise.value = condition.lock_noise
+        self._show_mode()
 
     def add_track(self, name: str, path: Path) -> None:
         """List an uploaded song (newest first after the demos) and select it."""

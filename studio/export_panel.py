@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.util
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import viser
 
@@ -39,51 +41,104 @@ def export_name(clips: Sequence[MotionClip], *, condition: str, beta_names: Sequ
     return safe_filename(f"{condition} {len(clips)} bodies")
 
 
+VIDEO_SIZES = {"640 × 480": (640, 480), "1280 × 720 (HD)": (1280, 720), "1920 × 1080 (full HD)": (1920, 1080)}
+
+
+@dataclass(frozen=True)
+class ExportRequest:
+    """What the session hands over: the bodies' clips and models, and how the studio shows them."""
+
+    clips: tuple[MotionClip, ...]
+    bodies: tuple[BodyModel, ...]
+    condition: str
+    """What the clips were made from (their prompt and song, or their upload): the file's name."""
+    colours: tuple[tuple[int, int, int], ...]
+    labels: tuple[str, ...]
+    soundtrack: Path | None
+    """The song every clip danced to, for the MP4; None when they differ or there is none."""
+
+
 def build_export(
-    clips: Sequence[MotionClip], *, format: str, bodies: Sequence[BodyModel], condition: str, beta_names: Sequence[str]
+    request: ExportRequest, *, format: str, size: tuple[int, int], beta_names: Sequence[str]
 ) -> ExportedFile:
     return export_to_bytes(
-        list(clips),
+        list(request.clips),
         format=format,
-        body_models=list(bodies),
-        name=export_name(clips, condition=condition, beta_names=beta_names),
+        body_models=list(request.bodies),
+        name=export_name(request.clips, condition=request.condition, beta_names=beta_names),
+        size=size,
+        colours=request.colours,
+        labels=request.labels,
+        soundtrack=request.soundtrack,
     )
 
 
 def submit_export(
-    tab: Tab,
-    clips: Sequence[MotionClip],
-    *,
-    format: str,
-    bodies: Sequence[BodyModel],
-    condition: str,
-    beta_names: Sequence[str],
+    tab: Tab, request: ExportRequest, *, format: str, size: tuple[int, int], beta_names: Sequence[str]
 ) -> None:
     """Write the file on the job worker, then hand it to the browser as a download."""
 
     def work(context: JobContext) -> ExportedFile:
-        return build_export(clips, format=format, bodies=bodies, condition=condition, beta_names=beta_names)
+        return build_export(request, format=format, size=size, beta_names=beta_names)
 
     def done(exported: ExportedFile) -> None:
         tab.client.send_file_download(exported.name, exported.data, save_immediately=True)
         tab.set_status(f"Exported {literal(exported.name)} ({len(exported.data) / 1024:.0f} KiB).")
 
-    tab.submit(("export", tab.key), work, done, f"Exporting {len(clips)} clip(s) as {format}")
+    tab.submit(("export", tab.key), work, done, f"Exporting {len(request.clips)} clip(s) as {format}")
 
 
 class ExportPanel:
-    """A format choice and two download buttons; the session runs the export as a job."""
+    """A format choice (with the video's size for MP4) and two download buttons; the session runs the
+    export as a job."""
 
-    def __init__(self, gui: viser.GuiApi, *, on_export: Callable[[str, bool], None]) -> None:
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        *,
+        on_export: Callable[[str, bool], None],
+        on_save_project: Callable[[], None],
+        on_open_project: Callable[[str, bytes], None],
+    ) -> None:
         labels = {format_label(format): format for format in FORMATS}
         self.format = gui.add_dropdown("Format", tuple(labels), initial_value=format_label("npz"))
+        self.video_size = gui.add_dropdown(
+            "Video size",
+            tuple(VIDEO_SIZES),
+            initial_value=next(iter(VIDEO_SIZES)),
+            visible=False,
+            hint="Larger videos take longer to render",
+        )
         self.selected = gui.add_button("Download selected body", icon=viser.Icon.DOWNLOAD)
         self.everyone = gui.add_button("Download all bodies", icon=viser.Icon.DOWNLOAD, color="gray")
         self.note = gui.add_markdown(
             "npz and BVH hold one body each: several come as a .zip. "
-            "GLB and MP4 place every body side by side. **Blender**: import "
-            "GLB as it is; for BVH choose *BVH in metres* and, in the importer, "
+            "GLB and MP4 place every body side by side, in its colour here; the MP4 shows each body's "
+            "label and carries the song of a dance. **Blender**: import "
+            "GLB as it is (one armature per body); for BVH choose *BVH in metres* and, in the importer, "
             "tick *Update Scene FPS* (the clips run at 20 fps)."
+        )
+        with gui.add_folder("Project"):
+            self.save_project = gui.add_button(
+                "Save project",
+                icon=viser.Icon.DEVICE_FLOPPY,
+                hint="Bodies, clips, condition and song in one .odoriko file",
+            )
+            self.open_project = gui.add_upload_button(
+                "Open project",
+                icon=viser.Icon.FOLDER_OPEN,
+                mime_type=".odoriko,application/zip",
+                hint="A .odoriko file saved here; it replaces the row (Undo brings the row back)",
+            )
+        self.format.on_update(lambda _: setattr(self.video_size, "visible", labels[self.format.value] == "mp4"))
+        self.save_project.on_click(lambda _: on_save_project())
+        self.open_project.on_upload(
+            lambda _: on_open_project(self.open_project.value.name, self.open_project.value.content)
         )
         self.selected.on_click(lambda _: on_export(labels[self.format.value], False))
         self.everyone.on_click(lambda _: on_export(labels[self.format.value], True))
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """The chosen video size; a value outside the list (possible only over the socket) is the smallest."""
+        return VIDEO_SIZES.get(self.video_size.value, next(iter(VIDEO_SIZES.values())))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from odoriko_core.body import Shape
 from odoriko_core.motion import MotionClip
@@ -34,6 +35,8 @@ class BodyState:
     made_from: str = ""
     """What the shown motion was made from (its prompt and song, or the upload it was estimated from):
     the body's own, for its export name, whatever the panel holds now."""
+    soundtrack: Path | None = None
+    """The song the shown motion dances to, for an MP4's soundtrack."""
 
     @property
     def estimated(self) -> bool:
@@ -48,7 +51,9 @@ class Lineup:
         self.bodies: list[BodyState] = [BodyState(uid=0, shape=first, color=palette_color(0), noise_seed=0)]
         self.selected = 0
         self._next_uid = 1
-        self._undo: list[tuple[list[BodyState], int]] = []
+        self.swept_beta: int | None = None
+        """The β a sweep made this row along (its Measures plot's axis); None for any other row."""
+        self._undo: list[tuple[list[BodyState], int, int | None]] = []
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -85,8 +90,9 @@ class Lineup:
     def remove(self, uid: int) -> None:
         self.bodies = [body for body in self.bodies if body.uid != uid]
 
-    def replace_all(self, shapes: Sequence[Shape]) -> None:
-        """A new row of `shapes` (a sweep), the first selected."""
+    def replace_all(self, shapes: Sequence[Shape], *, swept_beta: int | None = None) -> None:
+        """A new row of `shapes` (a sweep along `swept_beta`, or an opened project), the first selected."""
+        self.swept_beta = swept_beta
         self.bodies = []
         for shape in shapes:
             self.add(shape)
@@ -94,7 +100,7 @@ class Lineup:
 
     def remember(self) -> None:
         """Keep the row as it is now, for Undo (a sweep, an added or removed body)."""
-        self._undo.append(([replace(body) for body in self.bodies], self.selected))
+        self._undo.append(([replace(body) for body in self.bodies], self.selected, self.swept_beta))
         del self._undo[:-UNDO_DEPTH]
 
     def restore(self) -> bool:
@@ -102,7 +108,7 @@ class Lineup:
         on, so no result still on its way lands on a restored body."""
         if not self._undo:
             return False
-        bodies, self.selected = self._undo.pop()
+        bodies, self.selected, self.swept_beta = self._undo.pop()
         for body in bodies:
             body.version += 1
         self.bodies = bodies
@@ -115,12 +121,14 @@ class Lineup:
             summary = f"estimated {summary} (p male {body.male_probability:.2f})"
         return f"{index + 1} · {summary}"
 
-    def label(self, index: int, body: BodyState) -> str:
-        """Two short lines over the body in the scene, narrow enough not to cover its neighbours."""
+    def label(self, index: int, body: BodyState, *, mark_selected: bool = True) -> str:
+        """Two short lines over the body in the scene (and the MP4), narrow enough not to cover its
+        neighbours."""
         gender, _, betas = body.shape.summary(names=self.beta_names).partition(" · ")
         if body.male_probability is not None:
             gender = f"{gender}, estimated (p male {body.male_probability:.2f})"
-        return ("▶ " if body.uid == self.selected else "") + f"{index + 1} · {gender}\n{betas}"
+        marker = "▶ " if mark_selected and body.uid == self.selected else ""
+        return f"{marker}{index + 1} · {gender}\n{betas}"
 
     def origin(self, bodies: Sequence[BodyState]) -> str:
         """What `bodies` were made from, for an export name: their common origin, else "comparison"."""

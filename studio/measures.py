@@ -19,7 +19,7 @@ from odoriko_core.evaluation.kinematics import gait_parameters, hip_excursion, j
 from odoriko_core.motion import MotionClip, clip_joints
 from studio.markup import literal
 
-__all__ = ["BodyMeasures", "measure", "measures_table"]
+__all__ = ["PLOTTED", "BodyMeasures", "measure", "measures_table"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,27 @@ def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | N
         jump_m=jump_height(joints),
         beat_hits=hits,
     )
+
+
+PLOTTED: dict[str, tuple[str, float]] = {
+    "stride (m)": ("stride_m", 1.0),
+    "cadence (steps/min)": ("cadence_spm", 1.0),
+    "speed (m/s)": ("speed_ms", 1.0),
+    "HEA (cm)": ("hip_ellipse_m", 100.0),
+    "HSA (cm)": ("hip_axis_m", 100.0),
+    "MCD (cm)": ("com_sway_m", 100.0),
+    "jump (cm)": ("jump_m", 100.0),
+    "height (m)": ("height_m", 1.0),
+    "beat hits": ("beat_hits", 1.0),
+}
+"""The measures a sweep can plot against its β, by label: the field and its display scale."""
+
+
+def plotted(measures: BodyMeasures, label: str) -> float:
+    """One measure for the sweep plot, NaN where it does not apply (a gap in the line)."""
+    name, scale = PLOTTED[label]
+    value = getattr(measures, name)
+    return float("nan") if value is None else value * scale
 
 
 def _cell(value: float | None, scale: float = 1.0, digits: int = 2) -> str:

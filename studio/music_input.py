@@ -3,6 +3,7 @@ encoded into beats and features on the job worker, with the samples the browser 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,8 +29,9 @@ class MusicInput:
         self._player = player
         self.samples: dict[Path, np.ndarray] = {}
 
-    def choose(self, name: str) -> None:
-        """The track dropdown changed: load that song, from the launch-time library when it is bundled."""
+    def choose(self, name: str, *, then: Callable[[MusicTrack], None] | None = None) -> None:
+        """The track dropdown changed: load that song, from the launch-time library when it is bundled, and
+        call `then` with it once it is loaded."""
         path = self._conditions.track_path(name)
         if path is None:
             self._conditions.set_music(None)
@@ -45,6 +47,8 @@ class MusicInput:
             self.samples[track.path] = samples
             self._conditions.set_music(track)
             self._tab.set_status(f"Loaded {literal(track.name)}: press **Generate** to dance to it.")
+            if then is not None:
+                then(track)
 
         bundled = self._tracks.get(path)
         if bundled is not None:
@@ -52,9 +56,11 @@ class MusicInput:
             return
         self._tab.submit(("music", self._tab.key), work, done, f"Reading the beats of {name}")
 
-    def upload(self, name: str, content: bytes) -> None:
+    def upload(self, name: str, content: bytes, *, then: Callable[[MusicTrack], None] | None = None) -> Path | None:
+        """Keep an uploaded song, list it and load it; its path on disk, or None when it was refused."""
         path = self._tab.keep_upload(name, content)
         if path is None:
-            return
+            return None
         self._conditions.add_track(path.name, path)
-        self.choose(path.name)
+        self.choose(path.name, then=then)
+        return path

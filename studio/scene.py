@@ -17,6 +17,7 @@ import torch
 import viser
 
 from odoriko_core.body import BodyModel, Shape
+from odoriko_core.export.placement import BODY_COLOURS
 from odoriko_core.motion import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
 
@@ -25,14 +26,6 @@ SPACING_M = 1.2
 SKIN_INFLUENCES = 4
 SKELETON_OPACITY = 0.4
 """The mesh turns see-through while the skeleton is drawn: the bones run inside it."""
-PALETTE: tuple[tuple[int, int, int], ...] = (
-    (86, 148, 220),
-    (231, 111, 81),
-    (42, 157, 143),
-    (233, 176, 64),
-    (151, 117, 205),
-    (214, 96, 150),
-)
 
 
 def lane_offsets(count: int, *, spacing: float = SPACING_M) -> np.ndarray:
@@ -122,7 +115,7 @@ class BodyRig:
         self._trajectory: viser.SplineCatmullRomHandle | None = None
         self._track: BoneTrack | None = None
         self._offset = np.zeros(3)
-        self._color = PALETTE[0]
+        self._color = BODY_COLOURS[0]
         self._top = 1.9
 
     def build(
@@ -303,7 +296,7 @@ def add_stage(scene: viser.SceneApi) -> None:
 
 def palette_color(index: int, *, used: Sequence[tuple[int, int, int]] = ()) -> tuple[int, int, int]:
     """The first palette colour not in use, else one by index."""
-    for color in PALETTE:
+    for color in BODY_COLOURS:
         if color not in used:
             return color
-    return PALETTE[index % len(PALETTE)]
+    return BODY_COLOURS[index % len(BODY_COLOURS)]

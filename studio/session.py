@@ -20,15 +20,16 @@ from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.motion import MotionClip, ground
 from odoriko_core.pipeline import EstimationResult, Odoriko
 from studio.audio import TrackLibrary
-from studio.bodies_panel import BodiesPanel, BodyRow
+from studio.bodies_panel import BodiesPanel
 from studio.condition_panel import ConditionPanel, ConditionSpec, Mode
-from studio.export_panel import ExportPanel, submit_export
+from studio.export_panel import ExportPanel, ExportRequest, submit_export
 from studio.jobs import JobContext, JobQueue
 from studio.lineup import MAX_BODIES, BodyState, Lineup
 from studio.markup import literal
-from studio.measures import measure, measures_table
+from studio.measures import measure
 from studio.music_input import MusicInput
 from studio.pose_input import PoseInput
+from studio.projects import ClosedTab, Projects
 from studio.sampling import noise_for, sample
 from studio.shape_edits import ShapeEdits
 from studio.tab import Tab
@@ -55,7 +56,9 @@ class Session:
         untrained: bool,
         workdir: Path,
         tracks: TrackLibrary | None = None,
+        closed_tab: ClosedTab | None = None,
     ) -> None:
+        """`closed_tab`, the project of the tab that closed last, is offered back (a reload restores)."""
         self.model = model
         self.lineup = Lineup(Shape("female"), beta_names=model.body("neutral").data.beta_names)
         self.condition: ConditionSpec | None = None
@@ -66,6 +69,7 @@ class Session:
         gui = client.gui
         gui.set_panel_label("Odoriko Studio")
         self.banner = gui.add_markdown(UNTRAINED_BANNER, visible=untrained)
+        restore = gui.add_button("Restore the last closed tab", icon=viser.Icon.HISTORY, visible=False)
         self.tab = Tab(client, jobs=jobs, workdir=workdir)
         self.viewport = Viewport(self.tab, lineup=self.lineup, body_model=self.body_model, on_select=self.select)
         tabs = gui.add_tab_group()
@@ -91,7 +95,12 @@ class Session:
                 on_refused=lambda message: self.tab.notify("Value refused", message),
             )
         with tabs.add_tab("Export", viser.Icon.DOWNLOAD):
-            self.export_panel = ExportPanel(gui, on_export=self.export)
+            self.export_panel = ExportPanel(
+                gui,
+                on_export=self.export,
+                on_save_project=lambda: self.projects.save(),
+                on_open_project=lambda name, data: self.projects.open(data),
+            )
         self.songs = MusicInput(
             self.tab,
             model=model,
@@ -100,6 +109,17 @@ class Session:
             player=self.viewport.music,
         )
         self.poses = PoseInput(self.tab, model=model, conditions=self.conditions, on_estimated=self._estimated)
+        self.projects = Projects(
+            self.tab,
+            model=model,
+            lineup=self.lineup,
+            conditions=self.conditions,
+            songs=self.songs,
+            restore_button=restore,
+            on_replaced=self._row_replaced,
+            on_resumed=self._project_resumed,
+        )
+        self.projects.offer(closed_tab)
         self.shape_edits = ShapeEdits(
             self.tab,
             model=model,
@@ -152,7 +172,7 @@ class Session:
             shapes = self.bodies_panel.sweep_shapes(axis, start, stop, count, self.lineup.selected_body.shape)
             replaced = len(self.lineup)
             self.lineup.remember()
-            self.lineup.replace_all(shapes)
+            self.lineup.replace_all(shapes, swept_beta=self.bodies_panel.swept_beta(axis))
             self._rebuild()
             self._submit_motion(spec, list(self.lineup.bodies), whole=True)
         self.viewport.frame_camera()
@@ -210,6 +230,7 @@ class Session:
                 if spec is not None:
                     body.male_probability = None
                     body.made_from = spec.describe()
+                    body.soundtrack = None if spec.music is None else spec.music.path
                 self.viewport.set_motion(body)
             if spec is not None:
                 music = spec.music
@@ -301,6 +322,7 @@ class Session:
                 if duplicate and (source.estimated or self._requested is not None and self._requested.lock_noise):
                     body.clip, body.male_probability = source.clip, source.male_probability  # the same motion
                     body.made_from = source.made_from
+                    body.soundtrack = source.soundtrack
                 self.viewport.layout()
                 if body.clip is None and self._requested is not None:
                     self._submit_motion(self._requested, [body], whole=False)
@@ -313,24 +335,17 @@ class Session:
         self._refresh_labels()
 
     def _refresh_labels(self) -> None:
-        lineup = self.lineup
         self.viewport.refresh_labels()
-        count = len(lineup)
-        self.bodies_panel.show_bodies(
-            [BodyRow(uid=body.uid, title=lineup.title(index, body)) for index, body in enumerate(lineup.bodies)],
-            selected=lineup.selected,
-            shape=lineup.selected_body.shape,
-            note=f"**{count} bod{'y' if count == 1 else 'ies'}** side by side. Moving a slider regenerates the "
-            "selected body under the same condition and noise. Click a body in the scene to select it.",
-        )
+        self.bodies_panel.show_lineup(self.lineup)
 
     def _refresh_measures(self) -> None:
-        """The Measures table: every body with a motion, measured on its own body (studio.measures)."""
+        """The Measures table (and a sweep's plot): every body with a motion, measured on its own body."""
         music = self.condition.music if self.condition is not None else None
         beats = music.beat_frames if music is not None else None
         rows = [
             (
                 self.lineup.title(index, body),
+                body.shape,
                 measure(
                     body.clip,
                     self.body_model(body.shape),
@@ -340,26 +355,47 @@ class Session:
             for index, body in enumerate(self.lineup.bodies)
             if body.clip is not None
         ]
-        self.bodies_panel.measures.content = measures_table(rows) if rows else "Generate a motion to measure it."
+        self.bodies_panel.show_measures(rows, swept_beta=self.lineup.swept_beta)
+
+    # ----------------------------------------------------------------------------------------- projects
+    def _row_replaced(self) -> None:
+        """An opened project replaced the row: nothing generates until its condition is back."""
+        with self.tab.lock:
+            self.condition = self._requested = None
+            self._rebuild()
+            self._refresh_measures()
+            self.viewport.use_music(None, None)
+        self.viewport.frame_camera()
+
+    def _project_resumed(self, has_condition: bool) -> None:
+        """The opened project's condition (and song) is in the panel: edits regenerate under it."""
+        spec = self._panel_condition("The project's condition cannot generate") if has_condition else None
+        with self.tab.lock:
+            self.condition = self._requested = spec
+            if spec is not None and spec.music is not None:
+                self.viewport.use_music(spec.music, self.songs.samples.get(spec.music.path))
+            self._refresh_measures()
+            self.viewport.restart()
 
     # ------------------------------------------------------------------------------------------- export
     def export(self, format: str, everyone: bool) -> None:
+        """The selected body or the whole row, as the studio shows them: colours, labels and song."""
         with self.tab.lock:
             chosen = self.lineup.bodies if everyone else [self.lineup.selected_body]
-            bodies = [body for body in chosen if body.clip is not None]
-            clips = [body.clip for body in bodies if body.clip is not None]
-            condition = self.lineup.origin(bodies)
-        if not clips:
-            self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
-            return
-        submit_export(
-            self.tab,
-            clips,
-            format=format,
-            bodies=[self.body_model(clip.shape) for clip in clips],
-            condition=condition,
-            beta_names=self.lineup.beta_names,
-        )
+            shown = [(self.lineup.index(body.uid), body) for body in chosen if body.clip is not None]
+            if not shown:
+                self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
+                return
+            songs = {body.soundtrack for _, body in shown}
+            request = ExportRequest(
+                clips=tuple(body.clip for _, body in shown if body.clip is not None),
+                bodies=tuple(self.body_model(body.shape) for _, body in shown),
+                condition=self.lineup.origin([body for _, body in shown]),
+                colours=tuple(body.color for _, body in shown),
+                labels=tuple(self.lineup.label(index, body, mark_selected=False) for index, body in shown),
+                soundtrack=songs.pop() if len(songs) == 1 else None,
+            )
+        submit_export(self.tab, request, format=format, size=self.export_panel.size, beta_names=self.lineup.beta_names)
 
     # ------------------------------------------------------------------------------------------ tab
     def _mode_changed(self, mode: Mode) -> None:

@@ -36,7 +36,16 @@ class Tab:
         self.closed = False
         self._pending = 0
         self.status = client.gui.add_markdown("Ready. Type a prompt and press **Generate**.")
-        self.progress = client.gui.add_progress_bar(0.0, visible=False, animated=True)
+        # The bar and Cancel stay in place when idle (empty, disabled): appearing, they pushed the panel down.
+        self.progress = client.gui.add_progress_bar(0.0, animated=False)
+        self.cancel_button = client.gui.add_button(
+            "Cancel",
+            icon=viser.Icon.PLAYER_STOP,
+            color="red",
+            disabled=True,
+            hint="Stop this tab's running and queued jobs; the bodies keep the motion they show",
+        )
+        self.cancel_button.on_click(lambda _: self.cancel_all())
 
     @property
     def key(self) -> int:
@@ -54,14 +63,16 @@ class Tab:
         def start() -> None:
             self.set_status(f"Working: {literal(label)}…")
             self.progress.value = 0.0
-            self.progress.visible = True
+            self.progress.animated = True
+            self.cancel_button.disabled = False
 
         def settled() -> None:
             with self.lock:
                 self._pending -= 1
                 idle = self._pending == 0
             if idle:
-                self.progress.visible = False
+                self.progress.value, self.progress.animated = 0.0, False
+                self.cancel_button.disabled = True
 
         self.jobs.submit(
             key,
@@ -76,6 +87,11 @@ class Tab:
         ahead = self.jobs.jobs_ahead(key)
         if ahead:
             self.set_status(f"Queued: {literal(label)} ({ahead} job(s) ahead).")
+
+    def cancel_all(self) -> None:
+        """Cancel: queued jobs are dropped, a running one stops at its next denoising step."""
+        self.jobs.cancel(lambda key: self.owns(key))
+        self.set_status("Cancelled. The bodies keep the motion they show.")
 
     def report(self, error: BaseException) -> None:
         if isinstance(error, ConditionInputError):  # written for users: shown verbatim

@@ -230,7 +230,7 @@ def test_glb_structure_skin_and_animation(comparison: tuple) -> None:
     download = export_to_bytes(clips, format="glb", body_models=models)
     assert download.media_type == "model/gltf-binary" and download.data[:4] == b"glTF"
     gltf = pygltflib.GLTF2.load_from_bytes(download.data)
-    assert len(gltf.nodes) == 2 * 25 and len(gltf.skins) == 2 and len(gltf.meshes) == 2
+    assert len(gltf.nodes) == 2 * 26 and len(gltf.skins) == 2 and len(gltf.meshes) == 2
     assert len(gltf.animations) == 1 and len(gltf.animations[0].channels) == 2 * 25
     rest_worlds = node_world_matrices(gltf)
     for body_index, (skin, body) in enumerate(zip(gltf.skins, models, strict=True)):
@@ -260,6 +260,36 @@ def test_glb_structure_skin_and_animation(comparison: tuple) -> None:
         world = np.stack((-y_up[:, 0] - offset_x, y_up[:, 2], y_up[:, 1]), axis=-1)
         expected = clip_joints(clip.slice(frame, frame + 1), body)[0].numpy()
         assert np.abs(world - expected).max() < 1e-4
+
+
+def test_a_comparison_glb_has_one_armature_per_body(comparison: tuple) -> None:
+    """Blender makes one armature per plain node above a skin's joints: each body needs its own, or the
+    importer merges every body into one 48-bone armature."""
+    clips, models = comparison
+    gltf = pygltflib.GLTF2.load_from_bytes(export_to_bytes(clips, format="glb", body_models=models).data)
+    roots = gltf.scenes[gltf.scene].nodes
+    assert len(roots) == len(gltf.skins) == 2
+    joints_of = [set(skin.joints) for skin in gltf.skins]
+    assert not joints_of[0] & joints_of[1]
+    for root, skin, joints in zip(roots, gltf.skins, joints_of, strict=True):
+        armature = gltf.nodes[root]
+        assert armature.mesh is None and armature.skin is None and root not in joints
+        joint_children = [child for child in armature.children if child in joints]
+        mesh_children = [child for child in armature.children if gltf.nodes[child].skin is not None]
+        assert joint_children == [skin.skeleton] == [skin.joints[0]]  # the pelvis, the one root joint
+        assert [gltf.nodes[child].skin for child in mesh_children] == [gltf.skins.index(skin)]
+
+
+def test_glb_bodies_wear_the_colours_asked_for(comparison: tuple) -> None:
+    clips, models = comparison
+    colours = [(255, 0, 0), (0, 0, 255)]
+    gltf = pygltflib.GLTF2.load_from_bytes(
+        export_to_bytes(clips, format="glb", body_models=models, colours=colours).data
+    )
+    factors = [material.pbrMetallicRoughness.baseColorFactor for material in gltf.materials]
+    assert np.allclose(factors, [[1, 0, 0, 1], [0, 0, 1, 1]])  # sRGB 0 and 255 are linear 0 and 1
+    with pytest.raises(ValueError, match="colours"):
+        export_to_bytes(clips, format="glb", body_models=models, colours=colours[:1])
 
 
 # ---------------------------------------------------------------- Node.js: validator and browser playback
@@ -339,6 +369,57 @@ def test_mp4_has_one_video_frame_per_clip_frame(tmp_path: Path, comparison: tupl
     (path,) = export_clips(short, format="mp4", path=tmp_path / "dance.mp4", body_models=models, size=(320, 240))
     frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
     assert frames == 12 and abs(seconds - 0.6) < 1e-6
+
+
+def _audio_seconds(ffmpeg: str, path: Path) -> float | None:
+    """The decoded length of the file's audio stream by ffmpeg's own probe (None: no audio stream)."""
+    probe = subprocess.run([ffmpeg, "-hide_banner", "-i", str(path)], capture_output=True, text=True)
+    if "Audio:" not in probe.stderr:
+        return None
+    decoded = subprocess.run(
+        [ffmpeg, "-hide_banner", "-i", str(path), "-map", "0:a", "-f", "null", "-"], capture_output=True, text=True
+    )
+    hours, minutes, seconds = decoded.stderr.rsplit("time=", 1)[1].split()[0].split(":")
+    return 3600 * float(hours) + 60 * float(minutes) + float(seconds)
+
+
+def test_mp4_of_a_dance_carries_its_song_for_the_clip_s_duration(tmp_path: Path, comparison: tuple) -> None:
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs imageio-ffmpeg")
+    ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
+    clips, models = comparison
+    short = [clip.slice(0, 30) for clip in clips]  # 1.5 s of a 30 s song
+    song = REPO / "assets" / "audio" / "happy_electronic_1.ogg"
+    (silent,) = export_clips(short, format="mp4", path=tmp_path / "silent.mp4", body_models=models, size=(160, 120))
+    (dance,) = export_clips(
+        short,
+        format="mp4",
+        path=tmp_path / "dance.mp4",
+        body_models=models,
+        size=(160, 120),
+        soundtrack=song,
+        soundtrack_offset_s=2.0,
+        labels=["1 · female", "2 · male"],
+    )
+    assert _audio_seconds(ffmpeg, silent) is None
+    seconds = _audio_seconds(ffmpeg, dance)
+    assert seconds is not None and abs(seconds - 1.5) < 0.1, seconds
+    assert imageio_ffmpeg.count_frames_and_secs(str(dance))[0] == 30
+
+
+def test_mp4_labels_are_drawn_over_the_bodies(comparison: tuple) -> None:
+    from odoriko_core.export.placement import side_by_side
+    from odoriko_core.export.video import render_frames
+
+    clips, models = comparison
+    short = [clip.slice(0, 1) for clip in clips]
+    offsets = side_by_side(2)
+    plain = next(render_frames(short, models, offsets=offsets, size=(320, 240)))
+    labelled = next(render_frames(short, models, offsets=offsets, size=(320, 240), labels=["one", "two"]))
+    changed = np.abs(plain.astype(int) - labelled).sum(-1) > 60
+    rows = np.nonzero(changed.any(1))[0]
+    assert changed.sum() > 50 and rows.max() < 120  # dark text in the upper half, above the heads
+    with pytest.raises(ValueError, match="labels"):
+        next(render_frames(short, models, offsets=offsets, size=(320, 240), labels=["one"]))
 
 
 def test_mp4_without_ffmpeg_says_what_to_install(

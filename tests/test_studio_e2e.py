@@ -306,7 +306,7 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
         what="the regenerated motion",
     )
     wait_until(
-        lambda: session.shape_edits.latencies and not session.tab.progress.visible, what="the last edit's motion"
+        lambda: session.shape_edits.latencies and session.tab.cancel_button.disabled, what="the last edit's motion"
     )
     edited = session.lineup.bodies[0].clip
     assert edited.metadata["prompt"] == clip.metadata["prompt"] and edited.num_frames == clip.num_frames

@@ -21,7 +21,7 @@ from studio.app import Studio
 from studio.condition_panel import ConditionSpec
 from studio.sampling import noise_for
 from studio.session import Session
-from studio.shape_edits import DRAFT_STEPS
+from studio.shape_edits import DEBOUNCE_S, DRAFT_STEPS
 
 WAIT_S = 60.0
 
@@ -165,3 +165,83 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
     assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
     tab.undo()  # nothing left: a message, no change
     assert [body.uid for body in tab.lineup.bodies] == [uid for uid, _, _ in before]
+
+
+def _row(tab: Session) -> list[tuple]:
+    return [
+        (body.shape, body.color, body.made_from, None if body.clip is None else body.clip.body_pose.tobytes())
+        for body in tab.lineup.bodies
+    ]
+
+
+def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    tab.conditions.prompt.value = "a person jumps"
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
+    tab.generate()
+    _settle(studio, tab)
+    tab.shape_edits.edit(Shape("male", [0.5] + [0.0] * 9))
+    time.sleep(2 * DEBOUNCE_S)  # the edit rests: its full motion is queued
+    _settle(studio, tab)
+    saved_row, saved = _row(tab), tab.projects.snapshot()
+    from studio.project_file import project_bytes
+
+    data = project_bytes(saved, body_model_id="bundled")
+    tab.conditions.prompt.value = "something else"
+    tab._edit_bodies("Add")
+    _settle(studio, tab)
+    changed_row = _row(tab)
+    tab.projects.open(data)
+    _settle(studio, tab)
+    assert _row(tab) == saved_row
+    assert tab.conditions.prompt.value == "a person jumps" and tab._requested is not None
+    assert tab._requested.text == "a person jumps"
+    tab.undo()
+    assert _row(tab) == changed_row
+
+
+def test_a_closed_tab_is_offered_back_and_restores(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    tab.conditions.prompt.value = "a person waves"
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
+    tab.generate()
+    _settle(studio, tab)
+    closed = tab.projects.closed_tab()
+    assert closed is not None and closed.bodies == len(tab.lineup)
+    before = _row(tab)
+    tab._edit_bodies("Add")
+    _settle(studio, tab)
+    tab.projects.offer(closed)
+    assert tab.projects._restore_button.visible and "Restore" in tab.projects._restore_button.label
+    tab.projects._restore()
+    _settle(studio, tab)
+    assert _row(tab) == before and not tab.projects._restore_button.visible
+
+
+def test_a_hostile_project_is_refused_and_the_row_stays(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    before = _row(tab)
+    tab.projects.open(b"PK\x03\x04 not really a zip")
+    assert _row(tab) == before
+
+
+def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Session]) -> None:
+    from studio.bodies_panel import beta_label
+
+    studio, tab = session
+    tab.conditions.prompt.value = "a person walks"
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
+    tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
+    _settle(studio, tab)
+    panel = tab.bodies_panel
+    assert panel.plot.visible and panel.plot_measure.visible
+    panel.plot_measure.value = "height (m)"
+    xs, heights = panel.plot.data
+    np.testing.assert_allclose(xs, [-1.0, 0.0, 1.0])
+    assert np.all(np.diff(heights) != 0)  # β0 changes the body's height: each body measured on its own body
+    tab.undo()
+    _settle(studio, tab)
+    assert tab.lineup.swept_beta is None

@@ -20,7 +20,7 @@ from odoriko_core.body.model import BodyModel
 from odoriko_core.export.bvh import bvh_text
 from odoriko_core.export.gltf import glb_bytes
 from odoriko_core.export.npz import npz_bytes
-from odoriko_core.export.placement import DEFAULT_SPACING, side_by_side
+from odoriko_core.export.placement import DEFAULT_SPACING, Colour, side_by_side
 from odoriko_core.export.video import DEFAULT_SIZE, write_mp4
 from odoriko_core.io import atomic_path, safe_filename
 from odoriko_core.motion.clip import MotionClip
@@ -49,6 +49,23 @@ class ExportedFile:
     name: str
     data: bytes
     media_type: str
+
+
+@dataclass(frozen=True)
+class _Look:
+    """How GLB and MP4 stage a comparison (npz and BVH ignore it)."""
+
+    spacing: float = DEFAULT_SPACING
+    size: tuple[int, int] = DEFAULT_SIZE
+    colours: tuple[Colour, ...] = ()
+    labels: tuple[str, ...] = ()
+    soundtrack: Path | None = None
+    soundtrack_offset_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        width, height = self.size
+        if not (16 <= width <= 4096 and 16 <= height <= 4096):
+            raise ValueError(f"video size must be between 16 and 4096 pixels a side, got {width}x{height}")
 
 
 @dataclass(frozen=True)
@@ -97,16 +114,26 @@ def _prepare(
     ]
 
 
-def _write(job: _Job, target: Path, *, format: str, spacing: float, size: tuple[int, int]) -> None:
+def _write(job: _Job, target: Path, *, format: str, look: _Look) -> None:
     (clip, *_), (body, *_) = job.clips, job.bodies
+    offsets = side_by_side(len(job.clips), spacing=look.spacing)
     if format == "npz":
         target.write_bytes(npz_bytes(clip, body_model_id=body.body_model_id))
     elif format in ("bvh", "bvh-m"):
         target.write_text(bvh_text(clip, body, metres=format == "bvh-m"), encoding="ascii")
     elif format == "glb":
-        target.write_bytes(glb_bytes(job.clips, job.bodies, offsets=side_by_side(len(job.clips), spacing=spacing)))
+        target.write_bytes(glb_bytes(job.clips, job.bodies, offsets=offsets, colours=look.colours))
     else:
-        write_mp4(target, job.clips, job.bodies, offsets=side_by_side(len(job.clips), spacing=spacing), size=size)
+        write_mp4(
+            target,
+            job.clips,
+            job.bodies,
+            offsets=offsets,
+            size=look.size,
+            colours=look.colours,
+            labels=look.labels,
+            soundtrack=look.soundtrack,
+        )
 
 
 def export_clips(
@@ -119,6 +146,10 @@ def export_clips(
     overwrite: bool = False,
     spacing: float = DEFAULT_SPACING,
     size: tuple[int, int] = DEFAULT_SIZE,
+    colours: Sequence[Colour] = (),
+    labels: Sequence[str] = (),
+    soundtrack: Path | str | None = None,
+    soundtrack_offset_s: float = 0.0,
 ) -> list[Path]:
     """Write `clips` (one body each; several make a comparison) and return the files written.
 
@@ -126,7 +157,9 @@ def export_clips(
     the first clip's prompt, or a file path, whose name is kept (sanitised) and given the format's
     extension. npz and BVH hold one body, so a comparison writes `<name>_<n>_<gender>.<ext>` per body.
     `body_models` (one per clip) default to the bundled body, or to the SMPL files in `smpl_dir`.
-    `spacing` (metres) separates compared bodies in GLB and MP4; `size` is the MP4's (width, height).
+    `spacing` (metres) separates compared bodies in GLB and MP4, which wear `colours` (sRGB 0–255, one per
+    clip; default the palette). The MP4 is `size` (width, height), shows `labels` over the bodies, and
+    plays `soundtrack` (the song of a dance) from `soundtrack_offset_s` when given.
     """
     clips = _as_list(clips)
     extension = _extension(format)
@@ -137,19 +170,21 @@ def export_clips(
         folder = path.parent
         stem = safe_filename(path.stem if path.suffix.lower() == extension else path.name)
     jobs = _prepare(clips, format=format, stem=stem, body_models=body_models, smpl_dir=smpl_dir)
+    look = _Look(
+        spacing=spacing,
+        size=size,
+        colours=tuple(colours),
+        labels=tuple(labels),
+        soundtrack=None if soundtrack is None else Path(soundtrack),
+        soundtrack_offset_s=soundtrack_offset_s,
+    )
     targets = [folder / f"{job.stem}{extension}" for job in jobs]
     existing = [str(target) for target in targets if target.exists()]
     if existing and not overwrite:
         raise FileExistsError(f"{', '.join(existing)} exist; pass overwrite=True to replace them")
     with contextlib.ExitStack() as stack:  # every file is renamed into place only once all are written
         for job, target in zip(jobs, targets, strict=True):
-            _write(
-                job,
-                stack.enter_context(atomic_path(target, overwrite=overwrite)),
-                format=format,
-                spacing=spacing,
-                size=size,
-            )
+            _write(job, stack.enter_context(atomic_path(target, overwrite=overwrite)), format=format, look=look)
     return targets
 
 
@@ -162,17 +197,30 @@ def export_to_bytes(
     smpl_dir: Path | str | None = None,
     spacing: float = DEFAULT_SPACING,
     size: tuple[int, int] = DEFAULT_SIZE,
+    colours: Sequence[Colour] = (),
+    labels: Sequence[str] = (),
+    soundtrack: Path | str | None = None,
+    soundtrack_offset_s: float = 0.0,
 ) -> ExportedFile:
-    """The export as one in-memory download, named from `name` (else the prompt); several npz/BVH files are zipped."""
+    """The export as one in-memory download, named from `name` (else the prompt); several npz/BVH files are
+    zipped. The other options are `export_clips`'s."""
     clips = _as_list(clips)
     stem = safe_filename(name) if name else _default_stem(clips)
     jobs = _prepare(clips, format=format, stem=stem, body_models=body_models, smpl_dir=smpl_dir)
+    look = _Look(
+        spacing=spacing,
+        size=size,
+        colours=tuple(colours),
+        labels=tuple(labels),
+        soundtrack=None if soundtrack is None else Path(soundtrack),
+        soundtrack_offset_s=soundtrack_offset_s,
+    )
     extension = _extension(format)
     with tempfile.TemporaryDirectory(prefix="odoriko-export-") as folder:
         files = []
         for job in jobs:
             target = Path(folder) / f"{job.stem}{extension}"
-            _write(job, target, format=format, spacing=spacing, size=size)
+            _write(job, target, format=format, look=look)
             files.append(target)
         if len(files) == 1:
             return ExportedFile(files[0].name, files[0].read_bytes(), MEDIA_TYPES[format])

@@ -22,7 +22,7 @@ import torch
 import trimesh
 
 from odoriko_core.body.model import BodyModel
-from odoriko_core.export.placement import BODY_COLOURS, WORLD_TO_Y_UP, to_y_up
+from odoriko_core.export.placement import WORLD_TO_Y_UP, Colour, body_colours, to_y_up
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
 from odoriko_core.skeleton import NUM_SMPL_JOINTS, SMPL_JOINT_NAMES, SMPL_PARENTS
@@ -102,10 +102,13 @@ def _add_body(
     clip: MotionClip,
     body: BodyModel,
     offset: np.ndarray,
-    index: int,
+    colour: Colour,
     prefix: str,
 ) -> None:
-    """Append one body's material, mesh, joint nodes, skin and channels; `offset` (3,) is in the y-up frame."""
+    """Append one body's material, mesh, joint nodes, skin and channels; `offset` (3,) is in the y-up frame.
+
+    The joints and the mesh hang under one plain node per body: Blender's importer makes one armature per
+    such node, where joints straight under the scene root would all merge into one armature."""
     betas = clip.shape.betas_array()
     rest = body.rest_joints(betas)[0].numpy() + offset  # the y-up frame is SMPL's rest frame
     vertices = body.shaped_vertices(betas)[0].numpy() + offset
@@ -113,12 +116,12 @@ def _add_body(
     joints, weights = top_influences(body.weights.numpy())
     index_type = np.uint16 if len(vertices) < 2**16 else np.uint32
 
-    colour = _srgb_to_linear(np.array(BODY_COLOURS[index % len(BODY_COLOURS)])).tolist()
+    linear = _srgb_to_linear(np.array(colour) / 255.0).tolist()
     gltf.materials.append(
         pygltflib.Material(
             name=f"{prefix}skin",
             pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                baseColorFactor=[*colour, 1.0], metallicFactor=0.0, roughnessFactor=0.8
+                baseColorFactor=[*linear, 1.0], metallicFactor=0.0, roughnessFactor=0.8
             ),
         )
     )
@@ -166,7 +169,10 @@ def _add_body(
             },
         )
     )
-    gltf.scenes[0].nodes.extend((len(gltf.nodes) - 1, first_joint))
+    gltf.nodes.append(
+        pygltflib.Node(name=f"{prefix}armature" if prefix else "armature", children=[first_joint, len(gltf.nodes) - 1])
+    )
+    gltf.scenes[0].nodes.append(len(gltf.nodes) - 1)
 
     frames = clip.num_frames
     local = np.tile(np.eye(3), (frames, NUM_SMPL_JOINTS, 1, 1))
@@ -189,8 +195,11 @@ def _add_body(
         channel(first_joint + joint, "rotation", np.ascontiguousarray(rotations[:, joint]))
 
 
-def glb_bytes(clips: Sequence[MotionClip], bodies: Sequence[BodyModel], *, offsets: np.ndarray) -> bytes:
-    """One scene with a skinned, animated body per clip; `offsets` (N, 3) are world-frame placements."""
+def glb_bytes(
+    clips: Sequence[MotionClip], bodies: Sequence[BodyModel], *, offsets: np.ndarray, colours: Sequence[Colour] = ()
+) -> bytes:
+    """One scene with a skinned, animated body per clip; `offsets` (N, 3) are world-frame placements and
+    `colours` their sRGB colours (default: the palette in turn)."""
     gltf = pygltflib.GLTF2(
         asset=pygltflib.Asset(generator="odoriko_core.export.gltf", version="2.0"),
         scene=0,
@@ -200,9 +209,10 @@ def glb_bytes(clips: Sequence[MotionClip], bodies: Sequence[BodyModel], *, offse
     animation = pygltflib.Animation(
         name=clips[0].metadata.get("prompt", "motion") or "motion", channels=[], samplers=[]
     )
-    for index, (clip, body, offset) in enumerate(zip(clips, bodies, to_y_up(offsets), strict=True)):
+    placed = zip(clips, bodies, to_y_up(offsets), body_colours(len(clips), colours), strict=True)
+    for index, (clip, body, offset, colour) in enumerate(placed):
         prefix = f"b{index + 1}_" if len(clips) > 1 else ""
-        _add_body(gltf, blob, animation, clip=clip, body=body, offset=offset, index=index, prefix=prefix)
+        _add_body(gltf, blob, animation, clip=clip, body=body, offset=offset, colour=colour, prefix=prefix)
     gltf.animations.append(animation)
     gltf.buffers.append(pygltflib.Buffer(byteLength=len(blob.data)))
     gltf.set_binary_blob(bytes(blob.data))

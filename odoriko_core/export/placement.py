@@ -10,6 +10,8 @@ changes: its rotation becomes `WORLD_TO_Y_UP @ global_orient` and its position `
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from odoriko_core.rotations import SMPL_REST_TO_WORLD
@@ -17,7 +19,25 @@ from odoriko_core.rotations import SMPL_REST_TO_WORLD
 WORLD_TO_Y_UP = np.asarray(SMPL_REST_TO_WORLD, dtype=np.float64).T
 
 DEFAULT_SPACING = 1.2  # metres between neighbouring bodies of a comparison
-BODY_COLOURS = ((0.85, 0.55, 0.45), (0.40, 0.60, 0.85), (0.55, 0.78, 0.45), (0.85, 0.75, 0.35), (0.70, 0.50, 0.80))
+BODY_COLOURS: tuple[tuple[int, int, int], ...] = (
+    (86, 148, 220),
+    (231, 111, 81),
+    (42, 157, 143),
+    (233, 176, 64),
+    (151, 117, 205),
+    (214, 96, 150),
+)
+"""sRGB (0–255) colours of compared bodies, in turn: the studio's palette, so an export looks like its scene."""
+Colour = tuple[int, int, int]
+
+
+def body_colours(count: int, colours: Sequence[Colour] = ()) -> list[Colour]:
+    """`colours` when given (one per body, as the studio passes them), else the palette in turn."""
+    if colours:
+        if len(colours) != count or any(len(c) != 3 or not all(0 <= v <= 255 for v in c) for c in colours):
+            raise ValueError(f"need {count} sRGB colours of three 0–255 values, got {list(colours)}")
+        return [tuple(int(v) for v in colour) for colour in colours]  # type: ignore[misc]
+    return [BODY_COLOURS[index % len(BODY_COLOURS)] for index in range(count)]
 
 
 def to_y_up(vectors: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""MP4: the clip (or a comparison, side by side) rendered from a fixed camera and encoded by ffmpeg.
+"""MP4: the clip (or a comparison, side by side) rendered from a fixed camera and encoded by ffmpeg, in
+the studio's colours, with a label over each body and, for a dance, its song as the soundtrack.
 
 Frames come from `raster.py` (numpy, no OpenGL) at the clip's frame rate; the full SMPL skinning is used,
 pose blend shapes included. ffmpeg is the static binary inside the `imageio-ffmpeg` wheel (the optional
@@ -13,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from odoriko_core.body.model import BodyModel
-from odoriko_core.export.placement import BODY_COLOURS
+from odoriko_core.export.placement import Colour, body_colours
 from odoriko_core.export.raster import Camera, Floor, rasterize, shade_faces
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.motion.kinematics import clip_vertices
@@ -30,15 +31,41 @@ def _world_vertices(clip: MotionClip, body: BodyModel, offset: np.ndarray) -> np
     return np.concatenate(chunks) + offset
 
 
+def _draw_labels(image: np.ndarray, labels: Sequence[str], anchors: np.ndarray, *, font_size: int) -> np.ndarray:
+    """Each label centred above its anchor pixel (x, y), dark text on a light box, as the studio draws them."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    canvas = Image.fromarray(image)
+    draw = ImageDraw.Draw(canvas)
+    font = ImageFont.load_default(size=font_size)
+    for label, (x, y) in zip(labels, anchors, strict=True):
+        if not label or not np.isfinite([x, y]).all():
+            continue
+        left, top, right, bottom = draw.multiline_textbbox((0, 0), label, font=font, align="center")
+        origin = (x - (right - left) / 2, y - (bottom - top) - 4)
+        box = draw.multiline_textbbox(origin, label, font=font, align="center")
+        draw.rounded_rectangle((box[0] - 4, box[1] - 3, box[2] + 4, box[3] + 3), radius=4, fill=(255, 255, 255))
+        draw.multiline_text(origin, label, font=font, fill=(30, 30, 30), align="center")
+    return np.asarray(canvas)
+
+
 def render_frames(
     clips: Sequence[MotionClip],
     bodies: Sequence[BodyModel],
     *,
     offsets: np.ndarray,
     size: tuple[int, int] = DEFAULT_SIZE,
+    colours: Sequence[Colour] = (),
+    labels: Sequence[str] = (),
 ) -> Iterator[np.ndarray]:
-    """(H, W, 3) uint8 frames at the first clip's rate, as long as the longest clip (shorter ones hold still)."""
+    """(H, W, 3) uint8 frames at the first clip's rate, as long as the longest clip (shorter ones hold still).
+
+    `colours` are the bodies' sRGB colours (default: the palette in turn); `labels`, when given, one line
+    or two over each body."""
+    if labels and len(labels) != len(clips):
+        raise ValueError(f"got {len(labels)} labels for {len(clips)} clips")
     width, height = size
+    shades = [np.array(colour) / 255.0 for colour in body_colours(len(clips), colours)]
     vertices = [_world_vertices(clip, body, offset) for clip, body, offset in zip(clips, bodies, offsets, strict=True)]
     camera = Camera.framing(
         np.concatenate([v[:: max(1, len(v) // 20)].reshape(-1, 3) for v in vertices]), width=width, height=height
@@ -50,10 +77,22 @@ def render_frames(
         posed = [v[min(round(frame / fps * clip.fps), len(v) - 1)] for v, clip in zip(vertices, clips, strict=True)]
         image = floor.with_shadows(np.array([p[:, :2].mean(0) for p in posed]))
         depth = floor.depth.copy()
-        for index, (points, body) in enumerate(zip(posed, bodies, strict=True)):
-            faces, colours = shade_faces(points, body.faces, np.array(BODY_COLOURS[index % len(BODY_COLOURS)]), camera)
-            rasterize(image, depth, camera.project(points), faces, colours)
-        yield (np.clip(image, 0.0, 1.0) * 255).astype(np.uint8)
+        for points, body, shade in zip(posed, bodies, shades, strict=True):
+            faces, face_colours = shade_faces(points, body.faces, shade, camera)
+            rasterize(image, depth, camera.project(points), faces, face_colours)
+        pixels = (np.clip(image, 0.0, 1.0) * 255).astype(np.uint8)
+        if labels:
+            tops = np.array([[*p[:, :2].mean(0), p[:, 2].max() + 0.08] for p in posed])
+            pixels = _draw_labels(pixels, labels, camera.project(tops)[:, :2], font_size=max(12, height // 36))
+        yield pixels
+
+
+def _audio_params(soundtrack: Path | None, offset_s: float) -> list[str]:
+    if soundtrack is None:
+        return []
+    if not np.isfinite(offset_s) or offset_s < 0:
+        raise ValueError(f"the soundtrack offset must be a non-negative number of seconds, got {offset_s}")
+    return ["-af", f"atrim=start={offset_s:.3f},asetpts=PTS-STARTPTS", "-shortest", "-b:a", "128k"]
 
 
 def write_mp4(
@@ -63,8 +102,16 @@ def write_mp4(
     *,
     offsets: np.ndarray,
     size: tuple[int, int] = DEFAULT_SIZE,
+    colours: Sequence[Colour] = (),
+    labels: Sequence[str] = (),
+    soundtrack: Path | None = None,
+    soundtrack_offset_s: float = 0.0,
 ) -> None:
-    """Encode the rendered frames as H.264 (yuv420p, browser-playable) into `path`, whatever its suffix."""
+    """Encode the rendered frames as H.264 (yuv420p, browser-playable) into `path`, whatever its suffix;
+    `soundtrack` (an audio file ffmpeg reads) is muxed in as AAC from `soundtrack_offset_s`, cut to the
+    video's length."""
+    if soundtrack is not None and not Path(soundtrack).is_file():
+        raise FileNotFoundError(f"soundtrack {soundtrack} not found")
     try:
         import imageio_ffmpeg
     except ImportError as error:
@@ -78,11 +125,14 @@ def write_mp4(
         fps=clips[0].fps,
         codec="libx264",
         macro_block_size=1,
-        output_params=["-f", "mp4", "-preset", "veryfast", "-movflags", "+faststart"],
+        output_params=["-f", "mp4", "-preset", "veryfast", "-movflags", "+faststart"]
+        + _audio_params(soundtrack, soundtrack_offset_s),
+        audio_path=None if soundtrack is None else str(soundtrack),
+        audio_codec=None if soundtrack is None else "aac",
     )
     writer.send(None)
     try:
-        for image in render_frames(clips, bodies, offsets=offsets, size=size):
+        for image in render_frames(clips, bodies, offsets=offsets, size=size, colours=colours, labels=labels):
             writer.send(image.tobytes())
     finally:
         writer.close()

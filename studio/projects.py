@@ -1,0 +1,165 @@
+"""A tab's projects: saved to a `.odoriko` file, opened from one, and offered back after a reload.
+
+The file format is `project_file.py`'s. Opening replaces the row (Undo brings the old one back) and
+fills the condition panel; once the project's song is loaded, the session generates under it again.
+A tab that closes leaves its project with the studio (`ClosedTab`), so a reloaded tab can restore it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import viser
+
+from odoriko_core.conditions.base import ConditionInputError
+from odoriko_core.pipeline import Odoriko
+from studio.condition_panel import ConditionPanel
+from studio.jobs import JobContext
+from studio.lineup import Lineup
+from studio.music_input import MusicInput
+from studio.project_file import (
+    SUFFIX,
+    Project,
+    ProjectBody,
+    ProjectError,
+    project_bytes,
+    read_project,
+    song_member,
+)
+from studio.tab import Tab
+
+
+@dataclass(frozen=True)
+class ClosedTab:
+    """The project of the tab that closed last, as file bytes, and when it closed."""
+
+    data: bytes
+    bodies: int
+    closed_at: float
+
+
+class Projects:
+    """Save, open and restore for one tab. `restore_button` is the session's, placed near the top."""
+
+    def __init__(
+        self,
+        tab: Tab,
+        *,
+        model: Odoriko,
+        lineup: Lineup,
+        conditions: ConditionPanel,
+        songs: MusicInput,
+        restore_button: viser.GuiButtonHandle,
+        on_replaced: Callable[[], None],
+        on_resumed: Callable[[bool], None],
+    ) -> None:
+        self._tab = tab
+        self._body_model_id = model.body("neutral").body_model_id
+        self._lineup = lineup
+        self._conditions = conditions
+        self._songs = songs
+        self._on_replaced = on_replaced
+        self._on_resumed = on_resumed
+        self._restore_button = restore_button
+        self._closed_tab: ClosedTab | None = None
+        restore_button.on_click(lambda _: self._restore())
+
+    def snapshot(self) -> Project:
+        """The tab as a project: its bodies and clips, the panel's condition and the songs they use."""
+        songs: dict[str, bytes] = {}
+
+        def keep(path: Path | None) -> str | None:
+            if path is None or not path.is_file():
+                return None
+            name = song_member(path.name)
+            songs.setdefault(name, path.read_bytes())
+            return name
+
+        with self._tab.lock:
+            bodies = tuple(
+                ProjectBody(
+                    shape=body.shape,
+                    color=body.color,
+                    noise_seed=body.noise_seed,
+                    made_from=body.made_from,
+                    male_probability=body.male_probability,
+                    clip=body.clip,
+                    song=keep(body.soundtrack),
+                )
+                for body in self._lineup.bodies
+            )
+            music = self._conditions.music
+            condition = self._conditions.values(song=keep(music.path if music is not None else None))
+            selected = self._lineup.index(self._lineup.selected)
+        return Project(bodies=bodies, selected=selected, condition=condition, songs=songs)
+
+    def closed_tab(self) -> ClosedTab | None:
+        """What this tab leaves behind when it closes: its project, if any body has a motion."""
+        if all(body.clip is None for body in self._lineup.bodies):
+            return None
+        data = project_bytes(self.snapshot(), body_model_id=self._body_model_id)
+        return ClosedTab(data=data, bodies=len(self._lineup), closed_at=time.time())
+
+    def offer(self, closed: ClosedTab | None) -> None:
+        """Show the Restore button for the tab that closed last (a reload of this one, most likely)."""
+        self._closed_tab = closed
+        if closed is not None:
+            plural = "y" if closed.bodies == 1 else "ies"
+            self._restore_button.label = f"Restore the last closed tab ({closed.bodies} bod{plural})"
+        self._restore_button.visible = closed is not None
+
+    def save(self) -> None:
+        def work(context: JobContext) -> bytes:
+            return project_bytes(self.snapshot(), body_model_id=self._body_model_id)
+
+        def done(data: bytes) -> None:
+            self._tab.client.send_file_download(f"odoriko_project{SUFFIX}", data, save_immediately=True)
+            self._tab.set_status(f"Saved the project ({len(data) / 1024:.0f} KiB).")
+
+        self._tab.submit(("project", self._tab.key), work, done, "Saving the project")
+
+    def open(self, data: bytes) -> None:
+        """Replace the row by a project's (Undo brings the row back); its condition fills the panel."""
+        try:
+            project = read_project(data)
+            if project.condition is not None:
+                self._conditions.show_values(project.condition)
+        except (ProjectError, ConditionInputError) as error:
+            self._tab.notify("Cannot open the project", str(error))
+            return
+        paths = {name: self._tab.keep_upload(name, content) for name, content in project.songs.items()}
+        with self._tab.lock:
+            self._tab.jobs.cancel(lambda key: self._tab.owns(key, "motion", "body", "draft"))
+            self._lineup.remember()
+            self._lineup.replace_all([saved.shape for saved in project.bodies])
+            for body, saved in zip(self._lineup.bodies, project.bodies, strict=True):
+                body.color, body.noise_seed, body.clip = saved.color, saved.noise_seed, saved.clip
+                body.made_from, body.male_probability = saved.made_from, saved.male_probability
+                body.soundtrack = paths.get(saved.song) if saved.song else None
+            self._lineup.selected = self._lineup.bodies[project.selected].uid
+        self._on_replaced()
+        count = len(project.bodies)
+
+        def resume() -> None:
+            self._on_resumed(project.condition is not None)
+            self._tab.set_status(f"Opened a project of {count} bod{'y' if count == 1 else 'ies'}.")
+
+        song = project.condition.song if project.condition is not None else None
+        bundled = self._conditions.track_path(song) if song is not None else None
+        if song is not None and bundled is not None and bundled.read_bytes() == project.songs[song]:
+            self._songs.choose(song, then=lambda track: resume())  # a bundled song: read once at launch
+        elif song is not None and paths.get(song) is not None:
+            self._conditions.add_track(song, paths[song])
+            self._songs.choose(song, then=lambda track: resume())
+        else:
+            self._conditions.set_music(None)
+            resume()
+
+    def _restore(self) -> None:
+        closed, self._closed_tab = self._closed_tab, None
+        self._restore_button.visible = False
+        if closed is not None:
+            self.open(closed.data)

@@ -1,0 +1,158 @@
+"""The `.odoriko` project file: what is saved opens equal, and a hostile file is refused with a reason."""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+import studio.project_file as project_file
+from odoriko_core.body import Shape
+from odoriko_core.motion import MotionClip
+from studio.project_file import (
+    Project,
+    ProjectBody,
+    ProjectCondition,
+    ProjectError,
+    project_bytes,
+    read_project,
+    song_member,
+)
+
+TALL = Shape("female", [2.0, -1.0] + [0.0] * 8)
+
+
+def _clip(shape: Shape, frames: int = 12) -> MotionClip:
+    rng = np.random.default_rng(0)
+    return MotionClip(
+        global_orient=rng.normal(size=(frames, 3)) * 0.1,
+        body_pose=rng.normal(size=(frames, 21, 3)) * 0.1,
+        transl=rng.normal(size=(frames, 3)),
+        shape=shape,
+        metadata={"prompt": "a person waves"},
+    )
+
+
+def _project() -> Project:
+    condition = ProjectCondition(
+        mode="text + music",
+        prompt="a person <b>waves</b>",
+        seconds=4.5,
+        steps=25,
+        guidance=2.5,
+        smoothing=1.0,
+        sampler="unipc",
+        seed=7,
+        lock_noise=True,
+        song="song.ogg",
+    )
+    bodies = (
+        ProjectBody(
+            shape=TALL,
+            color=(86, 148, 220),
+            noise_seed=0,
+            made_from="a person waves",
+            clip=_clip(TALL),
+            song="song.ogg",
+        ),
+        ProjectBody(shape=Shape("male"), color=(231, 111, 81), noise_seed=3, male_probability=0.8),
+    )
+    return Project(bodies=bodies, selected=1, condition=condition, songs={"song.ogg": b"OggS fake audio"})
+
+
+def test_a_saved_project_opens_equal() -> None:
+    saved = _project()
+    opened = read_project(project_bytes(saved, body_model_id="bundled"))
+    assert opened.selected == 1 and opened.condition == saved.condition and opened.songs == saved.songs
+    for mine, theirs in zip(saved.bodies, opened.bodies, strict=True):
+        assert (
+            theirs.shape,
+            theirs.color,
+            theirs.noise_seed,
+            theirs.made_from,
+            theirs.male_probability,
+            theirs.song,
+        ) == (mine.shape, mine.color, mine.noise_seed, mine.made_from, mine.male_probability, mine.song)
+    first = opened.bodies[0].clip
+    assert first is not None and opened.bodies[1].clip is None
+    original = saved.bodies[0].clip
+    for name in ("global_orient", "body_pose", "transl"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(original, name))
+    assert first.metadata == original.metadata
+
+
+def test_song_members_are_safe_file_names() -> None:
+    assert song_member("../../etc/My Song!.ogg") == "etc_My_Song.ogg"
+    assert song_member("a/b.wav") == "a_b.wav" and song_member("plain.flac") == "plain.flac"
+    assert project_file._MEMBER.match(f"songs/{song_member('../../etc/My Song!.ogg')}")
+
+
+def _rewrite(data: bytes, *, manifest: dict | None = None, extra: dict[str, bytes] | None = None) -> bytes:
+    source = zipfile.ZipFile(io.BytesIO(data))
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as bundle:
+        for name in source.namelist():
+            content = source.read(name)
+            if name == "project.json" and manifest is not None:
+                content = json.dumps(manifest).encode()
+            bundle.writestr(name, content)
+        for name, content in (extra or {}).items():
+            bundle.writestr(name, content)
+    return out.getvalue()
+
+
+def _manifest(data: bytes) -> dict:
+    return json.loads(zipfile.ZipFile(io.BytesIO(data)).read("project.json"))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda m: m.update(version=2), "version 2"),
+        (lambda m: m.update(format="other"), "not an Odoriko project"),
+        (lambda m: m["bodies"][0].update(color=[300, 0, 0]), "color"),
+        (lambda m: m["bodies"][0].update(betas=[1e9] * 10), "betas"),
+        (lambda m: m["bodies"][0].update(gender="robot"), "gender"),
+        (lambda m: m["bodies"][0].update(clip="clips/9.npz"), "not in the file"),
+        (lambda m: m["bodies"][1].update(male_probability=3.0), "male_probability"),
+        (lambda m: m.update(selected=5), "selected"),
+        (lambda m: m["condition"].update(seed="7"), "seed"),
+        (lambda m: m["condition"].update(song="songs/missing.ogg"), "not in the file"),
+        (lambda m: m.update(bodies=[]), "1 to 6 bodies"),
+    ],
+)
+def test_an_ill_formed_manifest_is_refused_with_its_reason(change, message: str) -> None:
+    data = project_bytes(_project(), body_model_id="bundled")
+    manifest = _manifest(data)
+    change(manifest)
+    with pytest.raises(ProjectError, match=message):
+        read_project(_rewrite(data, manifest=manifest))
+
+
+def test_hostile_archives_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    data = project_bytes(_project(), body_model_id="bundled")
+    with pytest.raises(ProjectError, match="not a zip"):
+        read_project(b"not a zip at all")
+    with pytest.raises(ProjectError, match="unexpected member"):
+        read_project(_rewrite(data, extra={"../../evil.sh": b"rm -rf /"}))
+    with pytest.raises(ProjectError, match="unexpected member"):
+        read_project(_rewrite(data, extra={"clips/0.pkl": b"\x80\x04"}))
+    pickled = io.BytesIO()
+    np.save(pickled, np.array([object()], dtype=object), allow_pickle=True)
+    bad_clip = io.BytesIO()
+    with zipfile.ZipFile(bad_clip, "w") as bundle:
+        for name in ("poses", "trans", "betas", "gender", "mocap_framerate"):
+            bundle.writestr(f"{name}.npy", pickled.getvalue())
+    source = zipfile.ZipFile(io.BytesIO(data))
+    swapped = io.BytesIO()
+    with zipfile.ZipFile(swapped, "w") as bundle:
+        for name in source.namelist():
+            bundle.writestr(name, bad_clip.getvalue() if name == "clips/0.npz" else source.read(name))
+    with pytest.raises(ProjectError, match="cannot be read"):
+        read_project(swapped.getvalue())
+    monkeypatch.setattr(project_file, "MAX_PROJECT_BYTES", 1000)
+    with pytest.raises(ProjectError, match="more than"):
+        read_project(data)
