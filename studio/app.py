@@ -18,11 +18,11 @@ from odoriko_core.body.files import BodyModelFileError
 from odoriko_core.checkpoint import CheckpointError
 from odoriko_core.pipeline import Odoriko
 from studio.audio import TrackLibrary
+from studio.camera import camera_pose
 from studio.condition_panel import MAX_SECONDS, demo_tracks
 from studio.guard import AccessPolicy, guarded_server, is_loopback, new_token
 from studio.jobs import JobQueue
 from studio.projects import ClosedTab
-from studio.scene import camera_pose
 from studio.session import Session
 
 logger = logging.getLogger(__name__)

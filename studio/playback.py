@@ -160,6 +160,7 @@ class PlaybackPanel:
         on_loop: Callable[[bool], None],
         on_view: Callable[[], None],
         on_frame_camera: Callable[[], None],
+        views: Sequence[str],
     ) -> None:
         self._beats: tuple[Sequence[int], float | None] | None = None
         self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
@@ -179,8 +180,19 @@ class PlaybackPanel:
             )
             self.skeleton = gui.add_checkbox("Skeleton", False, hint="Draw the joints and bones over each body")
             self.trajectory = gui.add_checkbox("Root path", False, hint="Draw each body's pelvis path on the floor")
+            self.camera = gui.add_dropdown(
+                "Camera",
+                tuple(views),
+                initial_value=views[0],
+                hint="Frame every place the bodies reach, look along an axis, or follow the row as it travels",
+            )
+            self.narrow = gui.add_checkbox(
+                "Near-orthographic",
+                False,
+                hint="A 5° lens from far away: sizes barely change with depth, for measuring against the grid",
+            )
             self.frame_camera = gui.add_button(
-                "Frame bodies", icon=viser.Icon.FOCUS_CENTERED, hint="Point the camera at the row of bodies"
+                "Frame bodies", icon=viser.Icon.FOCUS_CENTERED, hint="Point the camera at the bodies again"
             )
         self.play.on_click(lambda _: on_play(self.play.label == "Play"))
         self.scrubber.on_update(lambda event: on_seek(int(self.scrubber.value)) if event.client is not None else None)
@@ -189,6 +201,8 @@ class PlaybackPanel:
         for toggle in (self.in_place, self.skeleton, self.trajectory):
             toggle.on_update(lambda _: on_view())
         self.frame_camera.on_click(lambda _: on_frame_camera())
+        for control in (self.camera, self.narrow):
+            control.on_update(lambda event: on_frame_camera() if event.client is not None else None)
 
     def set_playing(self, playing: bool) -> None:
         self.play.label = "Pause" if playing else "Play"

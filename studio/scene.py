@@ -224,6 +224,13 @@ class BodyRig:
             travel = self._track.positions[index, 0] - self._track.positions[0, 0] if in_place else np.zeros(3)
             self._trajectory.position = self._offset - np.array([travel[0], travel[1], 0.0])
 
+    def pelvis(self, frame: int, *, in_place: bool) -> np.ndarray | None:
+        """The world position of the body's pelvis at `frame` (None while it has no motion)."""
+        if self._track is None or self.uid is None:
+            return None
+        _, positions = self._track.frame(frame, in_place=in_place)
+        return self._offset + positions[0]
+
     def hide(self) -> None:
         self._remove_overlays()
         for handle in (self._mesh, self._label):
@@ -257,36 +264,6 @@ class BodyRig:
         if len(path) < 2:  # a spline needs two points; a one-frame clip stands still
             path = np.concatenate([path, path + [0.0, 0.0, 0.001]])
         return path
-
-
-def camera_pose(count: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(position, look_at) seeing a row of `count` bodies from the front, off-centre so that the control
-    panel (on the right, where world −x shows) hides none of them."""
-    width = max(count - 1, 0) * SPACING_M + 1.0
-    distance = max(3.6, (width + 1.2) / 1.05)  # about 1.05 m of view per metre away, left of the panel
-    shift = -0.2 * distance
-    return (shift, distance, 1.5), (shift, 0.0, 0.95)
-
-
-def path_camera_pose(paths: Sequence[np.ndarray]) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(position, look_at) seeing every point of the bodies' ground paths ((T, 3) world pelvis positions
-    each) from the front: a walk that travels stays in view from its first frame to its last."""
-    points = np.concatenate([np.asarray(path, dtype=np.float64)[:, :2] for path in paths])
-    low, high = points.min(axis=0) - 0.6, points.max(axis=0) + 0.6  # half a body around the pelvis
-    centre = (low + high) / 2
-    extent = float(max(high[0] - low[0], (high[1] - low[1]) * 0.8, 1.6))
-    distance = max(3.6, (extent + 1.2) / 1.05)
-    shift = -0.2 * distance
-    return (centre[0] + shift, high[1] + distance, 1.5 + 0.15 * extent), (centre[0] + shift, centre[1], 0.95)
-
-
-def frame_camera(client: viser.ClientHandle, count: int, *, paths: Sequence[np.ndarray] = ()) -> None:
-    """Point the camera at the row of `count` bodies or, given their paths, at every place they reach."""
-    if client.camera.update_timestamp == 0.0:  # the browser has not reported its camera yet
-        return
-    position, look_at = path_camera_pose(paths) if len(paths) else camera_pose(count)
-    client.camera.position = position
-    client.camera.look_at = look_at
 
 
 def add_stage(scene: viser.SceneApi) -> None:

@@ -14,11 +14,13 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.motion import MotionClip, ground
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
 from studio.audio import UNAVAILABLE_NOTE, MusicPlayer
+from studio.camera import VIEWS, CameraPose, follow_pose, view_pose
+from studio.camera import apply as apply_camera
 from studio.condition_panel import MusicTrack
 from studio.jobs import Debouncer
 from studio.lineup import BodyState, Lineup
 from studio.playback import Clock, PlaybackPanel
-from studio.scene import BodyRig, add_stage, frame_camera, lane_offsets
+from studio.scene import BodyRig, add_stage, lane_offsets
 from studio.tab import Tab
 
 
@@ -42,6 +44,8 @@ class Viewport:
         self._rigs: list[BodyRig] = []
         """One per place in the row, in body order; places beyond the bodies are hidden."""
         self._loaded_audio: Path | None = None
+        self._camera: CameraPose | None = None
+        self._follow_from: np.ndarray | None = None
         self.panel = PlaybackPanel(
             tab.client.gui,
             on_play=self.play,
@@ -50,6 +54,7 @@ class Viewport:
             on_loop=lambda loop: self.clock.set_loop(loop),
             on_view=self._view,
             on_frame_camera=self.frame_camera,
+            views=VIEWS,
         )
         self.music = MusicPlayer(tab.client)
         self.panel.set_audio_note(None if self.music.available else UNAVAILABLE_NOTE)
@@ -112,7 +117,8 @@ class Viewport:
             self._rigs[index].set_label(self._lineup.label(index, body))
 
     def frame_camera(self) -> None:
-        """The camera on every place the bodies reach (their lanes alone when they play in place)."""
+        """The camera of the chosen view over every place the bodies reach (their lanes alone when they play
+        in place); Follow starts from the row where it stands at the first frame."""
         with self._tab.lock:
             bodies = self._lineup.bodies
             offsets = lane_offsets(len(bodies))
@@ -121,8 +127,12 @@ class Viewport:
                 if self.panel.in_place.value
                 else [body.clip.transl + offsets[index] for index, body in enumerate(bodies) if body.clip is not None]
             )
-            count = len(bodies)
-        frame_camera(self._tab.client, count, paths=paths)
+            view = self.panel.camera.value if self.panel.camera.value in VIEWS else VIEWS[0]
+            if view == "Follow":
+                paths = [path[:1] for path in paths]
+            self._camera = view_pose(view, paths, count=len(bodies), narrow=bool(self.panel.narrow.value))
+            self._follow_from = self._row_centre(0)
+        apply_camera(self._tab.client, self._camera)
 
     def _rig(self, slot: int) -> BodyRig:
         while len(self._rigs) <= slot:
@@ -183,6 +193,18 @@ class Viewport:
                 for rig in self._rigs[: len(self._lineup)]:
                     rig.show(frame, in_place=in_place)
                 self.panel.show_frame(frame, self._lineup.num_frames)
+                centre = self._row_centre(frame) if self.panel.camera.value == "Follow" else None
+                if centre is not None and self._camera is not None and self._follow_from is not None:
+                    apply_camera(
+                        self._tab.client, follow_pose(self._camera, start_centre=self._follow_from, centre=centre)
+                    )
+
+    def _row_centre(self, frame: int) -> np.ndarray | None:
+        """The mean pelvis position of the row at `frame` (None before any body has motion)."""
+        in_place = self.panel.in_place.value
+        pelvises = [rig.pelvis(frame, in_place=in_place) for rig in self._rigs[: len(self._lineup)]]
+        shown = [pelvis for pelvis in pelvises if pelvis is not None]
+        return np.mean(shown, axis=0) if shown else None
 
     def _seek(self, frame: int) -> None:
         self.clock.seek(frame)

@@ -8,7 +8,8 @@ import numpy as np
 def test_the_path_camera_keeps_every_step_of_a_walk_in_view() -> None:
     """A walk towards the viewer, one across and a long one: each pelvis position, and a head above it,
     lies within 30° of the camera's axis, a margin inside viser's default field of view."""
-    from studio.scene import lane_offsets, path_camera_pose
+    from studio.camera import path_camera_pose
+    from studio.scene import lane_offsets
 
     frames = np.linspace(0.0, 1.0, 120)[:, None]
     walks = [
@@ -24,3 +25,40 @@ def test_the_path_camera_keeps_every_step_of_a_walk_in_view() -> None:
             for point in (*path, *(path + [0.0, 0.0, 0.8])):
                 direction = (point - position) / np.linalg.norm(point - position)
                 assert np.degrees(np.arccos(np.clip(direction @ axis, -1, 1))) < 30.0, (count, point)
+
+
+def test_preset_views_look_along_their_axes_at_the_row() -> None:
+    from studio.camera import view_pose
+
+    for view, axis in (("Front", 1), ("Side", 0), ("Top", 2)):
+        pose = view_pose(view, [], count=3)
+        direction = np.asarray(pose.position) - np.asarray(pose.look_at)
+        direction /= np.linalg.norm(direction)
+        assert abs(direction[axis]) > 0.99, (view, direction)
+
+
+def test_the_near_orthographic_lens_keeps_depth_scaling_small_and_the_row_in_view() -> None:
+    """Through the 5° lens a metre of depth changes apparent size by under 3 % (the default framing: over
+    20 %), and every body of a row of six, head to toe, stays inside the field of view."""
+    from studio.camera import NARROW_FOV, near_orthographic_scale_error, view_pose
+    from studio.scene import lane_offsets
+
+    wide, narrow = view_pose("Front", [], count=6), view_pose("Front", [], count=6, narrow=True)
+    assert narrow.fov == NARROW_FOV
+    assert near_orthographic_scale_error(narrow) < 0.03 < 0.2 < near_orthographic_scale_error(wide)
+    position, look_at = np.asarray(narrow.position), np.asarray(narrow.look_at)
+    axis = (look_at - position) / np.linalg.norm(look_at - position)
+    for x in lane_offsets(6)[:, 0]:
+        for z in (0.0, 1.9):
+            direction = np.array([x, 0.0, z]) - position
+            direction /= np.linalg.norm(direction)
+            assert np.arccos(np.clip(direction @ axis, -1, 1)) < NARROW_FOV * 1.6 / 2  # inside a 16:10 view
+
+
+def test_follow_moves_the_camera_with_the_row() -> None:
+    from studio.camera import follow_pose, view_pose
+
+    start = view_pose("Follow", [np.array([[0.0, 0.0, 0.95]])], count=1)
+    moved = follow_pose(start, start_centre=np.array([0.0, 0.0, 0.95]), centre=np.array([1.5, 4.0, 0.9]))
+    np.testing.assert_allclose(np.asarray(moved.position) - start.position, [1.5, 4.0, 0.0])
+    np.testing.assert_allclose(np.asarray(moved.look_at) - start.look_at, [1.5, 4.0, 0.0])
