@@ -18,6 +18,8 @@ from studio.measures import PLOTTED, BodyMeasures, measures_table, plotted
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"
 PLOT_STROKE = "#5694dc"
+NO_TAKES = "no motion yet"
+TAKE_ACTIONS = ("Bring back", "Beside")
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,7 @@ class BodiesPanel:
         on_shape: Callable[[Shape], None],
         on_edit: Callable[[str], None],
         on_sweep: Callable[[str, float, float, int], None],
+        on_take: Callable[[str, int], None],
         on_refused: Callable[[str], None],
     ) -> None:
         """`on_refused` gets the message when a value arrives that no control could have sent."""
@@ -119,6 +122,13 @@ class BodiesPanel:
             )
         self._plotted: list[tuple[float, BodyMeasures]] = []
         self._swept_label = ""
+        with gui.add_folder("Takes", expand_by_default=False):
+            self.take = gui.add_dropdown(
+                "Take", (NO_TAKES,), hint="The selected body's last motions, newest first: compare seeds, go back"
+            )
+            self.take_action = gui.add_button_group(
+                "Use take", TAKE_ACTIONS, hint="Show the take on this body again, or beside it as a new body"
+            )
         with gui.add_folder("Sweep", expand_by_default=False):
             self.sweep_axis = gui.add_dropdown(
                 "Along",
@@ -148,6 +158,7 @@ class BodiesPanel:
         self.sweep_axis.on_update(lambda _: self._show_sweep_range())
         self.plot_measure.on_update(lambda _: self._draw_plot())
         self.sweep.on_click(lambda _: self._sweep(on_sweep))
+        self.take_action.on_click(lambda _: self._use_take(on_take))
         self._on_select = on_select
         self._on_refused = on_refused
 
@@ -161,8 +172,11 @@ class BodiesPanel:
         self.summary.content = note
 
     def show_lineup(self, lineup: Lineup) -> None:
-        """List the lineup's bodies and load the selected one's shape into the controls."""
+        """List the lineup's bodies, load the selected one's shape into the controls, list its takes."""
         count = len(lineup)
+        takes = lineup.selected_body.takes
+        self.take.options = tuple(take.title(len(takes) - i) for i, take in enumerate(takes)) or (NO_TAKES,)
+        self.take.value = self.take.options[0]
         self.show_bodies(
             [BodyRow(uid=body.uid, title=lineup.title(index, body)) for index, body in enumerate(lineup.bodies)],
             selected=lineup.selected,
@@ -249,6 +263,10 @@ class BodiesPanel:
             self._on_refused(str(error))
             return
         on_sweep(axis, start, stop, count)
+
+    def _use_take(self, on_take: Callable[[str, int], None]) -> None:
+        if self.take.value in self.take.options and self.take.value != NO_TAKES:
+            on_take(self.take_action.value, self.take.options.index(self.take.value))
 
     def _set_user_shape(self, shape: Shape) -> None:
         self.show_shape(shape)

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import viser
 
-from odoriko_core.body import BodyModel
+from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes
 from odoriko_core.io import safe_filename
 from odoriko_core.motion import MotionClip
 from studio.jobs import JobContext
+from studio.lineup import Lineup
 from studio.markup import literal
 from studio.tab import Tab
 
@@ -56,6 +57,24 @@ class ExportRequest:
     labels: tuple[str, ...]
     soundtrack: Path | None
     """The song every clip danced to, for the MP4; None when they differ or there is none."""
+
+
+def export_request(lineup: Lineup, *, body_model: Callable[[Shape], BodyModel], everyone: bool) -> ExportRequest | None:
+    """The selected body or the whole row as the studio shows them (colours, labels, song); None when
+    none of them has a motion. The caller holds the tab's lock."""
+    chosen = lineup.bodies if everyone else [lineup.selected_body]
+    shown = [(lineup.index(body.uid), body, body.clip) for body in chosen if body.clip is not None]
+    if not shown:
+        return None
+    songs = {body.soundtrack for _, body, _ in shown}
+    return ExportRequest(
+        clips=tuple(clip for _, _, clip in shown),
+        bodies=tuple(body_model(body.shape) for _, body, _ in shown),
+        condition=lineup.origin([body for _, body, _ in shown]),
+        colours=tuple(body.color for _, body, _ in shown),
+        labels=tuple(lineup.label(index, body, mark_selected=False) for index, body, _ in shown),
+        soundtrack=songs.pop() if len(songs) == 1 else None,
+    )
 
 
 def build_export(

@@ -20,6 +20,25 @@ MAX_BODIES = 6
 UNDO_DEPTH = 20
 
 
+TAKES_KEPT = 6
+
+
+@dataclass(frozen=True)
+class Take:
+    """One motion a body was shown with, to compare seeds and go back (the body's seed gallery)."""
+
+    clip: MotionClip
+    made_from: str
+    seed: int | None
+    """The condition's seed (None for an estimate)."""
+    soundtrack: Path | None = None
+    male_probability: float | None = None
+
+    def title(self, number: int) -> str:
+        seed = "estimate" if self.seed is None else f"seed {self.seed}"
+        return f"take {number} · {seed} · {self.clip.shape.gender} · {self.made_from[:40]}"
+
+
 @dataclass
 class BodyState:
     """One compared body. `noise_seed` gives it its own noise when the noise is not locked."""
@@ -37,10 +56,23 @@ class BodyState:
     the body's own, for its export name, whatever the panel holds now."""
     soundtrack: Path | None = None
     """The song the shown motion dances to, for an MP4's soundtrack."""
+    takes: tuple[Take, ...] = ()
+    """The last `TAKES_KEPT` motions shown, newest first (a tuple: Undo's copies never share it)."""
 
     @property
     def estimated(self) -> bool:
         return self.male_probability is not None
+
+    def keep_take(self, seed: int | None) -> None:
+        """Add the motion now shown to the body's takes."""
+        if self.clip is not None:
+            take = Take(self.clip, self.made_from, seed, self.soundtrack, self.male_probability)
+            self.takes = (take, *self.takes)[:TAKES_KEPT]
+
+    def bring_back(self, take: Take) -> None:
+        """Show an earlier take again, on the shape it was made for."""
+        self.clip, self.shape, self.made_from = take.clip, take.clip.shape, take.made_from
+        self.soundtrack, self.male_probability = take.soundtrack, take.male_probability
 
 
 class Lineup:

@@ -22,7 +22,7 @@ from odoriko_core.pipeline import EstimationResult, Odoriko
 from studio.audio import TrackLibrary
 from studio.bodies_panel import BodiesPanel
 from studio.condition_panel import ConditionPanel, ConditionSpec, Mode
-from studio.export_panel import ExportPanel, ExportRequest, submit_export
+from studio.export_panel import ExportPanel, export_request, submit_export
 from studio.jobs import JobContext, JobQueue
 from studio.lineup import MAX_BODIES, BodyState, Lineup
 from studio.markup import literal
@@ -30,6 +30,7 @@ from studio.measures import measure
 from studio.music_input import MusicInput
 from studio.pose_input import PoseInput
 from studio.projects import ClosedTab, Projects
+from studio.row_edits import RowEdits
 from studio.sampling import noise_for, sample
 from studio.shape_edits import ShapeEdits
 from studio.tab import Tab
@@ -90,8 +91,9 @@ class Session:
                 max_bodies=MAX_BODIES,
                 on_select=self.select,
                 on_shape=lambda shape: self.shape_edits.edit(shape),
-                on_edit=self._edit_bodies,
+                on_edit=lambda action: self.row_edits.edit(action),
                 on_sweep=self.sweep,
+                on_take=lambda action, index: self.row_edits.use_take(action, index),
                 on_refused=lambda message: self.tab.notify("Value refused", message),
             )
         with tabs.add_tab("Export", viser.Icon.DOWNLOAD):
@@ -120,6 +122,14 @@ class Session:
             on_resumed=self._project_resumed,
         )
         self.projects.offer(closed_tab)
+        self.row_edits = RowEdits(
+            self.tab,
+            lineup=self.lineup,
+            viewport=self.viewport,
+            requested=lambda: self._requested,
+            submit_motion=lambda spec, bodies: self._submit_motion(spec, bodies, whole=False),
+            on_changed=self._refresh_row,
+        )
         self.shape_edits = ShapeEdits(
             self.tab,
             model=model,
@@ -231,6 +241,7 @@ class Session:
                     body.male_probability = None
                     body.made_from = spec.describe()
                     body.soundtrack = None if spec.music is None else spec.music.path
+                body.keep_take(None if spec is None else spec.seed)
                 self.viewport.set_motion(body)
             if spec is not None:
                 music = spec.music
@@ -276,63 +287,13 @@ class Session:
                 self.lineup.selected = uid
                 self._refresh_labels()
 
-    def undo(self) -> None:
-        """Bring back the row before the last sweep, addition or removal, motions included."""
-        with self.tab.lock:
-            if not self.lineup.restore():
-                self.tab.notify(
-                    "Nothing to undo",
-                    "Undo brings back the row before a sweep, an added or a removed body.",
-                    color="yellow",
-                )
-                return
-            self.tab.jobs.cancel(lambda key: self.tab.owns(key) and key[0] != "export")
-            self._rebuild()
-            self._refresh_measures()
-            count = len(self.lineup)
-        self.viewport.frame_camera()
-        self.tab.set_status(f"Undone: the row of {count} bod{'y' if count == 1 else 'ies'} is back.")
-
-    def _edit_bodies(self, action: str) -> None:
-        if action == "Undo":
-            self.undo()
-            return
-        with self.tab.lock:
-            lineup = self.lineup
-            if action in ("Add", "Duplicate") and len(lineup) >= MAX_BODIES:
-                self.tab.notify(
-                    "Row is full", f"Compare at most {MAX_BODIES} bodies; remove one first.", color="yellow"
-                )
-                return
-            if action == "Remove":
-                if len(lineup) == 1:
-                    self.tab.notify("One body stays", "The last body cannot be removed.", color="yellow")
-                    return
-                lineup.remember()
-                lineup.remove(lineup.selected)
-                lineup.selected = lineup.bodies[-1].uid
-                self.viewport.layout()
-            else:
-                lineup.remember()
-                source = lineup.selected_body
-                duplicate = action == "Duplicate"
-                other = "male" if source.shape.gender == "female" else "female"
-                body = lineup.add(source.shape if duplicate else Shape(other))
-                lineup.selected = body.uid
-                if duplicate and (source.estimated or self._requested is not None and self._requested.lock_noise):
-                    body.clip, body.male_probability = source.clip, source.male_probability  # the same motion
-                    body.made_from = source.made_from
-                    body.soundtrack = source.soundtrack
-                self.viewport.layout()
-                if body.clip is None and self._requested is not None:
-                    self._submit_motion(self._requested, [body], whole=False)
-            self.viewport.sync_timeline()
-            self._refresh_labels()
-        self.viewport.frame_camera()
-
     def _rebuild(self) -> None:
         self.viewport.rebuild_all()
         self._refresh_labels()
+
+    def _refresh_row(self) -> None:
+        self._refresh_labels()
+        self._refresh_measures()
 
     def _refresh_labels(self) -> None:
         self.viewport.refresh_labels()
@@ -379,22 +340,11 @@ class Session:
 
     # ------------------------------------------------------------------------------------------- export
     def export(self, format: str, everyone: bool) -> None:
-        """The selected body or the whole row, as the studio shows them: colours, labels and song."""
         with self.tab.lock:
-            chosen = self.lineup.bodies if everyone else [self.lineup.selected_body]
-            shown = [(self.lineup.index(body.uid), body) for body in chosen if body.clip is not None]
-            if not shown:
-                self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
-                return
-            songs = {body.soundtrack for _, body in shown}
-            request = ExportRequest(
-                clips=tuple(body.clip for _, body in shown if body.clip is not None),
-                bodies=tuple(self.body_model(body.shape) for _, body in shown),
-                condition=self.lineup.origin([body for _, body in shown]),
-                colours=tuple(body.color for _, body in shown),
-                labels=tuple(self.lineup.label(index, body, mark_selected=False) for index, body in shown),
-                soundtrack=songs.pop() if len(songs) == 1 else None,
-            )
+            request = export_request(self.lineup, body_model=self.body_model, everyone=everyone)
+        if request is None:
+            self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
+            return
         submit_export(self.tab, request, format=format, size=self.export_panel.size, beta_names=self.lineup.beta_names)
 
     # ------------------------------------------------------------------------------------------ tab

@@ -159,11 +159,11 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
     tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
     assert len(tab.lineup.bodies) == 3
     _settle(studio, tab)
-    tab.undo()
+    tab.row_edits.undo()
     assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
     _settle(studio, tab)  # the sweep's result, if still on its way, does not land on the restored row
     assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
-    tab.undo()  # nothing left: a message, no change
+    tab.row_edits.undo()  # nothing left: a message, no change
     assert [body.uid for body in tab.lineup.bodies] == [uid for uid, _, _ in before]
 
 
@@ -189,7 +189,7 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
 
     data = project_bytes(saved, body_model_id="bundled")
     tab.conditions.prompt.value = "something else"
-    tab._edit_bodies("Add")
+    tab.row_edits.edit("Add")
     _settle(studio, tab)
     changed_row = _row(tab)
     tab.projects.open(data)
@@ -197,7 +197,7 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
     assert _row(tab) == saved_row
     assert tab.conditions.prompt.value == "a person jumps" and tab._requested is not None
     assert tab._requested.text == "a person jumps"
-    tab.undo()
+    tab.row_edits.undo()
     assert _row(tab) == changed_row
 
 
@@ -211,7 +211,7 @@ def test_a_closed_tab_is_offered_back_and_restores(session: tuple[Studio, Sessio
     closed = tab.projects.closed_tab()
     assert closed is not None and closed.bodies == len(tab.lineup)
     before = _row(tab)
-    tab._edit_bodies("Add")
+    tab.row_edits.edit("Add")
     _settle(studio, tab)
     tab.projects.offer(closed)
     assert tab.projects._restore_button.visible and "Restore" in tab.projects._restore_button.label
@@ -242,6 +242,30 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
     xs, heights = panel.plot.data
     np.testing.assert_allclose(xs, [-1.0, 0.0, 1.0])
     assert np.all(np.diff(heights) != 0)  # β0 changes the body's height: each body measured on its own body
-    tab.undo()
+    tab.row_edits.undo()
     _settle(studio, tab)
     assert tab.lineup.swept_beta is None
+
+
+def test_takes_keep_each_seed_s_motion_to_go_back_to_or_show_beside(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    tab.conditions.prompt.value = "a person waves"
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
+    poses = []
+    for seed in (11, 12):
+        tab.conditions.seed.value = seed
+        tab.generate()
+        _settle(studio, tab)
+        poses.append(tab.lineup.selected_body.clip.body_pose.copy())
+    body = tab.lineup.selected_body
+    assert [take.seed for take in body.takes[:2]] == [12, 11]
+    assert "seed 11" in tab.bodies_panel.take.options[1]
+    tab.row_edits.use_take("Bring back", 1)
+    np.testing.assert_array_equal(tab.lineup.selected_body.clip.body_pose, poses[0])
+    count = len(tab.lineup)
+    tab.row_edits.use_take("Beside", 0)  # the seed-12 take beside, as a new body
+    assert len(tab.lineup) == count + 1
+    np.testing.assert_array_equal(tab.lineup.bodies[-1].clip.body_pose, poses[1])
+    tab.row_edits.undo()
+    assert len(tab.lineup) == count

@@ -1,0 +1,119 @@
+"""Edits of the row itself: add, duplicate and remove bodies, bring back a take, and Undo.
+
+Each edit is remembered by the lineup first, so Undo brings back the row as it was, motions included. An
+added body that needs motion asks the session for it under the condition edits generate under.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from odoriko_core.body import Shape
+from studio.condition_panel import ConditionSpec
+from studio.lineup import MAX_BODIES, BodyState, Lineup
+from studio.tab import Tab
+from studio.viewport import Viewport
+
+ROW_FULL = f"Compare at most {MAX_BODIES} bodies; remove one first."
+
+
+class RowEdits:
+    """The Bodies buttons (Add, Duplicate, Remove, Undo) and the takes' Bring back and Beside."""
+
+    def __init__(
+        self,
+        tab: Tab,
+        *,
+        lineup: Lineup,
+        viewport: Viewport,
+        requested: Callable[[], ConditionSpec | None],
+        submit_motion: Callable[[ConditionSpec, list[BodyState]], None],
+        on_changed: Callable[[], None],
+    ) -> None:
+        """`on_changed` refreshes what shows the row (labels, lists, measures) after an edit."""
+        self._tab = tab
+        self._lineup = lineup
+        self._viewport = viewport
+        self._requested = requested
+        self._submit_motion = submit_motion
+        self._on_changed = on_changed
+
+    def edit(self, action: str) -> None:
+        if action == "Undo":
+            self.undo()
+            return
+        with self._tab.lock:
+            lineup = self._lineup
+            if action in ("Add", "Duplicate") and len(lineup) >= MAX_BODIES:
+                self._tab.notify("Row is full", ROW_FULL, color="yellow")
+                return
+            if action == "Remove":
+                if len(lineup) == 1:
+                    self._tab.notify("One body stays", "The last body cannot be removed.", color="yellow")
+                    return
+                lineup.remember()
+                lineup.remove(lineup.selected)
+                lineup.selected = lineup.bodies[-1].uid
+                self._viewport.layout()
+            else:
+                self._add(duplicate=action == "Duplicate")
+            self._viewport.sync_timeline()
+            self._on_changed()
+        self._viewport.frame_camera()
+
+    def _add(self, *, duplicate: bool) -> None:
+        """A body of the other gender, or a duplicate, which keeps the motion when all bodies share noise."""
+        lineup, spec = self._lineup, self._requested()
+        lineup.remember()
+        source = lineup.selected_body
+        other = "male" if source.shape.gender == "female" else "female"
+        body = lineup.add(source.shape if duplicate else Shape(other))
+        lineup.selected = body.uid
+        if duplicate and (source.estimated or spec is not None and spec.lock_noise):
+            body.clip, body.male_probability = source.clip, source.male_probability  # the same motion
+            body.made_from, body.soundtrack, body.takes = source.made_from, source.soundtrack, source.takes[:1]
+        self._viewport.layout()
+        if body.clip is None and spec is not None:
+            self._submit_motion(spec, [body])
+
+    def use_take(self, action: str, index: int) -> None:
+        """A take of the selected body, back on it or beside it as a new body (Undo removes that one)."""
+        with self._tab.lock:
+            source = self._lineup.selected_body
+            if not 0 <= index < len(source.takes):
+                return
+            take = source.takes[index]
+            if action == "Beside":
+                if len(self._lineup) >= MAX_BODIES:
+                    self._tab.notify("Row is full", ROW_FULL, color="yellow")
+                    return
+                self._lineup.remember()
+                body = self._lineup.add(take.clip.shape)
+                body.bring_back(take)
+                body.takes = (take,)
+                self._lineup.selected = body.uid
+                self._viewport.layout()
+            else:
+                source.version += 1  # a result still on its way for the body no longer lands on it
+                source.bring_back(take)
+                self._viewport.build(source)
+            self._viewport.sync_timeline()
+            self._on_changed()
+        self._viewport.frame_camera()
+
+    def undo(self) -> None:
+        """Bring back the row before the last sweep, addition, removal, take or opened project."""
+        with self._tab.lock:
+            if not self._lineup.restore():
+                self._tab.notify(
+                    "Nothing to undo",
+                    "Undo brings back the row before a sweep, an added or a removed body, or an opened project.",
+                    color="yellow",
+                )
+                return
+            self._tab.jobs.cancel(lambda key: self._tab.owns(key) and key[0] != "export")
+            self._viewport.rebuild_all()
+            self._on_changed()
+            count = len(self._lineup)
+        self._viewport.frame_camera()
+        self._tab.set_status(f"Undone: the row of {count} bod{'y' if count == 1 else 'ies'} is back.")
