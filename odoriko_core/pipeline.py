@@ -80,6 +80,16 @@ class EstimationResult:
     male_probability: float
     """ĝ: the gender classifier's probability of male at the first denoising step (pure-noise motion input),
     averaged over the windows by length."""
+    keypoints: np.ndarray | None = None
+    """(T, 18, 3): the input as the estimator saw it, at the motion's frame rate: OpenPose-18 keypoints
+    box-normalised (x right, y down, in [-0.5, 0.5]) with their confidence, (0, 0, 0) where unseen."""
+
+    @property
+    def seen_fraction(self) -> float:
+        """The share of frames in which a person was seen: how much of the motion the input supports."""
+        if self.keypoints is None:
+            return 1.0
+        return float((self.keypoints[..., 2] > 0).any(axis=-1).mean())
 
 
 def _window_starts(num_frames: int, *, window: int = MAX_WINDOW_FRAMES, overlap: int = WINDOW_OVERLAP) -> list[int]:
@@ -441,5 +451,8 @@ class Odoriko:
             "body_model": self.body_model_id,
         }
         return EstimationResult(
-            clip=self._decode(features, shape, metadata), shape=shape, male_probability=male_probability
+            clip=self._decode(features, shape, metadata),
+            shape=shape,
+            male_probability=male_probability,
+            keypoints=encoded.tokens.numpy().reshape(num_frames, -1, 3).copy(),
         )

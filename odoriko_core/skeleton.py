@@ -82,6 +82,11 @@ OPENPOSE18_NAMES: tuple[str, ...] = (
 )
 
 NUM_OPENPOSE_JOINTS = 18
+OPENPOSE18_LIMBS: tuple[tuple[int, int], ...] = (
+    (1, 2), (2, 3), (3, 4), (1, 5), (5, 6), (6, 7), (1, 8), (8, 9), (9, 10), (1, 11), (11, 12), (12, 13),
+    (1, 0), (0, 14), (14, 16), (0, 15), (15, 17),
+)  # fmt: skip
+"""The bones OpenPose draws between its 18 keypoints (parent, child)."""
 
 # OpenPose-18 keypoints that correspond to an SMPL joint. SMPL's hip joints sit inside the pelvis, a few
 # centimetres medial of where a 2D detector puts the hip; the map accepts that offset, as SMPLify does.

@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from odoriko_core.body import Shape
 from odoriko_core.motion import MotionClip
 from studio.scene import palette_color
@@ -33,6 +35,7 @@ class Take:
     """The condition's seed (None for an estimate)."""
     soundtrack: Path | None = None
     male_probability: float | None = None
+    source_keypoints: np.ndarray | None = None
 
     def title(self, number: int) -> str:
         seed = "estimate" if self.seed is None else f"seed {self.seed}"
@@ -56,6 +59,8 @@ class BodyState:
     the body's own, for its export name, whatever the panel holds now."""
     soundtrack: Path | None = None
     """The song the shown motion dances to, for an MP4's soundtrack."""
+    source_keypoints: np.ndarray | None = None
+    """An estimated body's input keypoints (`EstimationResult.keypoints`), shown beside it."""
     takes: tuple[Take, ...] = ()
     """The last `TAKES_KEPT` motions shown, newest first (a tuple: Undo's copies never share it)."""
 
@@ -63,16 +68,27 @@ class BodyState:
     def estimated(self) -> bool:
         return self.male_probability is not None
 
+    @property
+    def input_note(self) -> str:
+        """What the board behind an estimated body says about its input: how much of it showed a person."""
+        if self.source_keypoints is None:
+            return ""
+        seen = float((self.source_keypoints[..., 2] > 0).any(axis=-1).mean())
+        confidence = self.source_keypoints[..., 2][self.source_keypoints[..., 2] > 0]
+        mean = float(confidence.mean()) if confidence.size else 0.0
+        return f"input keypoints\nperson seen in {seen:.0%} of frames · mean confidence {mean:.2f}"
+
     def keep_take(self, seed: int | None) -> None:
         """Add the motion now shown to the body's takes."""
         if self.clip is not None:
-            take = Take(self.clip, self.made_from, seed, self.soundtrack, self.male_probability)
+            take = Take(self.clip, self.made_from, seed, self.soundtrack, self.male_probability, self.source_keypoints)
             self.takes = (take, *self.takes)[:TAKES_KEPT]
 
     def bring_back(self, take: Take) -> None:
         """Show an earlier take again, on the shape it was made for."""
         self.clip, self.shape, self.made_from = take.clip, take.clip.shape, take.made_from
         self.soundtrack, self.male_probability = take.soundtrack, take.male_probability
+        self.source_keypoints = take.source_keypoints
 
 
 class Lineup:

@@ -6,10 +6,11 @@ The file is a zip archive, documented in docs/studio.md ("Projects"):
 - `project.json`: `{"format": "odoriko-project", "version": 1, "selected": <index>, "condition": {...} or
   null, "bodies": [...]}`. Each body holds `gender`, `betas` (10 numbers), `color` (sRGB 0–255),
   `noise_seed`, `made_from`, `male_probability` (null unless estimated), `clip` (a member name or null)
-  and `song` (a member name or null); the condition holds the panel's values, its song by member name.
+  `song` and `input` (member names or null); the condition holds the panel's values, its song by member name.
 - `clips/<n>.npz`: each clip as the AMASS-style npz the exporter writes (read back with
   `allow_pickle=False`).
 - `songs/<name>`: the audio files the condition and the dances used, so a project opens with its music.
+- `inputs/<n>.npy`: an estimated body's input keypoints, (T, 18, 3) float32, shown beside it again.
 
 A project may come from anyone, so opening one trusts nothing: members outside that list, an archive
 over `MAX_PROJECT_BYTES` once unpacked (counted as it is read, not as the archive claims), a newer
@@ -26,6 +27,8 @@ import zipfile
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from odoriko_core.body import Shape
 from odoriko_core.export import load_npz
 from odoriko_core.export.npz import npz_bytes
@@ -37,7 +40,7 @@ VERSION = 1
 SUFFIX = ".odoriko"
 MAX_PROJECT_BYTES = 256 * 2**20
 MAX_BODIES_IN_FILE = 6
-_MEMBER = re.compile(r"^(project\.json|clips/\d{1,2}\.npz|songs/[A-Za-z0-9._-]{1,90})$")
+_MEMBER = re.compile(r"^(project\.json|clips/\d{1,2}\.npz|inputs/\d{1,2}\.npy|songs/[A-Za-z0-9._-]{1,90})$")
 
 
 class ProjectError(ValueError):
@@ -70,6 +73,8 @@ class ProjectBody:
     clip: MotionClip | None = None
     song: str | None = None
     """The song this body's motion dances to (a member of `Project.songs`)."""
+    source_keypoints: np.ndarray | None = None
+    """An estimated body's input keypoints, (T, 18, 3)."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,12 @@ def project_bytes(project: Project, *, body_model_id: str) -> bytes:
         if body.clip is not None:
             clip_member = f"clips/{index}.npz"
             members[clip_member] = npz_bytes(body.clip, body_model_id=body_model_id)
+        input_member = None
+        if body.source_keypoints is not None:
+            input_member = f"inputs/{index}.npy"
+            buffer = io.BytesIO()
+            np.save(buffer, np.asarray(body.source_keypoints, dtype=np.float32), allow_pickle=False)
+            members[input_member] = buffer.getvalue()
         bodies.append(
             {
                 "gender": body.shape.gender,
@@ -105,6 +116,7 @@ def project_bytes(project: Project, *, body_model_id: str) -> bytes:
                 "male_probability": body.male_probability,
                 "clip": clip_member,
                 "song": None if body.song is None else f"songs/{body.song}",
+                "input": input_member,
             }
         )
     condition = None
@@ -231,6 +243,7 @@ def _body(raw: object, index: int, members: dict[str, bytes], songs: dict[str, b
         if clip.shape != shape:
             raise ProjectError(f"{where}: its clip was made for another shape than the body's")
     return ProjectBody(
+        source_keypoints=_input(raw.get("input"), members, where),
         shape=shape,
         color=(color[0], color[1], color[2]),
         noise_seed=_field(raw, "noise_seed", int, where),
@@ -239,6 +252,20 @@ def _body(raw: object, index: int, members: dict[str, bytes], songs: dict[str, b
         clip=clip,
         song=_song(raw.get("song"), songs, where),
     )
+
+
+def _input(reference: object, members: dict[str, bytes], where: str) -> np.ndarray | None:
+    if reference is None:
+        return None
+    if not isinstance(reference, str) or not reference.startswith("inputs/") or reference not in members:
+        raise ProjectError(f"{where}: its input keypoints {str(reference)[:80]!r} are not in the file")
+    try:
+        keypoints = np.load(io.BytesIO(members[reference]), allow_pickle=False)
+    except (ValueError, OSError, EOFError) as error:
+        raise ProjectError(f"{where}: its input keypoints cannot be read ({error})") from error
+    if keypoints.ndim != 3 or keypoints.shape[1:] != (18, 3) or not np.isfinite(keypoints).all():
+        raise ProjectError(f"{where}: input keypoints must be finite (frames, 18, 3), got {keypoints.shape}")
+    return keypoints.astype(np.float32)
 
 
 def _condition(raw: object, songs: dict[str, bytes]) -> ProjectCondition:

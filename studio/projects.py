@@ -88,6 +88,7 @@ class Projects:
                     male_probability=body.male_probability,
                     clip=body.clip,
                     song=keep(body.soundtrack),
+                    source_keypoints=body.source_keypoints,
                 )
                 for body in self._lineup.bodies
             )
@@ -139,6 +140,7 @@ class Projects:
                 body.color, body.noise_seed, body.clip = saved.color, saved.noise_seed, saved.clip
                 body.made_from, body.male_probability = saved.made_from, saved.male_probability
                 body.soundtrack = paths.get(saved.song) if saved.song else None
+                body.source_keypoints = saved.source_keypoints
             self._lineup.selected = self._lineup.bodies[project.selected].uid
         self._on_replaced()
         count = len(project.bodies)

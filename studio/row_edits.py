@@ -72,6 +72,7 @@ class RowEdits:
         if duplicate and (source.estimated or spec is not None and spec.lock_noise):
             body.clip, body.male_probability = source.clip, source.male_probability  # the same motion
             body.made_from, body.soundtrack, body.takes = source.made_from, source.soundtrack, source.takes[:1]
+            body.source_keypoints = source.source_keypoints
         self._viewport.layout()
         if body.clip is None and spec is not None:
             self._submit_motion(spec, [body])

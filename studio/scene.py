@@ -20,6 +20,7 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export.placement import BODY_COLOURS
 from odoriko_core.motion import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
+from odoriko_core.skeleton import OPENPOSE18_LIMBS
 
 SPACING_M = 1.2
 """Metres between neighbouring bodies; the same row the GLB and MP4 exports lay out."""
@@ -94,6 +95,62 @@ def top_skin_weights(weights: np.ndarray, *, count: int = SKIN_INFLUENCES) -> np
     return (kept / np.maximum(kept.sum(axis=1, keepdims=True), 1e-12)).astype(np.float32)
 
 
+BOARD_HEIGHT_M = 1.8
+BOARD_BEHIND_M = 1.1
+"""The input keypoints of an estimated body stand on a board this far behind its lane, drawn as tall as
+a person, so the input and the estimate can be watched side by side from the front."""
+
+
+def board_segments(keypoints: np.ndarray, frame: int, *, min_confidence: float = 0.05) -> np.ndarray:
+    """(L, 2, 3) line segments of one frame's OpenPose-18 limbs on the board (its local frame: x across,
+    z up, from the floor). Keypoints are box-normalised image coordinates (x right, y down, in [-0.5, 0.5]);
+    a viewer facing the bodies has world −x on the right. A limb with an unseen end collapses to a point."""
+    points = keypoints[min(frame, len(keypoints) - 1)]
+    segments = np.zeros((len(OPENPOSE18_LIMBS), 2, 3))
+    for index, (start, end) in enumerate(OPENPOSE18_LIMBS):
+        if points[start, 2] >= min_confidence and points[end, 2] >= min_confidence:
+            for side, joint in enumerate((start, end)):
+                x, y = points[joint, :2]
+                segments[index, side] = (-x * BOARD_HEIGHT_M, 0.0, (0.5 - y) * BOARD_HEIGHT_M)
+    return segments
+
+
+class KeypointBoard:
+    """The 2D keypoints an estimate came from, animated in step with it, with how much of it was seen."""
+
+    def __init__(
+        self, scene: viser.SceneApi, root: str, *, keypoints: np.ndarray, note: str, offset: np.ndarray, frame: int
+    ) -> None:
+        self._keypoints = keypoints
+        position = np.asarray(offset) + np.array([0.0, -BOARD_BEHIND_M, 0.0])
+        self._lines = scene.add_line_segments(
+            f"{root}/input", board_segments(keypoints, frame), colors=(60, 60, 60), thickness=0.015, position=position
+        )
+        frame_corners = np.array([[-0.5, 0, 0], [0.5, 0, 0], [0.5, 0, 1], [-0.5, 0, 1]]) * BOARD_HEIGHT_M
+        self._frame = scene.add_line_segments(
+            f"{root}/input_frame",
+            np.stack([frame_corners, np.roll(frame_corners, -1, axis=0)], axis=1),
+            colors=(170, 170, 170),
+            thickness=0.006,
+            position=position,
+        )
+        self._label = scene.add_label(
+            f"{root}/input_label", note, position=position + [0.0, 0.0, BOARD_HEIGHT_M + 0.1], anchor="bottom-center"
+        )
+
+    def show(self, frame: int) -> None:
+        self._lines.points = board_segments(self._keypoints, frame)
+
+    def set_offset(self, offset: np.ndarray) -> None:
+        position = np.asarray(offset) + np.array([0.0, -BOARD_BEHIND_M, 0.0])
+        self._lines.position = self._frame.position = position
+        self._label.position = position + np.array([0.0, 0.0, BOARD_HEIGHT_M + 0.1])
+
+    def remove(self) -> None:
+        for handle in (self._lines, self._frame, self._label):
+            handle.remove()
+
+
 class BodyRig:
     """One place in the row: a skinned mesh plus its label, skeleton and trajectory overlays.
 
@@ -117,6 +174,7 @@ class BodyRig:
         self._offset = np.zeros(3)
         self._color = BODY_COLOURS[0]
         self._top = 1.9
+        self._board: KeypointBoard | None = None
 
     def build(
         self,
@@ -159,6 +217,16 @@ class BodyRig:
         )
         self.set_clip(clip, body=body, frame=frame, in_place=in_place, skeleton=skeleton, trajectory=trajectory)
 
+    def set_input(self, keypoints: np.ndarray | None, *, note: str = "", frame: int = 0) -> None:
+        """Show the keypoints an estimated body came from behind it (None: the body was not estimated)."""
+        if self._board is not None:
+            self._board.remove()
+            self._board = None
+        if keypoints is not None:
+            self._board = KeypointBoard(
+                self._scene, self._root, keypoints=keypoints, note=note, offset=self._offset, frame=frame
+            )
+
     def set_label(self, text: str) -> None:
         if self._label is not None:
             self._label.text = text
@@ -189,6 +257,8 @@ class BodyRig:
 
     def set_offset(self, offset: np.ndarray) -> None:
         self._offset = np.asarray(offset, dtype=np.float64)
+        if self._board is not None:
+            self._board.set_offset(self._offset)
         for handle in (self._mesh, self._skeleton, self._trajectory):
             if handle is not None:
                 handle.position = self._offset
@@ -209,6 +279,8 @@ class BodyRig:
             if self._label is not None:
                 self._label.position = self._label_position(None)
             return
+        if self._board is not None:
+            self._board.show(frame)
         wxyz, positions = self._track.frame(frame, in_place=in_place)
         for bone, (quaternion, position) in zip(self._mesh.bones, zip(wxyz, positions, strict=True), strict=True):
             bone.wxyz = quaternion
@@ -233,6 +305,7 @@ class BodyRig:
 
     def hide(self) -> None:
         self._remove_overlays()
+        self.set_input(None)
         for handle in (self._mesh, self._label):
             if handle is not None:
                 handle.visible = False

@@ -238,7 +238,7 @@ class Session:
             for body in current:
                 body.clip = clips[body.uid]
                 if spec is not None:
-                    body.male_probability = None
+                    body.male_probability = body.source_keypoints = None
                     body.made_from = spec.describe()
                     body.soundtrack = None if spec.music is None else spec.music.path
                 body.keep_take(None if spec is None else spec.seed)
@@ -265,6 +265,7 @@ class Session:
                 self.lineup.remove(self.lineup.selected)
             body = self.lineup.add(result.shape)
             body.male_probability = result.male_probability
+            body.source_keypoints = result.keypoints
             body.made_from = f"estimated from {source.stem}"
             body.version += 1
             self.lineup.selected = body.uid

@@ -86,12 +86,13 @@ class Viewport:
             frame=self.clock.frame,
             **self.view_options(),
         )
+        self._rigs[index].set_input(body.source_keypoints, note=body.input_note, frame=self.clock.frame)
 
     def set_motion(self, body: BodyState) -> None:
-        """A new motion on a body whose mesh is already built."""
-        self._rigs[self._lineup.index(body.uid)].set_clip(
-            body.clip, body=self._body_model(body.shape), frame=self.clock.frame, **self.view_options()
-        )
+        """A new motion on a body whose mesh is already built (with its input, when it was estimated)."""
+        rig = self._rigs[self._lineup.index(body.uid)]
+        rig.set_clip(body.clip, body=self._body_model(body.shape), frame=self.clock.frame, **self.view_options())
+        rig.set_input(body.source_keypoints, note=body.input_note, frame=self.clock.frame)
 
     def rebuild_all(self) -> None:
         for body in self._lineup.bodies:

@@ -75,6 +75,8 @@ def test_estimate_returns_a_shape_and_a_motion(model: Odoriko) -> None:
     result = model.estimate(keypoints=keypoints, steps=3)
     assert result.clip.num_frames == 24 and 0.0 <= result.male_probability <= 1.0
     assert result.shape.gender in ("female", "male") and len(result.shape.betas) == 10
+    assert result.keypoints is not None and result.keypoints.shape == (24, 18, 3)  # what the studio shows
+    assert np.abs(result.keypoints[..., :2]).max() <= 0.5 and result.seen_fraction == 1.0
 
 
 def test_estimation_windows_are_as_long_as_the_trained_ones(model: Odoriko, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -58,7 +58,13 @@ def _project() -> Project:
             clip=_clip(TALL),
             song="song.ogg",
         ),
-        ProjectBody(shape=Shape("male"), color=(231, 111, 81), noise_seed=3, male_probability=0.8),
+        ProjectBody(
+            shape=Shape("male"),
+            color=(231, 111, 81),
+            noise_seed=3,
+            male_probability=0.8,
+            source_keypoints=np.random.default_rng(1).uniform(-0.5, 0.5, (12, 18, 3)).astype(np.float32),
+        ),
     )
     return Project(bodies=bodies, selected=1, condition=condition, songs={"song.ogg": b"OggS fake audio"})
 
@@ -76,6 +82,8 @@ def test_a_saved_project_opens_equal() -> None:
             theirs.male_probability,
             theirs.song,
         ) == (mine.shape, mine.color, mine.noise_seed, mine.made_from, mine.male_probability, mine.song)
+    np.testing.assert_array_equal(opened.bodies[1].source_keypoints, saved.bodies[1].source_keypoints)
+    assert opened.bodies[0].source_keypoints is None
     first = opened.bodies[0].clip
     assert first is not None and opened.bodies[1].clip is None
     original = saved.bodies[0].clip
@@ -122,6 +130,7 @@ def _manifest(data: bytes) -> dict:
         (lambda m: m["condition"].update(seed="7"), "seed"),
         (lambda m: m["condition"].update(song="songs/missing.ogg"), "not in the file"),
         (lambda m: m.update(bodies=[]), "1 to 6 bodies"),
+        (lambda m: m["bodies"][0].update(input="inputs/7.npy"), "input keypoints .* not in the file"),
     ],
 )
 def test_an_ill_formed_manifest_is_refused_with_its_reason(change, message: str) -> None:
