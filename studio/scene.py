@@ -95,6 +95,35 @@ def top_skin_weights(weights: np.ndarray, *, count: int = SKIN_INFLUENCES) -> np
     return (kept / np.maximum(kept.sum(axis=1, keepdims=True), 1e-12)).astype(np.float32)
 
 
+def stick_skeleton(
+    rest: np.ndarray, parents: np.ndarray, *, radius: float = 0.012
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices, faces, skin weights) of a thin box along each bone of the rest pose `rest` (J, 3), each
+    box skinned wholly to its parent joint. Driven by the body mesh's own bone transforms, the skeleton
+    cannot show another frame than the mesh: a line overlay updated separately drifted from it in playback."""
+    vertices, faces, weights = [], [], []
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
+    box = np.array([[0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7],
+                    [0, 3, 2], [0, 2, 1], [4, 5, 6], [4, 6, 7]])  # fmt: skip
+    for joint in range(1, len(parents)):
+        start, end = rest[parents[joint]], rest[joint]
+        along = (end - start) / max(float(np.linalg.norm(end - start)), 1e-9)
+        side = np.cross(along, [0.0, 0.0, 1.0] if abs(along[2]) < 0.9 else [1.0, 0.0, 0.0])
+        side /= np.linalg.norm(side)
+        up = np.cross(along, side)
+        ring = radius * (corners[:, :1] * side + corners[:, 1:] * up)
+        faces.append(box + 8 * len(faces))
+        vertices.append(np.concatenate([start + ring, end + ring]))
+        weight = np.zeros((8, len(parents)))
+        weight[:, parents[joint]] = 1.0
+        weights.append(weight)
+    return (
+        np.concatenate(vertices).astype(np.float32),
+        np.concatenate(faces).astype(np.uint32),
+        np.concatenate(weights).astype(np.float32),
+    )
+
+
 BOARD_HEIGHT_M = 1.8
 BOARD_BEHIND_M = 1.1
 """The input keypoints of an estimated body stand on a board this far behind its lane, drawn as tall as
@@ -168,7 +197,7 @@ class BodyRig:
         """The body this place shows, None while hidden."""
         self._mesh: viser.MeshSkinnedHandle | None = None
         self._label: viser.LabelHandle | None = None
-        self._skeleton: viser.LineSegmentsHandle | None = None
+        self._skeleton: viser.MeshSkinnedHandle | None = None
         self._trajectory: viser.SplineCatmullRomHandle | None = None
         self._track: BoneTrack | None = None
         self._offset = np.zeros(3)
@@ -212,6 +241,18 @@ class BodyRig:
         )
         if self._on_click is not None:
             self._mesh.on_click(lambda _: self._on_click())  # type: ignore[misc]
+        stick_vertices, stick_faces, stick_weights = stick_skeleton(rest, body.parents.numpy())
+        self._skeleton = self._scene.add_mesh_skinned(
+            f"{self._root}/skeleton",
+            vertices=stick_vertices,
+            faces=stick_faces,
+            bone_wxyzs=np.tile(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32), (len(rest), 1)),
+            bone_positions=rest,
+            skin_weights=stick_weights,
+            color=(30, 30, 30),
+            position=self._offset,
+            visible=skeleton,
+        )
         self._label = self._scene.add_label(
             f"{self._root}/label", label, position=self._label_position(None), anchor="bottom-center"
         )
@@ -235,7 +276,7 @@ class BodyRig:
         self, clip: MotionClip | None, *, body: BodyModel, frame: int, in_place: bool, skeleton: bool, trajectory: bool
     ) -> None:
         self._track = None if clip is None else bone_track(clip, body)
-        self._remove_overlays()
+        self._remove_trajectory()
         if self._track is not None:
             self._trajectory = self._scene.add_spline_catmull_rom(
                 f"{self._root}/trajectory",
@@ -244,14 +285,6 @@ class BodyRig:
                 thickness=0.02,
                 position=self._offset,
                 visible=trajectory,
-            )
-            self._skeleton = self._scene.add_line_segments(
-                f"{self._root}/skeleton",
-                self._bones(frame, in_place=in_place),
-                colors=(30, 30, 30),
-                thickness=0.012,
-                position=self._offset,
-                visible=skeleton,
             )
         self.show(frame, in_place=in_place)
 
@@ -272,7 +305,8 @@ class BodyRig:
             self._trajectory.visible = trajectory
 
     def show(self, frame: int, *, in_place: bool) -> None:
-        """Pose the mesh at a timeline frame: 24 bone updates, plus the label and skeleton if shown."""
+        """Pose the mesh at a timeline frame: 24 bone updates, as many for the skeleton when it is shown,
+        and the label."""
         if self._mesh is None or self.uid is None:
             return
         if self._track is None:
@@ -282,13 +316,13 @@ class BodyRig:
         if self._board is not None:
             self._board.show(frame)
         wxyz, positions = self._track.frame(frame, in_place=in_place)
-        for bone, (quaternion, position) in zip(self._mesh.bones, zip(wxyz, positions, strict=True), strict=True):
-            bone.wxyz = quaternion
-            bone.position = position
+        meshes = [self._mesh] + ([self._skeleton] if self._skeleton is not None and self._skeleton.visible else [])
+        for mesh in meshes:
+            for bone, quaternion, position in zip(mesh.bones, wxyz, positions, strict=True):
+                bone.wxyz = quaternion
+                bone.position = position
         if self._label is not None:
             self._label.position = self._label_position(positions[0])
-        if self._skeleton is not None and self._skeleton.visible:
-            self._skeleton.points = self._bones(frame, in_place=in_place)
         if self._trajectory is not None and self._trajectory.visible:
             # In place the body stays in its lane, so its path slides under it like a treadmill: the point
             # of this frame is always beneath the pelvis.
@@ -304,29 +338,22 @@ class BodyRig:
         return self._offset + positions[0]
 
     def hide(self) -> None:
-        self._remove_overlays()
+        self._remove_trajectory()
         self.set_input(None)
-        for handle in (self._mesh, self._label):
+        for handle in (self._mesh, self._label, self._skeleton):
             if handle is not None:
                 handle.visible = False
         self.uid = None
         self._track = None
 
-    def _remove_overlays(self) -> None:
-        for handle in (self._skeleton, self._trajectory):
-            if handle is not None:
-                handle.remove()
-        self._skeleton = self._trajectory = None
+    def _remove_trajectory(self) -> None:
+        if self._trajectory is not None:
+            self._trajectory.remove()
+        self._trajectory = None
 
     def _label_position(self, pelvis: np.ndarray | None) -> np.ndarray:
         ground = np.zeros(3) if pelvis is None else np.array([pelvis[0], pelvis[1], 0.0])
         return self._offset + ground + np.array([0.0, 0.0, self._top + 0.15])
-
-    def _bones(self, frame: int, *, in_place: bool) -> np.ndarray:
-        assert self._track is not None
-        _, positions = self._track.frame(frame, in_place=in_place)
-        children = np.arange(1, len(self._track.parents))
-        return np.stack([positions[self._track.parents[children]], positions[children]], axis=1)
 
     def _ground_path(self) -> np.ndarray:
         assert self._track is not None

@@ -22,3 +22,54 @@ def test_board_segments_place_each_limb_and_collapse_unseen_ones() -> None:
     assert np.all(segments[OPENPOSE18_LIMBS.index((shoulder, elbow))] == 0)
     assert np.all(board_segments(keypoints, 0) == 0)  # a frame with nobody seen draws nothing
     np.testing.assert_array_equal(board_segments(keypoints, 99), segments)  # past the end: the last frame
+
+
+def test_the_skeleton_follows_the_mesh_s_bones_at_every_frame() -> None:
+    """The stick skeleton is skinned to the body mesh's own bones: posed by the bone transforms the studio
+    sends for a frame, each stick runs from its joint to its child's, within 2 cm, at every frame."""
+    import torch
+
+    from odoriko_core.body import BodyModel, Shape
+    from odoriko_core.motion import MotionClip, clip_joints
+    from studio.scene import bone_track, stick_skeleton
+
+    body = BodyModel.load("female")
+    shape = Shape("female", [1.5, -0.5] + [0.0] * 8)
+    rng = np.random.default_rng(0)
+    frames = 30
+    clip = MotionClip(
+        global_orient=rng.normal(size=(frames, 3)) * 0.3,
+        body_pose=rng.normal(size=(frames, 21, 3)) * 0.3,
+        transl=np.cumsum(rng.normal(size=(frames, 3)) * 0.05, axis=0),
+        shape=shape,
+    )
+    rest = body.rest_joints(shape.betas_array())[0].numpy()
+    parents = body.parents.numpy()
+    vertices, _, weights = stick_skeleton(rest, parents)
+    owner = weights.argmax(axis=1)
+    track = bone_track(clip, body)
+    joints = clip_joints(clip, body).numpy()
+    for frame in range(frames):
+        wxyz, positions = track.frame(frame)
+        w, x, y, z = torch.from_numpy(wxyz.astype(np.float64)).unbind(-1)
+        rotations = torch.stack(
+            [
+                1 - 2 * (y * y + z * z),
+                2 * (x * y - w * z),
+                2 * (x * z + w * y),
+                2 * (x * y + w * z),
+                1 - 2 * (x * x + z * z),
+                2 * (y * z - w * x),
+                2 * (x * z - w * y),
+                2 * (y * z + w * x),
+                1 - 2 * (x * x + y * y),
+            ],
+            -1,
+        )
+        rotations = rotations.reshape(-1, 3, 3).numpy()
+        posed = np.einsum("vij,vj->vi", rotations[owner], vertices - rest[owner]) + positions[owner]
+        for bone, child in enumerate(range(1, len(parents))):
+            box = posed[8 * bone : 8 * bone + 8]
+            start, end = box[:4].mean(0), box[4:].mean(0)
+            assert np.linalg.norm(start - joints[frame, parents[child]]) < 0.02
+            assert np.linalg.norm(end - joints[frame, child]) < 0.02
