@@ -83,16 +83,14 @@ class BodiesPanel:
     ) -> None:
         """`on_refused` gets the message when a value arrives that no control could have sent."""
         self._beta_names = tuple(beta_names)
+        self._max_bodies = max_bodies
         self._rows: list[BodyRow] = []
         self._on_shape = on_shape
         self._shape = Shape()
         self.summary = gui.add_markdown("")
         self.body = gui.add_dropdown("Selected", ("1",), hint="The body the controls below edit (or click it)")
-        self.edit = gui.add_button_group(
-            "Bodies",
-            ("Add", "Duplicate", "Remove", "Undo"),
-            hint=f"Compare 1 to {max_bodies} bodies under one condition",
-        )
+        # Button groups carry no hints: their tooltips stayed up after a click, over the dropdown above.
+        self.edit = gui.add_button_group("Row", ("Add", "Duplicate", "Remove", "Undo"))
         self.gender = gui.add_dropdown("Gender", GENDERS, initial_value="female")
         self.betas = [
             gui.add_slider(
@@ -106,8 +104,8 @@ class BodiesPanel:
             for index, name in enumerate(self._beta_names)
         ]
         presets = [preset.name for preset in PRESETS if preset.available(self._beta_names)]
-        self.preset = gui.add_button_group("Preset", presets, hint="Set the selected body to a named shape")
-        self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"), hint="Random β in [−2, 2], or back to β = 0")
+        self.preset = gui.add_button_group("Preset", presets)
+        self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"))
         with gui.add_folder("Measures", expand_by_default=True):
             self.measures = gui.add_markdown("Generate a motion to measure it.")
             self.plot_measure = gui.add_dropdown(
@@ -126,9 +124,7 @@ class BodiesPanel:
             self.take = gui.add_dropdown(
                 "Take", (NO_TAKES,), hint="The selected body's last motions, newest first: compare seeds, go back"
             )
-            self.take_action = gui.add_button_group(
-                "Use take", TAKE_ACTIONS, hint="Show the take on this body again, or beside it as a new body"
-            )
+            self.take_action = gui.add_button_group("Use take", TAKE_ACTIONS)
         with gui.add_folder("Sweep", expand_by_default=False):
             self.sweep_axis = gui.add_dropdown(
                 "Along",
@@ -181,8 +177,9 @@ class BodiesPanel:
             [BodyRow(uid=body.uid, title=lineup.title(index, body)) for index, body in enumerate(lineup.bodies)],
             selected=lineup.selected,
             shape=lineup.selected_body.shape,
-            note=f"**{count} bod{'y' if count == 1 else 'ies'}** side by side. Moving a slider regenerates the "
-            "selected body under the same condition and noise. Click a body in the scene to select it.",
+            note=f"**{count} bod{'y' if count == 1 else 'ies'}** side by side (1 to {self._max_bodies}). "
+            "Moving a slider regenerates the selected body under the same condition and noise. Click a body in "
+            "the scene to select it. *Randomise* draws β in [−2, 2]; *Reset* sets β = 0.",
         )
 
     def show_measures(self, rows: Sequence[tuple[str, Shape, BodyMeasures]], *, swept_beta: int | None) -> None:

@@ -322,7 +322,7 @@ class BodyRig:
                 bone.wxyz = quaternion
                 bone.position = position
         if self._label is not None:
-            self._label.position = self._label_position(positions[0])
+            self._label.position = self._label_position(positions[0], highest=float(positions[:, 2].max()))
         if self._trajectory is not None and self._trajectory.visible:
             # In place the body stays in its lane, so its path slides under it like a treadmill: the point
             # of this frame is always beneath the pelvis.
@@ -351,9 +351,10 @@ class BodyRig:
             self._trajectory.remove()
         self._trajectory = None
 
-    def _label_position(self, pelvis: np.ndarray | None) -> np.ndarray:
+    def _label_position(self, pelvis: np.ndarray | None, *, highest: float = 0.0) -> np.ndarray:
+        """Over the head, and over raised hands (the highest joint, plus a hand's length) when they are up."""
         ground = np.zeros(3) if pelvis is None else np.array([pelvis[0], pelvis[1], 0.0])
-        return self._offset + ground + np.array([0.0, 0.0, self._top + 0.15])
+        return self._offset + ground + np.array([0.0, 0.0, max(self._top + 0.15, highest + 0.3)])
 
     def _ground_path(self) -> np.ndarray:
         assert self._track is not None
