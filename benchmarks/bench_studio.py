@@ -1,11 +1,17 @@
-"""Studio responsiveness: from a β edit in the browser to the regenerated motion reaching the scene.
+"""Studio responsiveness, in headless Chromium against a studio with the demo checkpoint, in-process.
 
-A studio with the demo checkpoint runs in-process; headless chromium (software WebGL, on the same cores)
-opens it, generates a prompt, then types `--edits` new β0 values into the slider's number box, waiting
-for each edit's motion before the next. The session measures each edit from the server receiving the
-value to the new clip's meshes being sent, debounce (0.25 s) included. The generate call alone is timed
-on the same model for comparison (the studio's default of 25 steps). With `--screenshot`, a three-body
-β0 sweep (−2, 0, +2) is then generated and the page saved there (the README's picture).
+- **β edit**: `--edits` new β0 values typed into the slider's box (a release: one value, no drag), each
+  timed twice: by the session, from the server receiving the value to the new clip's meshes being sent
+  (debounce, 0.25 s, included), and in the browser, from pressing Enter to the status line reporting the
+  new motion (it is sent after the meshes). The generate call alone is timed on the same model.
+- **Tabs**: a second tab opened while the first generates, until its panel answers; then its reload.
+- **Six bodies playing**: `--tabs` tabs each with a six-body sweep; in the last one, the WebSocket bytes
+  the page receives per played frame (bone transforms, labels and the timeline; no vertices), and the
+  browser's frame rate (requestAnimationFrame) while it plays.
+- **Memory**: the studio process's resident memory with those tabs open, and its peak.
+
+With `--screenshot`, a three-body β0 sweep (−2, 0, +2) is generated and the page saved there (the
+README's picture).
 
     python -m benchmarks.bench_studio --edits 8 --screenshot docs/images/studio_readme_three_bodies.png
 """
@@ -41,6 +47,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="clip duration")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--screenshot", type=Path, default=None, help="save the page with a three-body sweep here")
+    parser.add_argument("--tabs", type=int, default=3, help="tabs of six bodies for the traffic and memory run")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     from playwright.sync_api import sync_playwright
@@ -65,14 +72,23 @@ def main() -> None:
                 lambda: session.lineup.bodies[0].clip is not None and session.viewport.clock.playing, what="the motion"
             )
             page.get_by_role("tab", name="Bodies").click()
+            in_browser = []
             for edit in range(args.edits):
                 before = len(session.shape_edits.latencies)
-                set_number(page, "β0 size", round(-2.0 + 4.0 * (edit % 5) / 4, 2) + 0.1 * (edit // 5))
+                session.tab.set_status("Editing")
+                page.get_by_text("Editing", exact=True).wait_for()
+                box = row(page, "β0 size").locator("input[type=text]")
+                box.fill(str(round(-2.0 + 4.0 * (edit % 5) / 4, 2) + 0.1 * (edit // 5)))
+                started = time.perf_counter()
+                box.press("Enter")
+                page.get_by_text("after the edit", exact=False).wait_for(timeout=120_000)
+                in_browser.append(time.perf_counter() - started)
                 wait_until(
                     lambda before=before: len(session.shape_edits.latencies) > before, what=f"edit {edit}'s motion"
                 )
             latencies, steps = session.shape_edits.latencies[: args.edits], session.condition.steps
             tab_open, reload = _second_tab(browser, running, page)
+            traffic, fps, resident = _six_body_tabs(browser, running, tabs=args.tabs, seconds=args.seconds)
             if args.screenshot is not None:
                 page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
                 row(page, "In place").locator("input[type=checkbox]").check()
@@ -99,7 +115,8 @@ def main() -> None:
     print("| measurement | median (s) | min (s) | max (s) |")
     print("|---|---:|---:|---:|")
     rows = (
-        ("β edit → new motion in the scene", latencies),
+        ("β edit → new motion in the scene (session)", latencies),
+        ("β edit → new motion reported in the browser", in_browser),
         ("generate call alone", generate_s),
         ("a new tab usable while another generates", [tab_open]),
         ("that tab reloaded", [reload]),
@@ -107,7 +124,9 @@ def main() -> None:
     for name, values in rows:
         print(f"| {name} | {statistics.median(values):.2f} | {min(values):.2f} | {max(values):.2f} |")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-    print(f"\npeak memory of the studio process (model, two tabs, the benchmark's own calls): {peak:.2f} GiB")
+    print(f"\nsix bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
+    print(f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident")
+    print(f"peak memory of the studio process (model, every tab, the benchmark's own calls): {peak:.2f} GiB")
 
 
 def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa: ANN001 - Playwright objects
@@ -129,6 +148,70 @@ def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa
     reload = usable(page.reload)
     page.context.close()
     return tab_open, reload
+
+
+def _resident_gib() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 2**20
+    return float("nan")
+
+
+FRAME_RATE_JS = """() => new Promise(done => {
+    let frames = 0; const start = performance.now();
+    const tick = () => { frames++; if (performance.now() - start < 3000) requestAnimationFrame(tick);
+                         else done(frames * 1000 / (performance.now() - start)); };
+    requestAnimationFrame(tick);
+})"""
+
+
+def _six_body_tabs(browser, running: Studio, *, tabs: int, seconds: float) -> tuple[float, float, float]:  # noqa: ANN001
+    """Open `tabs` tabs with a six-body sweep each; in the last, while it plays, the bytes received per
+    played frame and the frame rate drawn; then the process's resident memory with every tab open."""
+    pages = []
+    received = [0]
+    for number in range(tabs):
+        context = browser.new_context(viewport={"width": 1280, "height": 800})
+        page = context.new_page()
+        if number == tabs - 1:
+            page.on(
+                "websocket",
+                lambda ws: ws.on(
+                    "framereceived",
+                    lambda data: received.__setitem__(
+                        0, received[0] + len(data if isinstance(data, bytes) else data.encode())
+                    ),
+                ),
+            )
+        before = set(running.sessions)
+        page.goto(running.url)
+        page.get_by_role("button", name="Generate").wait_for(timeout=180_000)
+        wait_until(lambda before=before: set(running.sessions) - before, what="the tab's session")
+        (key,) = set(running.sessions) - before
+        session = running.sessions[key]
+        row(page, "Prompt").locator("input").fill("a person walks forward")
+        set_number(page, "Duration (s)", seconds)
+        page.get_by_role("tab", name="Bodies").click()
+        page.get_by_text("Sweep", exact=True).click()
+        set_number(page, "Count", 6)
+        page.get_by_role("button", name="Generate sweep").click()
+        wait_until(
+            lambda s=session: len(s.lineup.bodies) == 6 and all(b.clip is not None for b in s.lineup.bodies),
+            what="six bodies",
+            timeout=180.0,
+        )
+        pages.append((page, session))
+    page, session = pages[-1]
+    wait_until(lambda: session.viewport.clock.playing, what="playback")
+    page.wait_for_timeout(1000)
+    start_bytes, start_frame = received[0], session.viewport.clock.frame
+    fps = float(page.evaluate(FRAME_RATE_JS))
+    played = (session.viewport.clock.frame - start_frame) % max(session.lineup.num_frames, 1)
+    traffic = (received[0] - start_bytes) / max(played, 1)
+    resident = _resident_gib()
+    for page, _ in pages:
+        page.context.close()
+    return traffic, fps, resident
 
 
 if __name__ == "__main__":

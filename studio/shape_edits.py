@@ -89,8 +89,8 @@ class ShapeEdits:
         version, shape, noise = body.version, body.shape, noise_for(spec, [body])
         steps = min(DRAFT_STEPS, spec.steps)
 
-        def work(context: JobContext) -> MotionClip:
-            return sample(self._model, spec, [shape], noise, steps=steps)[0]
+        def work(context: JobContext) -> MotionClip:  # progress: a released slider cancels it between steps
+            return sample(self._model, spec, [shape], noise, steps=steps, progress=context.progress)[0]
 
         def done(clip: MotionClip) -> None:
             with self._tab.lock:
@@ -118,6 +118,8 @@ class ShapeEdits:
             body.version += 1
             spec = self._requested()
             if not body.estimated and spec is not None:
+                # A draft still queued or running would only delay the full motion: it is dropped.
+                self._tab.jobs.cancel(lambda key: key == ("draft", self._tab.key, body.uid))
                 self._submit_motion(spec, [body], self._edit_started)
             if body.clip is not None:
                 body.clip = self._retarget(body.clip, body.shape, "all_frames" if body.estimated else "first_frame")

@@ -123,12 +123,13 @@ def browser() -> Iterator[object]:
 
 @pytest.fixture(scope="module")
 def studio() -> Iterator[object]:
-    from studio.app import Studio
+    from studio.app import Studio, load_model
 
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    running = Studio(Odoriko.untrained(), untrained=True, host="127.0.0.1", port=port)
+    model, untrained = load_model(None, smpl_dir=None)  # the shipped checkpoint: the pictures show real motion
+    running = Studio(model, untrained=untrained, host="127.0.0.1", port=port)
     yield running
     running.stop()
 
@@ -280,7 +281,7 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     # A prompt and Generate give an animated body.
     row(page, "Prompt").locator("input").fill("a person jumps in place twice")
     set_number(page, "Duration (s)", 3)
-    page.get_by_text("View", exact=True).click()  # "In place" keeps the (untrained, wild) body in view
+    page.get_by_text("View", exact=True).click()  # "In place" keeps the jumping body in its lane
     row(page, "In place").locator("input[type=checkbox]").check()
     page.get_by_role("button", name="Generate").click()
     wait_until(lambda: session.lineup.bodies[0].clip is not None, what="the generated motion")
@@ -363,6 +364,85 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     shot = scene_shot(page, "06_sweep_three_bodies")
     for body in session.lineup.bodies:
         assert coloured_pixels(shot, body.color) > 100, f"body {body.uid} is not visible"
+
+
+def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: ANN001
+    """After the sweep: the Measures table and the plot against the swept β, Undo of the sweep, and a
+    project saved, the row changed, the project opened again and equal."""
+    page, session = tab
+    page.get_by_role("tab", name="Bodies").click()
+    measures = page.get_by_text("steps/min")
+    measures.wait_for(timeout=TIMEOUT_S * 1000)
+    assert page.locator(".uplot").count() >= 1, "no sweep plot"
+    choose(page, "Plot", "height (m)")
+    wait_until(lambda: len(session.bodies_panel.plot.data[0]) == 3, what="the plot's three points")
+    xs, heights = session.bodies_panel.plot.data
+    assert list(xs) == pytest.approx([-2.0, 0.0, 2.0]) and heights[0] < heights[2]  # β0 is size
+    scene_shot(page, "09_sweep_plot")
+
+    before_sweep = 2
+    click_when_settled(page.get_by_role("button", name="Undo", exact=True))
+    wait_until(lambda: len(session.lineup.bodies) == before_sweep, what="the row before the sweep")
+
+    def row_state() -> list[tuple]:
+        return [
+            (b.shape, b.color, None if b.clip is None else b.clip.body_pose.tobytes()) for b in session.lineup.bodies
+        ]
+
+    saved_state = row_state()
+    page.get_by_role("tab", name="Export").click()
+    with page.expect_download(timeout=TIMEOUT_S * 1000) as download:
+        page.get_by_role("button", name="Save project").click()
+    assert download.value.suggested_filename.endswith(".odoriko")
+    project = tmp_path / "take.odoriko"
+    shutil.copy(download.value.path(), project)
+    page.get_by_role("tab", name="Bodies").click()
+    page.get_by_role("button", name="Remove", exact=True).click()
+    wait_until(lambda: len(session.lineup.bodies) == before_sweep - 1, what="the removed body")
+    page.get_by_role("tab", name="Export").click()
+    page.locator("input[type=file][accept*='.odoriko']").set_input_files(project)
+    wait_until(lambda: row_state() == saved_state, what="the opened project's row")
+    page.get_by_text("Opened a project of 2 bodies").wait_for(timeout=TIMEOUT_S * 1000)
+
+
+def test_a_walk_stays_in_view_and_a_reload_restores(browser, studio) -> None:  # noqa: ANN001
+    """A walk is framed to its last step (and followed, with Follow), and reloading the tab offers its
+    row back: Restore brings every body and motion back."""
+    page, session = open_tab(browser, studio)
+    try:
+        row(page, "Prompt").locator("input").fill("a person walks forward")
+        set_number(page, "Duration (s)", 6)
+        page.get_by_role("button", name="Generate").click()
+        wait_until(lambda: session.lineup.bodies[0].clip is not None, what="the walk")
+        body = session.lineup.bodies[0]
+        travel = np.linalg.norm(body.clip.transl[-1, :2] - body.clip.transl[0, :2])
+        for view in ("Frame all", "Follow"):
+            page.get_by_text("View", exact=True).click()
+            choose(page, "Camera", view)
+            page.get_by_text("View", exact=True).click()
+            for frame in (0, body.clip.num_frames - 1):
+                pause_at(page, session, frame)
+                page.wait_for_timeout(1500)  # the camera's move reaches the canvas
+                shot = scene_shot(page, f"10_walk_{view.lower().replace(' ', '_')}_{frame}")
+                assert coloured_pixels(shot, body.color) > 150, f"{view}: the walker left the view at frame {frame}"
+        before = [(b.shape, b.clip.body_pose.tobytes()) for b in session.lineup.bodies]
+        old_key = session.key
+        page.reload()
+        page.get_by_role("button", name="Generate").wait_for(timeout=180_000)
+        wait_until(lambda: old_key not in studio.sessions and len(studio.sessions) >= 1, what="the reloaded tab")
+        restore = page.get_by_role("button", name=re.compile("Restore the last closed tab"))
+        restore.wait_for(timeout=TIMEOUT_S * 1000)
+        (session,) = [s for s in studio.sessions.values() if s.projects._restore_button.visible]
+        restore.click()
+        wait_until(
+            lambda: (
+                [(b.shape, b.clip is not None and b.clip.body_pose.tobytes()) for b in session.lineup.bodies] == before
+            ),
+            what="the restored row",
+        )
+        assert travel > 1.0, f"the walk travelled {travel:.2f} m: too little to test framing"
+    finally:
+        page.context.close()
 
 
 def beat_track(path: Path, *, seconds: float = 4.0, bpm: float = 120.0) -> Path:
@@ -481,7 +561,7 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     estimated = session.lineup.bodies[-1]
     assert estimated.male_probability is not None and estimated.clip.num_frames == 40
     assert estimated.shape.gender == ("male" if estimated.male_probability >= 0.5 else "female")
-    assert session.selected == estimated.uid
+    assert session.lineup.selected == estimated.uid
     pause_at(page, session, 20)
     scene_shot(page, "08_estimated_body")
 
@@ -491,6 +571,11 @@ def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
         page.get_by_role("button", name="Download selected body").click()
     name = download.value.suggested_filename
     assert name.startswith("estimated_from_walk") and ".wav" not in name and "beats" not in name, name
+    exported = load_npz(Path(download.value.path()))
+    assert exported.metadata["estimated_from"] == "walk.npy" and "music" not in exported.metadata
+    assert float(exported.metadata["male_probability"]) == pytest.approx(estimated.male_probability, abs=1e-3)
+    # Its input stands beside it: the keypoints' board, with how much of the input showed a person.
+    assert "person seen in 100% of frames" in estimated.input_note
     page.get_by_role("tab", name="Condition").click()
 
 
