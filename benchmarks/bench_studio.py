@@ -32,6 +32,7 @@ import torch
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
+from studio.condition_panel import demo_tracks
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, pause_at, row, set_number, wait_until
 
 
@@ -52,15 +53,23 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     from playwright.sync_api import sync_playwright
 
+    launched = time.perf_counter()
     model = Odoriko.from_pretrained()
+    loaded_s = time.perf_counter() - launched
+    started = time.perf_counter()
+    running = Studio(model, untrained=False, host="127.0.0.1", port=_free_port())
+    serving_s = time.perf_counter() - started
+    tracks = list(demo_tracks().values())
+    wait_until(lambda: running.tracks.get(tracks[0]) is not None, what="the first bundled track", timeout=120.0)
+    first_track_s = time.perf_counter() - started
+    wait_until(lambda: all(running.tracks.get(t) is not None for t in tracks), what="every bundled track", timeout=300)
+
     frames = round(args.seconds * 20)
     generate_s = []
-    for beta in (0.0, 1.0, -1.0):
-        started = time.perf_counter()
+    for beta in (0.0, 1.0, -1.0):  # the launch's warm-up is done: the model alone
+        began = time.perf_counter()
         model.generate(text="a person walks forward", shapes=[Shape("male").with_beta(0, beta)], num_frames=frames)
-        generate_s.append(time.perf_counter() - started)
-
-    running = Studio(model, untrained=False, host="127.0.0.1", port=_free_port())
+        generate_s.append(time.perf_counter() - began)
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
@@ -124,7 +133,12 @@ def main() -> None:
     for name, values in rows:
         print(f"| {name} | {statistics.median(values):.2f} | {min(values):.2f} | {max(values):.2f} |")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-    print(f"\nsix bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
+    print(
+        f"\nlaunch: model loaded in {loaded_s:.2f} s, studio serving {serving_s:.2f} s later (ready: "
+        f"{loaded_s + serving_s:.2f} s); the first bundled track ready {first_track_s:.2f} s after the studio started "
+        "(the text encoder loads first; the generate calls above warmed the model)"
+    )
+    print(f"six bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
     print(f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident")
     print(f"peak memory of the studio process (model, every tab, the benchmark's own calls): {peak:.2f} GiB")
 

@@ -203,12 +203,12 @@ def set_number(page, label: str, value: float) -> None:  # noqa: ANN001
     box.press("Enter")
 
 
-def scene_shot(page, name: str) -> np.ndarray:  # noqa: ANN001
-    """Screenshot the whole page into docs/images and return the 3D view's pixels."""
+def scene_shot(page, name: str | None) -> np.ndarray:  # noqa: ANN001
+    """Screenshot the whole page (into docs/images when named) and return the 3D view's pixels."""
     from PIL import Image
 
     IMAGES.mkdir(parents=True, exist_ok=True)
-    data = page.screenshot(path=str(IMAGES / f"studio_{name}.png"))
+    data = page.screenshot(path=None if name is None else str(IMAGES / f"studio_{name}.png"))
     pixels = np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=np.int16)
     return pixels[SCENE_CLIP["y"] : SCENE_CLIP["height"], SCENE_CLIP["x"] : SCENE_CLIP["width"]]
 
@@ -416,14 +416,17 @@ def test_a_walk_stays_in_view_and_a_reload_restores(browser, studio) -> None:  #
         wait_until(lambda: session.lineup.bodies[0].clip is not None, what="the walk")
         body = session.lineup.bodies[0]
         travel = np.linalg.norm(body.clip.transl[-1, :2] - body.clip.transl[0, :2])
-        for view in ("Frame all", "Follow"):
-            page.get_by_text("View", exact=True).click()
-            choose(page, "Camera", view)
-            page.get_by_text("View", exact=True).click()
-            for frame in (0, body.clip.num_frames - 1):
+        last = body.clip.num_frames - 1
+        for view in ("Frame all", "Follow"):  # Frame all is the default: a new motion is framed by it
+            if view != "Frame all":
+                page.get_by_text("View", exact=True).click()
+                choose(page, "Camera", view)
+                page.get_by_text("View", exact=True).click()
+            for frame in (0, last):
                 pause_at(page, session, frame)
                 page.wait_for_timeout(1500)  # the camera's move reaches the canvas
-                shot = scene_shot(page, f"10_walk_{view.lower().replace(' ', '_')}_{frame}")
+                name = f"10_walk_{view.lower().replace(' ', '_')}_last_frame" if frame == last else None
+                shot = scene_shot(page, name)
                 assert coloured_pixels(shot, body.color) > 150, f"{view}: the walker left the view at frame {frame}"
         before = [(b.shape, b.clip.body_pose.tobytes()) for b in session.lineup.bodies]
         old_key = session.key

@@ -14,6 +14,9 @@ Four measurements, each against a baseline that the model must beat to be doing 
 
 Held-out conditions come from corpus indices the training run never generated (index ≥ `first_index`)
 whose split is "heldout", so their caption templates were never seen either.
+
+The four measurements stay in one file (past 400 lines) because they share the held-out draw, the
+model's generation calls and the report: read top to bottom, the file is the protocol.
 """
 
 from __future__ import annotations
