@@ -214,6 +214,9 @@ def _six_body_tabs(browser, running: Studio, *, tabs: int, seconds: float) -> tu
             what="six bodies",
             timeout=180.0,
         )
+        if number < tabs - 1:  # one tab plays, as a user watches one: playing tabs starve a tab that opens
+            wait_until(lambda s=session: s.viewport.clock.playing, what="playback")
+            session.viewport.play(False)
         pages.append((page, session))
     page, session = pages[-1]
     wait_until(lambda: session.viewport.clock.playing, what="playback")

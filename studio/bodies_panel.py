@@ -64,6 +64,14 @@ class BodyRow:
     title: str
 
 
+def _plot_series(x_label: str, y_label: str) -> tuple[uplot.Series, uplot.Series]:
+    """The sweep plot's two series: the swept β, and the measure as a line through one point per body."""
+    return (
+        uplot.Series(label=x_label),
+        uplot.Series(label=y_label, stroke=PLOT_STROKE, width=2, points={"show": True, "size": 8}),
+    )
+
+
 class BodiesPanel:
     """Controls for the comparison. Values the code sets (on selection) are told apart from user edits by
     `event.client`, which viser leaves None for programmatic updates."""
@@ -113,7 +121,8 @@ class BodiesPanel:
             )
             self.plot = gui.add_uplot(
                 data=(np.zeros(2), np.zeros(2)),
-                series=(uplot.Series(label="β"), uplot.Series(label="measure", stroke=PLOT_STROKE, width=2)),
+                series=_plot_series("β", "measure"),
+                scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},  # uPlot's x is time by default
                 title="After a sweep: a measure against the swept β",
                 aspect=1.6,
                 visible=False,

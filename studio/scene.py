@@ -124,10 +124,10 @@ def stick_skeleton(
     )
 
 
-BOARD_HEIGHT_M = 1.8
+BOARD_HEIGHT_M = 1.5
 BOARD_BEHIND_M = 1.1
-"""The input keypoints of an estimated body stand on a board this far behind its lane, drawn as tall as
-a person, so the input and the estimate can be watched side by side from the front."""
+"""The input keypoints of an estimated body stand on a board this far behind its lane, drawn about as
+tall as a person, so the input and the estimate can be watched side by side from the front."""
 
 
 def board_segments(keypoints: np.ndarray, frame: int, *, min_confidence: float = 0.05) -> np.ndarray:
@@ -163,8 +163,8 @@ class KeypointBoard:
             thickness=0.006,
             position=position,
         )
-        self._label = scene.add_label(
-            f"{root}/input_label", note, position=position + [0.0, 0.0, BOARD_HEIGHT_M + 0.1], anchor="bottom-center"
+        self._label = scene.add_label(  # at the board's foot: over it, it met the bodies' own labels
+            f"{root}/input_label", note, position=position, anchor="top-center"
         )
 
     def show(self, frame: int) -> None:
@@ -173,7 +173,7 @@ class KeypointBoard:
     def set_offset(self, offset: np.ndarray) -> None:
         position = np.asarray(offset) + np.array([0.0, -BOARD_BEHIND_M, 0.0])
         self._lines.position = self._frame.position = position
-        self._label.position = position + np.array([0.0, 0.0, BOARD_HEIGHT_M + 0.1])
+        self._label.position = position
 
     def remove(self) -> None:
         for handle in (self._lines, self._frame, self._label):

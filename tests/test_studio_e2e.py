@@ -371,7 +371,7 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     project saved, the row changed, the project opened again and equal."""
     page, session = tab
     page.get_by_role("tab", name="Bodies").click()
-    measures = page.get_by_text("steps/min")
+    measures = page.get_by_role("columnheader", name="steps/min")
     measures.wait_for(timeout=TIMEOUT_S * 1000)
     assert page.locator(".uplot").count() >= 1, "no sweep plot"
     choose(page, "Plot", "height (m)")
