@@ -16,6 +16,7 @@ import time
 
 import torch
 
+from benchmarks.cpu_steal import StealMeter
 from odoriko_core.body import Shape
 from odoriko_core.export import FORMATS, export_to_bytes
 from odoriko_core.pipeline import Odoriko
@@ -26,6 +27,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--frames", type=int, default=196)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--formats", nargs="+", choices=FORMATS, default=list(FORMATS))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -38,12 +40,14 @@ def main() -> None:
     )
     print("| format | bodies | median (s) | min (s) | file size (kB) |")
     print("|---|---:|---:|---:|---:|")
-    for format in FORMATS:
+    steal = StealMeter()
+    for format in args.formats:
         for bodies in (clips[1:2], clips):
             seconds, size = [], 0
+            labels = [f"{i + 1} · {clip.shape.summary()}" for i, clip in enumerate(bodies)]  # as the studio's MP4
             for _ in range(args.repeats):
                 started = time.perf_counter()
-                exported = export_to_bytes(bodies, format=format)
+                exported = export_to_bytes(bodies, format=format, labels=labels)
                 seconds.append(time.perf_counter() - started)
                 size = len(exported.data)
             print(
@@ -51,6 +55,7 @@ def main() -> None:
                 f"{size / 1000:.0f} |",
                 flush=True,
             )
+    print(f"\nthe clip lasts {args.frames / 20:.1f} s; CPU time taken by the hypervisor (steal): {steal.share():.0%}")
 
 
 if __name__ == "__main__":

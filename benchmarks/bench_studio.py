@@ -29,6 +29,7 @@ from pathlib import Path
 
 import torch
 
+from benchmarks.cpu_steal import StealMeter
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
@@ -53,6 +54,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     from playwright.sync_api import sync_playwright
 
+    steal = StealMeter()
     launched = time.perf_counter()
     model = Odoriko.from_pretrained()
     loaded_s = time.perf_counter() - launched
@@ -141,6 +143,7 @@ def main() -> None:
     print(f"six bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
     print(f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident")
     print(f"peak memory of the studio process (model, every tab, the benchmark's own calls): {peak:.2f} GiB")
+    print(f"CPU time taken by the hypervisor (steal) during the run: {steal.share():.0%}")
 
 
 def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa: ANN001 - Playwright objects

@@ -20,8 +20,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-COLOURS = {"generation": (214, 96, 77), "estimation": (67, 147, 195), "betas": (120, 120, 120),
-           "gender": (90, 170, 90)}
+COLOURS = {"generation": (214, 96, 77), "estimation": (67, 147, 195), "betas": (120, 120, 120), "gender": (90, 170, 90)}
 SIZE, MARGIN = (900, 520), 60
 
 
@@ -74,8 +73,10 @@ def draw(history: dict, out: Path, *, marks: list[int] = ()) -> list[str]:
         logged = steps[: len(values)]  # a term logged only while it trained (estimation, say) ends early
         pen.line([point(s, v) for s, v in zip(logged[offset:], smooth, strict=True)], fill=COLOURS[name], width=2)
         pen.text((MARGIN + 10, MARGIN + 10 + 16 * row), f"{name} loss (log10)", fill=COLOURS[name])
-        notes.append(f"{name}: last {curves[name][-20:].mean():.4f}, plateau from step "
-                     f"{plateau_step(steps[: len(curves[name])], curves[name])}")
+        notes.append(
+            f"{name}: last {curves[name][-20:].mean():.4f}, plateau from step "
+            f"{plateau_step(steps[: len(curves[name])], curves[name])}"
+        )
     image.save(out)
     return notes
 
