@@ -241,6 +241,9 @@ def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
             if attempt == 2:
                 raise
             set_number(page, "Frame", frame + 1)
+    # The browser shows the frame once it has caught up with every message sent before it (under load
+    # it trails the server by seconds): only then is a screenshot the state the server reports.
+    page.get_by_text(re.compile(rf"· frame {frame}$")).wait_for(timeout=TIMEOUT_S * 1000)
     page.wait_for_timeout(500)
 
 
@@ -378,6 +381,9 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     wait_until(lambda: len(session.bodies_panel.plot.data[0]) == 3, what="the plot's three points")
     xs, heights = session.bodies_panel.plot.data
     assert list(xs) == pytest.approx([-2.0, 0.0, 2.0]) and heights[0] < heights[2]  # β0 is size
+    pause_at(page, session, 20)  # the browser has drawn the plot once it shows this later frame
+    page.locator(".uplot").first.scroll_into_view_if_needed()  # typing the frame scrolled the panel up
+    page.wait_for_timeout(500)
     scene_shot(page, "09_sweep_plot")
 
     before_sweep = 2
