@@ -31,6 +31,7 @@ def test_the_skeleton_follows_the_mesh_s_bones_at_every_frame() -> None:
 
     from odoriko_core.body import BodyModel, Shape
     from odoriko_core.motion import MotionClip, clip_joints
+    from odoriko_core.rotations import quaternion_to_matrix
     from studio.scene import bone_track, stick_skeleton
 
     body = BodyModel.load("female")
@@ -51,22 +52,7 @@ def test_the_skeleton_follows_the_mesh_s_bones_at_every_frame() -> None:
     joints = clip_joints(clip, body).numpy()
     for frame in range(frames):
         wxyz, positions = track.frame(frame)
-        w, x, y, z = torch.from_numpy(wxyz.astype(np.float64)).unbind(-1)
-        rotations = torch.stack(
-            [
-                1 - 2 * (y * y + z * z),
-                2 * (x * y - w * z),
-                2 * (x * z + w * y),
-                2 * (x * y + w * z),
-                1 - 2 * (x * x + z * z),
-                2 * (y * z - w * x),
-                2 * (x * z - w * y),
-                2 * (y * z + w * x),
-                1 - 2 * (x * x + y * y),
-            ],
-            -1,
-        )
-        rotations = rotations.reshape(-1, 3, 3).numpy()
+        rotations = quaternion_to_matrix(torch.from_numpy(wxyz.astype(np.float64))).numpy()  # wxyz, as viser
         posed = np.einsum("vij,vj->vi", rotations[owner], vertices - rest[owner]) + positions[owner]
         for bone, child in enumerate(range(1, len(parents))):
             box = posed[8 * bone : 8 * bone + 8]
