@@ -18,12 +18,14 @@ SPEEDS = ("0.25×", "0.5×", "1×", "1.5×", "2×")
 class Clock:
     """Timeline position in frames, advanced by wall-clock time so ticks never drift.
 
-    `on_frame(frame)` runs on the clock's thread whenever the frame changes while playing, and on seeks.
+    `on_frame()` runs on the clock's thread whenever the frame changes while playing, and on seeks. It
+    carries no frame number: the handler reads `frame` itself once it holds its own lock, so a delivery that
+    waited behind a slow one (a tick racing a seek) paints the latest frame, never the one it was sent for.
     """
 
     def __init__(
         self,
-        on_frame: Callable[[int], None],
+        on_frame: Callable[[], None],
         *,
         on_wrap: Callable[[], None] | None = None,
         on_end: Callable[[], None] | None = None,
@@ -64,7 +66,7 @@ class Clock:
             self._num_frames = max(1, int(num_frames))
             if self._frame >= self._num_frames:
                 self._rebase(0)
-        self._on_frame(self._frame)
+        self._on_frame()
 
     def play(self) -> None:
         with self._lock:
@@ -81,7 +83,7 @@ class Clock:
     def seek(self, frame: int) -> None:
         with self._lock:
             self._rebase(min(max(int(frame), 0), self._num_frames - 1))
-        self._on_frame(self._frame)
+        self._on_frame()
 
     def set_speed(self, speed: float) -> None:
         with self._lock:
@@ -123,7 +125,7 @@ class Clock:
             if event == "end" and self._on_end is not None:
                 self._on_end()
             if changed:
-                self._on_frame(frame)
+                self._on_frame()
 
 
 def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, tempo_bpm: float | None) -> str:

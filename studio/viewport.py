@@ -185,10 +185,11 @@ class Viewport:
         self._resync.cancel()
         self.clock.close()
 
-    def _show_frame(self, frame: int) -> None:
+    def _show_frame(self) -> None:
         with self._tab.lock:
             if self._tab.closed:
                 return
+            frame = self.clock.frame  # read under the lock: see Clock
             in_place = self.panel.in_place.value
             with self._tab.client.atomic():
                 for rig in self._rigs[: len(self._lineup)]:
@@ -231,4 +232,4 @@ class Viewport:
             options = self.view_options()
             for rig in self._rigs[: len(self._lineup)]:
                 rig.set_overlays(skeleton=options["skeleton"], trajectory=options["trajectory"])
-        self._show_frame(self.clock.frame)
+        self._show_frame()

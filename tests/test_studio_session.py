@@ -148,6 +148,22 @@ def test_a_draft_never_replaces_a_newer_full_result(
     assert not any(text.startswith("Draft") for text in shown), shown  # the stale draft never showed
 
 
+def test_a_tick_that_waited_behind_a_seek_shows_the_seeked_frame(session: tuple[Studio, Session]) -> None:
+    """A playback tick blocked on the tab's lock (a generation's result being built) must not paint its own,
+    older frame over the frame the user typed meanwhile."""
+    _studio, tab = session
+    assert tab.lineup.num_frames >= 10, "the tests above leave a 20-frame clip"
+    viewport = tab.viewport
+    with tab.tab.lock:
+        viewport.play(True)
+        time.sleep(0.3)  # the clock's thread is now waiting for the lock with the frame it reached
+        viewport.play(False)
+        viewport.clock.seek(7)
+    time.sleep(0.3)  # the waiting tick runs now
+    assert viewport.clock.frame == 7
+    assert viewport.panel.time.content.endswith("· frame 7"), viewport.panel.time.content
+
+
 def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Session]) -> None:
     from studio.bodies_panel import beta_label
 
