@@ -2,13 +2,16 @@
 
 - **β edit**: `--edits` new β0 values typed into the slider's box (a release: one value, no drag), each
   timed twice: by the session, from the server receiving the value to the new clip's meshes being sent
-  (debounce, 0.25 s, included), and in the browser, from pressing Enter to the status line reporting the
-  new motion (it is sent after the meshes). The generate call alone is timed on the same model.
+  (debounce, 0.25 s, included), and in the page, by `performance.now()` from Enter going down to the
+  status line reporting the new motion (it is sent after the meshes). The generate call alone is timed
+  on the same model.
 - **Tabs**: a second tab opened while the first generates, until its panel answers; then its reload.
 - **Six bodies playing**: `--tabs` tabs each with a six-body sweep; in the last one, the WebSocket bytes
   the page receives per played frame (bone transforms, labels and the timeline; no vertices), and the
   browser's frame rate (requestAnimationFrame) while it plays.
 - **Memory**: the studio process's resident memory with those tabs open, and its peak.
+
+Each figure is printed as soon as it is measured.
 
 With `--screenshot`, a three-body β0 sweep (−2, 0, +2) is generated and the page saved there (the
 README's picture).
@@ -43,6 +46,30 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
+def _row(name: str, values: list[float], target: float | None = None) -> None:
+    """One table row, printed at once: a run that stops half-way still leaves what it measured."""
+    median = statistics.median(values)
+    versus = "" if target is None else f"{median / target:.2f}× the {target:g} s target"
+    print(f"| {name} | {median:.2f} | {min(values):.2f} | {max(values):.2f} | {versus} |", flush=True)
+
+
+# In the page: from Enter going down in the β box to the status line first reporting the new motion (it
+# is sent after the meshes), both by performance.now(), so the figure is the browser's own. Mutations are
+# watched on the whole document: viser re-renders the status paragraph rather than editing it.
+EDIT_TIMER_JS = """box => {
+    window.__odorikoEditMs = null;
+    let pressed = null;
+    box.addEventListener("keydown", e => { if (e.key === "Enter") pressed = performance.now(); }, {once: true});
+    const observer = new MutationObserver(mutations => {
+        if (pressed === null) return;
+        if (mutations.some(m => (m.target.textContent || "").includes("after the edit"))) {
+            window.__odorikoEditMs = performance.now() - pressed; observer.disconnect();
+        }
+    });
+    observer.observe(document.body, {subtree: true, childList: true, characterData: true});
+}"""
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--edits", type=int, default=8)
@@ -55,23 +82,39 @@ def main() -> None:
     from playwright.sync_api import sync_playwright
 
     steal = StealMeter()
+    frames = round(args.seconds * 20)
+    print(
+        f"threads={args.threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} frames={frames}",
+        flush=True,
+    )
     launched = time.perf_counter()
     model = Odoriko.from_pretrained()
     loaded_s = time.perf_counter() - launched
     started = time.perf_counter()
     running = Studio(model, untrained=False, host="127.0.0.1", port=_free_port())
     serving_s = time.perf_counter() - started
+    print(
+        f"launch: model loaded in {loaded_s:.2f} s, studio serving {serving_s:.2f} s later "
+        f"(ready {loaded_s + serving_s:.2f} s, target 15 s)",
+        flush=True,
+    )
     tracks = list(demo_tracks().values())
     wait_until(lambda: running.tracks.get(tracks[0]) is not None, what="the first bundled track", timeout=120.0)
-    first_track_s = time.perf_counter() - started
+    print(
+        f"the first bundled track ready {time.perf_counter() - started:.2f} s after the studio started "
+        "(target 3 s; the text encoder loads first)",
+        flush=True,
+    )
     wait_until(lambda: all(running.tracks.get(t) is not None for t in tracks), what="every bundled track", timeout=300)
 
-    frames = round(args.seconds * 20)
+    print("\n| measurement | median (s) | min (s) | max (s) | against the target |")
+    print("|---|---:|---:|---:|---|", flush=True)
     generate_s = []
     for beta in (0.0, 1.0, -1.0):  # the launch's warm-up is done: the model alone
         began = time.perf_counter()
         model.generate(text="a person walks forward", shapes=[Shape("male").with_beta(0, beta)], num_frames=frames)
         generate_s.append(time.perf_counter() - began)
+    _row("generate call alone, one body", generate_s)
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
@@ -90,16 +133,23 @@ def main() -> None:
                 page.get_by_text("Editing", exact=True).wait_for()
                 box = row(page, "β0 size").locator("input[type=text]")
                 box.fill(str(round(-2.0 + 4.0 * (edit % 5) / 4, 2) + 0.1 * (edit // 5)))
-                started = time.perf_counter()
+                box.evaluate(EDIT_TIMER_JS)
                 box.press("Enter")
-                page.get_by_text("after the edit", exact=False).wait_for(timeout=120_000)
-                in_browser.append(time.perf_counter() - started)
+                page.wait_for_function("window.__odorikoEditMs !== null", timeout=120_000)
+                in_browser.append(float(page.evaluate("window.__odorikoEditMs")) / 1000.0)
                 wait_until(
                     lambda before=before: len(session.shape_edits.latencies) > before, what=f"edit {edit}'s motion"
                 )
-            latencies, steps = session.shape_edits.latencies[: args.edits], session.condition.steps
+            _row("β slider released → new motion, in the session", session.shape_edits.latencies[: args.edits])
+            _row("β slider released → new motion, in the page", in_browser, target=1.0)
             tab_open, reload = _second_tab(browser, running, page)
+            _row("a new tab usable while another generates", [tab_open], target=3.0)
+            _row("that tab reloaded", [reload], target=3.0)
             traffic, fps, resident = _six_body_tabs(browser, running, tabs=args.tabs, seconds=args.seconds)
+            print(f"\nsix bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
+            print(
+                f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident (target 2 GiB)"
+            )
             if args.screenshot is not None:
                 page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
                 row(page, "In place").locator("input[type=checkbox]").check()
@@ -118,30 +168,7 @@ def main() -> None:
             browser.close()
     finally:
         running.stop()
-
-    print(
-        f"threads={args.threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} "
-        f"frames={frames} steps={steps} edits={len(latencies)}"
-    )
-    print("| measurement | median (s) | min (s) | max (s) |")
-    print("|---|---:|---:|---:|")
-    rows = (
-        ("β edit → new motion in the scene (session)", latencies),
-        ("β edit → new motion reported in the browser", in_browser),
-        ("generate call alone", generate_s),
-        ("a new tab usable while another generates", [tab_open]),
-        ("that tab reloaded", [reload]),
-    )
-    for name, values in rows:
-        print(f"| {name} | {statistics.median(values):.2f} | {min(values):.2f} | {max(values):.2f} |")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-    print(
-        f"\nlaunch: model loaded in {loaded_s:.2f} s, studio serving {serving_s:.2f} s later (ready: "
-        f"{loaded_s + serving_s:.2f} s); the first bundled track ready {first_track_s:.2f} s after the studio started "
-        "(the text encoder loads first; the generate calls above warmed the model)"
-    )
-    print(f"six bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
-    print(f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident")
     print(f"peak memory of the studio process (model, every tab, the benchmark's own calls): {peak:.2f} GiB")
     print(f"CPU time taken by the hypervisor (steal) during the run: {steal.share():.0%}")
 

@@ -15,6 +15,7 @@ import re
 import shutil
 import socket
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -38,6 +39,7 @@ IMAGES = Path(__file__).resolve().parents[1] / "docs" / "images"
 VIEWPORT = {"width": 1280, "height": 800}
 SCENE_CLIP = {"x": 0, "y": 0, "width": 870, "height": 800}  # the 3D view left of the control panel
 TIMEOUT_S = 90.0
+SHOW_WAIT_S = 40.0
 
 
 # ---------------------------------------------------------------------------------------- no browser
@@ -227,23 +229,35 @@ def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
 
 
 def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
-    """Pause and type a frame. If the box already showed that number (it trails the clock by a message or
-    two), typing it changes nothing and sends nothing, so another number is typed first."""
+    """Pause and type a frame, then wait until the browser shows it: only then is a screenshot the state
+    the server reports (under load the page trails the server by seconds).
+
+    If the box already showed that number (it trails the clock by a message or two), typing it changes
+    nothing and sends nothing, so another number is typed first. If the page has not shown the frame
+    after `SHOW_WAIT_S`, the frame is typed again, with a warning that says what the page showed
+    instead, so that a lost update is seen in the log rather than hidden or fatal."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     if session.viewport.clock.playing:
         page.get_by_role("button", name="Pause").click()
         wait_until(lambda: not session.viewport.clock.playing, what="pause")
+    seen: list[str] = []
     for attempt in range(3):
+        set_number(page, "Frame", frame - 1 if frame > 0 else frame + 1)
         set_number(page, "Frame", frame)
+        wait_until(lambda: session.viewport.clock.frame == frame, what=f"frame {frame}", timeout=30.0)
         try:
-            wait_until(lambda: session.viewport.clock.frame == frame, what=f"frame {frame}", timeout=15.0)
+            page.get_by_text(re.compile(rf"· frame {frame}$")).wait_for(timeout=SHOW_WAIT_S * 1000)
             break
-        except AssertionError:
-            if attempt == 2:
-                raise
-            set_number(page, "Frame", frame + 1)
-    # The browser shows the frame once it has caught up with every message sent before it (under load
-    # it trails the server by seconds): only then is a screenshot the state the server reports.
-    page.get_by_text(re.compile(rf"· frame {frame}$")).wait_for(timeout=TIMEOUT_S * 1000)
+        except PlaywrightTimeout:
+            shown = page.get_by_text(re.compile(r"· frame \d+$")).all_inner_texts()
+            seen.append(
+                f"attempt {attempt + 1}: the page showed {shown}, the server sent "
+                f"{session.viewport.panel.time.content!r}"
+            )
+            warnings.warn(f"frame {frame} not shown after {SHOW_WAIT_S:.0f} s; {seen[-1]}", stacklevel=2)
+    else:
+        raise AssertionError(f"the page never showed frame {frame}: " + "; ".join(seen))
     page.wait_for_timeout(500)
 
 
@@ -411,6 +425,7 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     page.get_by_text("Opened a project of 2 bodies").wait_for(timeout=TIMEOUT_S * 1000)
 
 
+@pytest.mark.slow  # about 4 min of software WebGL: a 6 s walk in two camera views, then a reload
 def test_a_walk_stays_in_view_and_a_reload_restores(browser, studio) -> None:  # noqa: ANN001
     """A walk is framed to its last step (and followed, with Follow), and reloading the tab offers its
     row back: Restore brings every body and motion back."""
@@ -505,6 +520,7 @@ def choose(page, label: str, option: str) -> None:  # noqa: ANN001
     page.get_by_role("option", name=option, exact=True).click()
 
 
+@pytest.mark.slow  # about 3 min: a song's clip, a keypoint estimate, and the board behind it
 def test_music_and_estimation(tab, tmp_path) -> None:  # noqa: ANN001
     """Music: an unreadable file gets the encoder's own message; a song's beats show and the audio
     reaches the browser. Keypoints: the estimated body joins the row with its gender probability."""
@@ -604,6 +620,7 @@ def test_hostile_strings_show_as_text(tab, tmp_path) -> None:  # noqa: ANN001
             "() => [window.__odoriko_pwned ?? null, document.querySelectorAll('#odoriko-cover, img[src=x]').length]"
         )
 
+    page.get_by_role("tab", name="Condition").click()
     choose(page, "Mode", "text")
     set_number(page, "Duration (s)", 2)
     row(page, "Prompt").locator("input").fill(HOSTILE_PROMPT)
