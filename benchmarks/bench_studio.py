@@ -6,7 +6,8 @@
   status line reporting the new motion (it is sent after the meshes). The generate call alone is timed
   on the same model.
 - **Tabs**: a second tab opened while the first generates, until its panel answers; then its reload.
-- **Six bodies playing**: `--tabs` tabs each with a six-body sweep; in the last one, the WebSocket bytes
+- **Six bodies playing**: `--tabs` tabs each with a six-body sweep (all but one opened by a bare WebSocket
+  client: a second software-WebGL page on two cores starves the first); in the browser's, the WebSocket bytes
   the page receives per played frame (bone transforms, labels and the timeline; no vertices), and the
   browser's frame rate (requestAnimationFrame) while it plays.
 - **Memory**: the studio process's resident memory with those tabs open, and its peak.
@@ -22,10 +23,12 @@ README's picture).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import resource
 import socket
 import statistics
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -37,6 +40,7 @@ from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.condition_panel import demo_tracks
+from studio.session import Session
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, pause_at, row, set_number, wait_until
 
 
@@ -101,8 +105,7 @@ def main() -> None:
     tracks = list(demo_tracks().values())
     wait_until(lambda: running.tracks.get(tracks[0]) is not None, what="the first bundled track", timeout=120.0)
     print(
-        f"the first bundled track ready {time.perf_counter() - started:.2f} s after the studio started "
-        "(target 3 s; the text encoder loads first)",
+        f"the first bundled track ready {time.perf_counter() - started:.2f} s after the studio started (target 3 s)",
         flush=True,
     )
     wait_until(lambda: all(running.tracks.get(t) is not None for t in tracks), what="every bundled track", timeout=300)
@@ -209,46 +212,83 @@ FRAME_RATE_JS = """() => new Promise(done => {
 })"""
 
 
+def _light_tab(running: Studio) -> tuple[object, Session]:
+    """A tab opened by a bare WebSocket client that reads and discards what the server sends: the
+    server's whole per-tab cost (bodies, meshes, messages) without a browser's software WebGL, which on
+    two cores starves every page opened after the first."""
+    import msgspec
+    import viser
+    from viser._messages import ViewerCameraMessage
+    from websockets.sync.client import connect
+
+    port = running.server.get_port()
+    before = set(running.sessions)
+    client = connect(
+        f"ws://127.0.0.1:{port}",
+        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+        origin=f"http://127.0.0.1:{port}",
+        max_size=None,
+    )
+
+    def drain() -> None:
+        with contextlib.suppress(Exception):
+            while True:
+                client.recv()
+
+    threading.Thread(target=drain, daemon=True).start()
+    camera = ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(0.0, -4.0, 1.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=800,
+        image_width=1280,
+        look_at=(0.0, 0.0, 1.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
+    client.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser's "this tab is live"
+    wait_until(lambda: set(running.sessions) - before, what="the light tab's session")
+    (key,) = set(running.sessions) - before
+    return client, running.sessions[key]
+
+
+def _six_bodies(session: Session, *, seconds: float) -> None:
+    """A six-body β0 sweep of a walk, as the Sweep panel makes it, and wait for its motion."""
+    session.conditions.prompt.value = "a person walks forward"
+    session.conditions.seconds.value = seconds
+    session.sweep(session.bodies_panel.sweep_axis.options[0], -2.0, 2.0, 6)  # β0
+    wait_until(
+        lambda: len(session.lineup.bodies) == 6 and all(b.clip is not None for b in session.lineup.bodies),
+        what="six bodies",
+        timeout=180.0,
+    )
+
+
 def _six_body_tabs(browser, running: Studio, *, tabs: int, seconds: float) -> tuple[float, float, float]:  # noqa: ANN001
-    """Open `tabs` tabs with a six-body sweep each; in the last, while it plays, the bytes received per
-    played frame and the frame rate drawn; then the process's resident memory with every tab open."""
-    pages = []
+    """`tabs - 1` light tabs and one browser page, each with a six-body sweep; in the page, while it
+    plays, the bytes received per played frame and the frame rate drawn; then the process's resident
+    memory with every tab open."""
+    light = [_light_tab(running) for _ in range(tabs - 1)]
+    for _, session in light:
+        _six_bodies(session, seconds=seconds)
+        session.viewport.play(False)  # one tab plays, as a user watches one
     received = [0]
-    for number in range(tabs):
-        context = browser.new_context(viewport={"width": 1280, "height": 800})
-        page = context.new_page()
-        if number == tabs - 1:
-            page.on(
-                "websocket",
-                lambda ws: ws.on(
-                    "framereceived",
-                    lambda data: received.__setitem__(
-                        0, received[0] + len(data if isinstance(data, bytes) else data.encode())
-                    ),
-                ),
-            )
-        before = set(running.sessions)
-        page.goto(running.url)
-        page.get_by_role("button", name="Generate").wait_for(timeout=180_000)
-        wait_until(lambda before=before: set(running.sessions) - before, what="the tab's session")
-        (key,) = set(running.sessions) - before
-        session = running.sessions[key]
-        row(page, "Prompt").locator("input").fill("a person walks forward")
-        set_number(page, "Duration (s)", seconds)
-        page.get_by_role("tab", name="Bodies").click()
-        page.get_by_text("Sweep", exact=True).click()
-        set_number(page, "Count", 6)
-        page.get_by_role("button", name="Generate sweep").click()
-        wait_until(
-            lambda s=session: len(s.lineup.bodies) == 6 and all(b.clip is not None for b in s.lineup.bodies),
-            what="six bodies",
-            timeout=180.0,
-        )
-        if number < tabs - 1:  # one tab plays, as a user watches one: playing tabs starve a tab that opens
-            wait_until(lambda s=session: s.viewport.clock.playing, what="playback")
-            session.viewport.play(False)
-        pages.append((page, session))
-    page, session = pages[-1]
+    page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+    page.on(
+        "websocket",
+        lambda ws: ws.on(
+            "framereceived",
+            lambda data: received.__setitem__(0, received[0] + len(data if isinstance(data, bytes) else data.encode())),
+        ),
+    )
+    before = set(running.sessions)
+    page.goto(running.url)
+    page.get_by_role("button", name="Generate").wait_for(timeout=180_000)
+    wait_until(lambda: set(running.sessions) - before, what="the tab's session")
+    (key,) = set(running.sessions) - before
+    session = running.sessions[key]
+    _six_bodies(session, seconds=seconds)
     wait_until(lambda: session.viewport.clock.playing, what="playback")
     page.wait_for_timeout(1000)
     start_bytes, start_frame = received[0], session.viewport.clock.frame
@@ -256,8 +296,9 @@ def _six_body_tabs(browser, running: Studio, *, tabs: int, seconds: float) -> tu
     played = (session.viewport.clock.frame - start_frame) % max(session.lineup.num_frames, 1)
     traffic = (received[0] - start_bytes) / max(played, 1)
     resident = _resident_gib()
-    for page, _ in pages:
-        page.context.close()
+    page.context.close()
+    for client, _ in light:
+        client.close()
     return traffic, fps, resident
 
 

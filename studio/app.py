@@ -7,6 +7,7 @@ import logging
 import shutil
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -164,21 +165,24 @@ class Studio:
             session.close()
 
     def _warm_up(self) -> None:
-        """On the worker, now rather than on a first click: load the text encoder (a few seconds), then read
-        the bundled songs' beats and samples for every tab."""
+        """Now rather than on a first click: load the text encoder on the worker (a few seconds), and read the
+        bundled songs' beats and samples on a thread of their own, so that neither waits for the other and
+        no tab's first job waits behind a song."""
         self.jobs.submit(
             "warm-up",
             lambda _: self.model.text_encoder,
             on_done=lambda _: None,
             on_error=lambda error: logger.warning("text encoder unavailable: %s", error),
         )
-        for path in demo_tracks().values():  # one job per song: a tab's first job waits for one read at most
-            self.jobs.submit(
-                ("bundled track", path),
-                lambda _, path=path: self.tracks.read(self.model, [path], max_seconds=MAX_SECONDS),
-                on_done=lambda _: None,
-                on_error=lambda error: logger.warning("bundled track unreadable: %s", error),
-            )
+
+        def read_tracks() -> None:
+            for path in demo_tracks().values():
+                try:
+                    self.tracks.read(self.model, [path], max_seconds=MAX_SECONDS)
+                except Exception as error:  # one unreadable song must not keep the others from the tabs
+                    logger.warning("bundled track %s unreadable: %s", path.name, error)
+
+        threading.Thread(target=read_tracks, name="bundled-tracks", daemon=True).start()
 
     def stop(self) -> None:
         for session in list(self.sessions.values()):

@@ -31,8 +31,8 @@ AVAILABLE = importlib.util.find_spec("viser_audio") is not None
 
 
 class TrackLibrary:
-    """The bundled songs' features and browser samples, read once (on the worker, at launch) for every tab,
-    so that choosing one is immediate. `read` is the job; `get` is None until it has read that song."""
+    """The bundled songs' features and browser samples, read once (on a thread of their own, at launch) for
+    every tab, so that choosing one is immediate. `get` is None until `read` has read that song."""
 
     def __init__(self) -> None:
         self._tracks: dict[Path, tuple[EncodedCondition, np.ndarray]] = {}

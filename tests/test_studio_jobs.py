@@ -40,8 +40,10 @@ def record(into: list[object]):  # noqa: ANN201 - a callback
 
 def test_jobs_run_in_order_and_deliver(queue: JobQueue) -> None:
     delivered: list[object] = []
-    jobs = [queue.submit(key, lambda _, k=key: k * 10, on_done=record(delivered), on_error=record(delivered))
-            for key in (1, 2, 3)]
+    jobs = [
+        queue.submit(key, lambda _, k=key: k * 10, on_done=record(delivered), on_error=record(delivered))
+        for key in (1, 2, 3)
+    ]
     assert all(job.wait(WAIT_S) for job in jobs)
     assert delivered == [10, 20, 30]
 
@@ -101,8 +103,9 @@ def test_progress_cancels_a_replaced_job(queue: JobQueue) -> None:
 
     delivered: list[object] = []
     errors: list[BaseException] = []
-    old = queue.submit("motion", long_job, on_done=record(delivered), on_error=errors.append,
-                       on_progress=reports.append)
+    old = queue.submit(
+        "motion", long_job, on_done=record(delivered), on_error=errors.append, on_progress=reports.append
+    )
     assert started.wait(WAIT_S)
     new = queue.submit("motion", lambda _: "new", on_done=record(delivered), on_error=errors.append)
     replaced.set()
@@ -155,8 +158,9 @@ def test_settled_is_called_once_however_a_job_ends(queue: JobQueue) -> None:
     settled: list[str] = []
 
     def submit(key: str, work, name: str):  # noqa: ANN001, ANN202
-        return queue.submit(key, work, on_done=lambda _: None, on_error=lambda _: None,
-                            on_settled=lambda: settled.append(name))
+        return queue.submit(
+            key, work, on_done=lambda _: None, on_error=lambda _: None, on_settled=lambda: settled.append(name)
+        )
 
     submit("hold", gate, "delivered")
     assert gate.started.wait(WAIT_S)
@@ -186,10 +190,19 @@ def test_owners_take_turns(queue: JobQueue) -> None:
     ran: list[str] = []
     queue.submit("hold", gate, owner="busy", on_done=lambda _: None, on_error=lambda _: None)
     assert gate.started.wait(WAIT_S)
-    busy = [queue.submit(f"busy-{i}", lambda _, i=i: ran.append(f"busy-{i}"), owner="busy",
-                         on_done=lambda _: None, on_error=lambda _: None) for i in range(5)]
-    other = queue.submit("other", lambda _: ran.append("other"), owner="other",
-                         on_done=lambda _: None, on_error=lambda _: None)
+    busy = [
+        queue.submit(
+            f"busy-{i}",
+            lambda _, i=i: ran.append(f"busy-{i}"),
+            owner="busy",
+            on_done=lambda _: None,
+            on_error=lambda _: None,
+        )
+        for i in range(5)
+    ]
+    other = queue.submit(
+        "other", lambda _: ran.append("other"), owner="other", on_done=lambda _: None, on_error=lambda _: None
+    )
     assert queue.jobs_ahead("other") == 2 and queue.jobs_ahead("busy-4") == 6
     gate.release.set()
     assert other.wait(WAIT_S) and all(job.wait(WAIT_S) for job in busy)
@@ -223,3 +236,30 @@ def test_debouncer_fires_once_after_quiet() -> None:
     debouncer.cancel()
     time.sleep(0.2)
     assert len(fired) == 1
+
+
+def test_bundled_songs_are_read_while_the_worker_is_busy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The songs are read at launch beside the model's queue, not in it: with the worker held by the text
+    encoder's load, the first song still becomes ready."""
+    import socket
+
+    from odoriko_core.pipeline import Odoriko
+    from studio.app import Studio
+    from studio.condition_panel import demo_tracks
+
+    loading = threading.Event()
+    monkeypatch.setattr(Odoriko, "text_encoder", property(lambda _: loading.wait(60.0)))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    running = Studio(Odoriko.untrained(), untrained=True, port=port)
+    try:
+        first = next(iter(demo_tracks().values()))
+        deadline = time.monotonic() + 60.0
+        while running.tracks.get(first) is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert running.tracks.get(first) is not None, "the first song waited behind the worker"
+        assert not loading.is_set()
+    finally:
+        loading.set()
+        running.stop()
