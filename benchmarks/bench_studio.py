@@ -26,9 +26,7 @@ import argparse
 import contextlib
 import os
 import resource
-import socket
 import statistics
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -41,13 +39,8 @@ from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.condition_panel import demo_tracks
 from studio.session import Session
+from tests.studio_clients import bare_tab, free_port
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, pause_at, row, set_number, wait_until
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 def _row(name: str, values: list[float], target: float | None = None) -> None:
@@ -95,7 +88,7 @@ def main() -> None:
     model = Odoriko.from_pretrained()
     loaded_s = time.perf_counter() - launched
     started = time.perf_counter()
-    running = Studio(model, untrained=False, host="127.0.0.1", port=_free_port())
+    running = Studio(model, untrained=False, host="127.0.0.1", port=free_port())
     serving_s = time.perf_counter() - started
     print(
         f"launch: model loaded in {loaded_s:.2f} s, studio serving {serving_s:.2f} s later "
@@ -212,47 +205,6 @@ FRAME_RATE_JS = """() => new Promise(done => {
 })"""
 
 
-def _light_tab(running: Studio) -> tuple[object, Session]:
-    """A tab opened by a bare WebSocket client that reads and discards what the server sends: the
-    server's whole per-tab cost (bodies, meshes, messages) without a browser's software WebGL, which on
-    two cores starves every page opened after the first."""
-    import msgspec
-    import viser
-    from viser._messages import ViewerCameraMessage
-    from websockets.sync.client import connect
-
-    port = running.server.get_port()
-    before = set(running.sessions)
-    client = connect(
-        f"ws://127.0.0.1:{port}",
-        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
-        origin=f"http://127.0.0.1:{port}",
-        max_size=None,
-    )
-
-    def drain() -> None:
-        with contextlib.suppress(Exception):
-            while True:
-                client.recv()
-
-    threading.Thread(target=drain, daemon=True).start()
-    camera = ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(0.0, -4.0, 1.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=800,
-        image_width=1280,
-        look_at=(0.0, 0.0, 1.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
-    client.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser's "this tab is live"
-    wait_until(lambda: set(running.sessions) - before, what="the light tab's session")
-    (key,) = set(running.sessions) - before
-    return client, running.sessions[key]
-
-
 def _six_bodies(session: Session, *, seconds: float) -> None:
     """A six-body β0 sweep of a walk, as the Sweep panel makes it, and wait for its motion."""
     session.conditions.prompt.value = "a person walks forward"
@@ -266,39 +218,41 @@ def _six_bodies(session: Session, *, seconds: float) -> None:
 
 
 def _six_body_tabs(browser, running: Studio, *, tabs: int, seconds: float) -> tuple[float, float, float]:  # noqa: ANN001
-    """`tabs - 1` light tabs and one browser page, each with a six-body sweep; in the page, while it
-    plays, the bytes received per played frame and the frame rate drawn; then the process's resident
-    memory with every tab open."""
-    light = [_light_tab(running) for _ in range(tabs - 1)]
-    for _, session in light:
+    """`tabs - 1` tabs of bare WebSocket clients (on two cores a second software-WebGL page starves the
+    first) and one browser page, each with a six-body sweep; in the page, while it plays, the bytes
+    received per played frame and the frame rate drawn; then the process's resident memory with every
+    tab open."""
+    with contextlib.ExitStack() as bare_tabs:
+        for _ in range(tabs - 1):
+            session = bare_tabs.enter_context(bare_tab(running))
+            _six_bodies(session, seconds=seconds)
+            session.viewport.play(False)  # one tab plays, as a user watches one
+        received = [0]
+        page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+        page.on(
+            "websocket",
+            lambda ws: ws.on(
+                "framereceived",
+                lambda data: received.__setitem__(
+                    0, received[0] + len(data if isinstance(data, bytes) else data.encode())
+                ),
+            ),
+        )
+        before = set(running.sessions)
+        page.goto(running.url)
+        page.get_by_role("button", name="Generate").wait_for(timeout=180_000)
+        wait_until(lambda: set(running.sessions) - before, what="the tab's session")
+        (key,) = set(running.sessions) - before
+        session = running.sessions[key]
         _six_bodies(session, seconds=seconds)
-        session.viewport.play(False)  # one tab plays, as a user watches one
-    received = [0]
-    page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
-    page.on(
-        "websocket",
-        lambda ws: ws.on(
-            "framereceived",
-            lambda data: received.__setitem__(0, received[0] + len(data if isinstance(data, bytes) else data.encode())),
-        ),
-    )
-    before = set(running.sessions)
-    page.goto(running.url)
-    page.get_by_role("button", name="Generate").wait_for(timeout=180_000)
-    wait_until(lambda: set(running.sessions) - before, what="the tab's session")
-    (key,) = set(running.sessions) - before
-    session = running.sessions[key]
-    _six_bodies(session, seconds=seconds)
-    wait_until(lambda: session.viewport.clock.playing, what="playback")
-    page.wait_for_timeout(1000)
-    start_bytes, start_frame = received[0], session.viewport.clock.frame
-    fps = float(page.evaluate(FRAME_RATE_JS))
-    played = (session.viewport.clock.frame - start_frame) % max(session.lineup.num_frames, 1)
-    traffic = (received[0] - start_bytes) / max(played, 1)
-    resident = _resident_gib()
-    page.context.close()
-    for client, _ in light:
-        client.close()
+        wait_until(lambda: session.viewport.clock.playing, what="playback")
+        page.wait_for_timeout(1000)
+        start_bytes, start_frame = received[0], session.viewport.clock.frame
+        fps = float(page.evaluate(FRAME_RATE_JS))
+        played = (session.viewport.clock.frame - start_frame) % max(session.lineup.num_frames, 1)
+        traffic = (received[0] - start_bytes) / max(played, 1)
+        resident = _resident_gib()
+        page.context.close()
     return traffic, fps, resident
 
 

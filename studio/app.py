@@ -133,6 +133,7 @@ class Studio:
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
+        self._stopping = threading.Event()
         self._warm_up()
 
     @property
@@ -177,14 +178,21 @@ class Studio:
 
         def read_tracks() -> None:
             for path in demo_tracks().values():
+                if self._stopping.is_set():
+                    return
                 try:
                     self.tracks.read(self.model, [path], max_seconds=MAX_SECONDS)
                 except Exception as error:  # one unreadable song must not keep the others from the tabs
                     logger.warning("bundled track %s unreadable: %s", path.name, error)
 
-        threading.Thread(target=read_tracks, name="bundled-tracks", daemon=True).start()
+        self._track_reader = threading.Thread(target=read_tracks, name="bundled-tracks", daemon=True)
+        self._track_reader.start()
 
     def stop(self) -> None:
+        # The song reader finishes the song it is in (seconds at most): a thread left inside librosa's
+        # compiled kernels when the interpreter exits aborts the process.
+        self._stopping.set()
+        self._track_reader.join()
         for session in list(self.sessions.values()):
             session.close()
         self.jobs.close()

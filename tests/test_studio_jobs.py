@@ -241,7 +241,7 @@ def test_debouncer_fires_once_after_quiet() -> None:
 def test_bundled_songs_are_read_while_the_worker_is_busy(monkeypatch: pytest.MonkeyPatch) -> None:
     """The songs are read at launch beside the model's queue, not in it: with the worker held by the text
     encoder's load, the first song still becomes ready."""
-    import socket
+    from studio_clients import free_port
 
     from odoriko_core.pipeline import Odoriko
     from studio.app import Studio
@@ -249,10 +249,7 @@ def test_bundled_songs_are_read_while_the_worker_is_busy(monkeypatch: pytest.Mon
 
     loading = threading.Event()
     monkeypatch.setattr(Odoriko, "text_encoder", property(lambda _: loading.wait(60.0)))
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    running = Studio(Odoriko.untrained(), untrained=True, port=port)
+    running = Studio(Odoriko.untrained(), untrained=True, port=free_port())
     try:
         first = next(iter(demo_tracks().values()))
         deadline = time.monotonic() + 60.0

@@ -3,17 +3,13 @@ drafts while a slider moves, and undo of a sweep."""
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from collections.abc import Iterator
 
-import msgspec
 import numpy as np
 import pytest
-import viser
-from viser._messages import ViewerCameraMessage
-from websockets.sync.client import connect
+from studio_clients import bare_tab, free_port
 
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
@@ -28,50 +24,12 @@ WAIT_S = 60.0
 
 @pytest.fixture(scope="module")
 def session() -> Iterator[tuple[Studio, Session]]:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    studio = Studio(Odoriko.untrained(), untrained=True, port=port)
-    before = set(studio.sessions)
-    client = connect(
-        f"ws://127.0.0.1:{port}",
-        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
-        origin=f"http://127.0.0.1:{port}",
-        max_size=None,
-    )  # type: ignore[arg-type]
-    stop = threading.Event()
-
-    def drain() -> None:  # read what the server sends, as a browser would
-        while not stop.is_set():
-            try:
-                client.recv(timeout=0.2)
-            except TimeoutError:
-                continue
-            except Exception:
-                return
-
-    reader = threading.Thread(target=drain, daemon=True)
-    reader.start()
-    camera = ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(0.0, -4.0, 1.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=600,
-        image_width=800,
-        look_at=(0.0, 0.0, 1.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
-    client.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser's "this tab is live"
-    deadline = time.monotonic() + WAIT_S
-    while not set(studio.sessions) - before and time.monotonic() < deadline:
-        time.sleep(0.05)
-    (key,) = set(studio.sessions) - before
-    yield studio, studio.sessions[key]
-    stop.set()
-    client.close()
-    studio.stop()
+    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port())
+    try:
+        with bare_tab(studio) as tab:
+            yield studio, tab
+    finally:
+        studio.stop()
 
 
 def _spec() -> ConditionSpec:

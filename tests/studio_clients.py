@@ -1,0 +1,77 @@
+"""Ways to open a real studio's tab without a browser, shared by the studio tests and benchmarks/bench_studio."""
+
+from __future__ import annotations
+
+import contextlib
+import socket
+import threading
+import time
+from collections.abc import Iterator
+
+import msgspec
+import viser
+from viser._messages import ViewerCameraMessage
+from websockets.sync.client import connect
+
+from studio.app import Studio
+from studio.session import Session
+
+WAIT_S = 60.0
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def bare_tab(studio: Studio) -> Iterator[Session]:
+    """A tab opened by a bare WebSocket client that reads and drops what the server sends, as a browser
+    would read it: the server's whole per-tab cost (bodies, meshes, messages) without a browser's
+    software WebGL. The session is the studio's own, driven from the server side."""
+    port = studio.server.get_port()
+    before = set(studio.sessions)
+    client = connect(
+        f"ws://127.0.0.1:{port}",
+        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+        origin=f"http://127.0.0.1:{port}",
+        max_size=None,
+    )
+    stop = threading.Event()
+
+    def drain() -> None:
+        while not stop.is_set():
+            try:
+                client.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+            except Exception:
+                return
+
+    threading.Thread(target=drain, daemon=True).start()
+    camera = ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(0.0, -4.0, 1.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=800,
+        image_width=1280,
+        look_at=(0.0, 0.0, 1.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
+    client.send(msgspec.msgpack.encode(camera.as_serializable_dict()))  # viser's "this tab is live"
+    deadline = time.monotonic() + WAIT_S
+    while not set(studio.sessions) - before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    opened = set(studio.sessions) - before
+    if len(opened) != 1:
+        stop.set()
+        client.close()
+        raise TimeoutError(f"the bare client's tab did not open within {WAIT_S:.0f} s")
+    try:
+        yield studio.sessions[opened.pop()]
+    finally:
+        stop.set()
+        client.close()
