@@ -422,6 +422,29 @@ def test_mp4_labels_are_drawn_over_the_bodies(comparison: tuple) -> None:
         next(render_frames(short, models, offsets=offsets, size=(320, 240), labels=["one"]))
 
 
+def test_mp4_frames_rendered_at_once_are_those_rendered_one_by_one(
+    comparison: tuple, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Frames rasterised on several threads come out in order and equal to a one-thread render."""
+    import odoriko_core.export.video as video
+    from odoriko_core.export.placement import side_by_side
+
+    clips, models = comparison
+    short = [clip.slice(0, 12) for clip in clips]
+    offsets = side_by_side(2)
+
+    def frames() -> list[np.ndarray]:
+        return list(video.render_frames(short, models, offsets=offsets, size=(160, 120), labels=["a", "b"]))
+
+    threaded = frames()
+    monkeypatch.setattr(video, "_RENDER_THREADS", 1)
+    one_by_one = frames()
+    assert len(threaded) == len(one_by_one) == 12
+    assert not np.array_equal(one_by_one[0], one_by_one[-1]), "the clip moves: order is visible"
+    for mine, reference in zip(threaded, one_by_one, strict=True):
+        np.testing.assert_array_equal(mine, reference)
+
+
 def test_mp4_without_ffmpeg_says_what_to_install(
     tmp_path: Path, bodies: dict[str, BodyModel], monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -8,7 +8,10 @@ pose blend shapes included. ffmpeg is the static binary inside the `imageio-ffmp
 
 from __future__ import annotations
 
+import os
+from collections import deque
 from collections.abc import Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +24,7 @@ from odoriko_core.motion.kinematics import clip_vertices
 
 DEFAULT_SIZE = (640, 480)
 _SKINNING_CHUNK = 32  # frames skinned at once, to bound memory
+_RENDER_THREADS = 4  # frames rasterised at once, at most (and no more than the cores this process may use)
 
 
 def _world_vertices(clip: MotionClip, body: BodyModel, offset: np.ndarray) -> np.ndarray:
@@ -73,7 +77,8 @@ def render_frames(
     floor = Floor.seen_by(camera)
     fps = clips[0].fps
     frames = max(round(clip.duration * fps) for clip in clips)
-    for frame in range(frames):
+
+    def render(frame: int) -> np.ndarray:
         posed = [v[min(round(frame / fps * clip.fps), len(v) - 1)] for v, clip in zip(vertices, clips, strict=True)]
         image = floor.with_shadows(np.array([p[:, :2].mean(0) for p in posed]))
         depth = floor.depth.copy()
@@ -84,7 +89,19 @@ def render_frames(
         if labels:
             tops = np.array([[*p[:, :2].mean(0), p[:, 2].max() + 0.08] for p in posed])
             pixels = _draw_labels(pixels, labels, camera.project(tops)[:, :2], font_size=max(12, height // 36))
-        yield pixels
+        return pixels
+
+    # Frames are independent and numpy releases the GIL in the rasteriser's array work, so a few render at
+    # once; a short window of them is in flight, yielded in order.
+    workers = min(len(os.sched_getaffinity(0)), _RENDER_THREADS)
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="mp4-frame") as pool:
+        pending: deque[Future[np.ndarray]] = deque()
+        for frame in range(frames):
+            pending.append(pool.submit(render, frame))
+            if len(pending) > 2 * workers:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
 
 
 def _audio_params(soundtrack: Path | None, offset_s: float) -> list[str]:
