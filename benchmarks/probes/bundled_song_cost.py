@@ -1,0 +1,41 @@
+"""Why the first bundled song takes seconds to be ready: the time from a studio starting (in a fresh
+process) to its first and last bundled song being ready, against the same songs encoded again once the
+music encoder is warm (on first use librosa imports its submodules and loads numba's cached kernels).
+
+    OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.bundled_song_cost
+"""
+
+from __future__ import annotations
+
+import time
+
+from odoriko_core.conditions import MusicEncoder
+from odoriko_core.pipeline import Odoriko
+from studio.app import Studio
+from studio.condition_panel import demo_tracks
+from tests.studio_clients import free_port
+
+
+def main() -> None:
+    songs = list(demo_tracks().values())
+    model = Odoriko.from_pretrained()
+    start = time.perf_counter()
+    running = Studio(model, untrained=False, port=free_port())  # the first music encode of this process
+    try:
+        while running.tracks.get(songs[0]) is None:
+            time.sleep(0.02)
+        first = time.perf_counter() - start
+        while not all(running.tracks.get(song) is not None for song in songs):
+            time.sleep(0.02)
+        every = time.perf_counter() - start
+    finally:
+        running.stop()
+    print(f"studio started → first song ready {first:.2f} s, all {len(songs)} {every:.2f} s", flush=True)
+    for song in songs[:2]:  # the encoder is warm now
+        start = time.perf_counter()
+        MusicEncoder().encode(song)
+        print(f"the same encode again, warm: {song.name} {time.perf_counter() - start:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
