@@ -234,15 +234,16 @@ def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
 
     If the box already showed that number (it trails the clock by a message or two), typing it changes
     nothing and sends nothing, so another number is typed first. If the page has not shown the frame
-    after `SHOW_WAIT_S`, the frame is typed again, with a warning that says what the page showed
-    instead, so that a lost update is seen in the log rather than hidden or fatal."""
+    after `SHOW_WAIT_S`, the frame is typed again (after pausing again: a result delivered meanwhile,
+    an estimate say, restarts playback), with a warning that says what the page showed instead, so that
+    a lost update is seen in the log rather than hidden or fatal."""
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
-    if session.viewport.clock.playing:
-        page.get_by_role("button", name="Pause").click()
-        wait_until(lambda: not session.viewport.clock.playing, what="pause")
     seen: list[str] = []
     for attempt in range(3):
+        if session.viewport.clock.playing:  # again on a retry: a result that lands meanwhile plays from 0
+            page.get_by_role("button", name="Pause").click()
+            wait_until(lambda: not session.viewport.clock.playing, what="pause")
         set_number(page, "Frame", frame - 1 if frame > 0 else frame + 1)
         set_number(page, "Frame", frame)
         wait_until(lambda: session.viewport.clock.frame == frame, what=f"frame {frame}", timeout=30.0)
