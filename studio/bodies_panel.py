@@ -127,6 +127,7 @@ class BodiesPanel:
                 aspect=1.6,
                 visible=False,
             )
+            self.plot_note = gui.add_markdown("", visible=False)
         self._plotted: list[tuple[float, BodyMeasures]] = []
         self._swept_label = ""
         with gui.add_folder("Takes", expand_by_default=False):
@@ -205,21 +206,37 @@ class BodiesPanel:
         )
         if swept_beta is not None:
             self._swept_label = beta_label(swept_beta, self._beta_names[swept_beta])
-        self.plot.visible = self.plot_measure.visible = len(self._plotted) >= 2
+        self.plot_measure.visible = len(self._plotted) >= 2
+        if not self.plot_measure.visible:
+            self.plot.visible = self.plot_note.visible = False
         self._draw_plot()
 
     def _draw_plot(self) -> None:
-        """The chosen measure against the swept β, one point per body that has it."""
+        """The chosen measure against the swept β, one point per body that has it.
+
+        Fewer than two points hide the chart behind a note instead: viser's uPlot turns its x scale into
+        NaN on an empty series and keeps it so, after which that tab's chart never draws a line again.
+        """
         if len(self._plotted) < 2 or self.plot_measure.value not in PLOTTED:
             return
         label = self.plot_measure.value
         points = [(beta, plotted(measures, label)) for beta, measures in self._plotted]
         points = [(beta, value) for beta, value in points if np.isfinite(value)]  # a measure that does not apply
-        self.plot.data = (np.array([beta for beta, _ in points]), np.array([value for _, value in points]))
-        self.plot.series = (
-            uplot.Series(label=self._swept_label),
-            uplot.Series(label=label, stroke=PLOT_STROKE, width=2),
+        drawable = len(points) >= 2
+        self.plot_note.content = (
+            ""
+            if drawable
+            else f"*{label}* applies to {len(points)} of these {len(self._plotted)} motions: "
+            "choose another measure to plot."
         )
+        self.plot_note.visible = not drawable
+        self.plot.visible = drawable
+        if not drawable:
+            return
+        self.plot.data = (np.array([beta for beta, _ in points]), np.array([value for _, value in points]))
+        series = _plot_series(self._swept_label, label)
+        if self.plot.series != series:  # new series rebuild the browser's chart: only when the labels change
+            self.plot.series = series
 
     def show_shape(self, shape: Shape) -> None:
         self._shape = shape

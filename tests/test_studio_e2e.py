@@ -205,6 +205,12 @@ def set_number(page, label: str, value: float) -> None:  # noqa: ANN001
     box.press("Enter")
 
 
+UPLOT_STATE = """() => Object.values(window.__viserTestpoints?.uplots ?? {}).map((entry) => ({
+    x: [entry.chart.scales.x.min, entry.chart.scales.x.max], data: entry.chart.data.map((a) => Array.from(a)),
+}))"""
+"""What each chart in the page holds and the x range it draws, from viser's uPlot testpoint."""
+
+
 def scene_shot(page, name: str | None) -> np.ndarray:  # noqa: ANN001
     """Screenshot the whole page (into docs/images when named) and return the 3D view's pixels."""
     from PIL import Image
@@ -391,15 +397,19 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     page.get_by_role("tab", name="Bodies").click()
     measures = page.get_by_role("columnheader", name="steps/min")
     measures.wait_for(timeout=TIMEOUT_S * 1000)
-    assert page.locator(".uplot").count() >= 1, "no sweep plot"
-    choose(page, "Plot", "height (m)")
+    choose(page, "Plot", "height (m)")  # the default, stride, does not apply to jumps in place: a note says so
     wait_until(lambda: len(session.bodies_panel.plot.data[0]) == 3, what="the plot's three points")
+    page.locator(".uplot").first.wait_for(timeout=TIMEOUT_S * 1000)
     xs, heights = session.bodies_panel.plot.data
     assert list(xs) == pytest.approx([-2.0, 0.0, 2.0]) and heights[0] < heights[2]  # β0 is size
     pause_at(page, session, 20)  # the browser has drawn the plot once it shows this later frame
     page.locator(".uplot").first.scroll_into_view_if_needed()  # typing the frame scrolled the panel up
     page.wait_for_timeout(500)
     scene_shot(page, "09_sweep_plot")
+    drawn = page.evaluate(UPLOT_STATE)
+    assert [chart["data"] for chart in drawn] == [[list(xs), list(heights)]], drawn
+    x_min, x_max = drawn[0]["x"]
+    assert x_min <= -2.0 and x_max >= 2.0, drawn  # a NaN scale (the chart drawn blank) fails both
 
     before_sweep = 2
     click_when_settled(page.get_by_role("button", name="Undo", exact=True))

@@ -211,11 +211,17 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
     tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
     _settle(studio, tab)
     panel = tab.bodies_panel
-    assert panel.plot.visible and panel.plot_measure.visible
+    assert panel.plot_measure.visible and panel.plot.visible != panel.plot_note.visible  # a chart or its note
     panel.plot_measure.value = "height (m)"
+    assert panel.plot.visible
     xs, heights = panel.plot.data
     np.testing.assert_allclose(xs, [-1.0, 0.0, 1.0])
     assert np.all(np.diff(heights) != 0)  # β0 changes the body's height: each body measured on its own body
+    panel.plot_measure.value = "beat hits"  # no body of a text motion has beat hits
+    assert not panel.plot.visible and panel.plot_note.visible and "0 of these 3" in panel.plot_note.content
+    assert len(panel.plot.data[0]) == 3  # never an empty series: it breaks the browser's chart for good
+    panel.plot_measure.value = "height (m)"
+    assert panel.plot.visible and not panel.plot_note.visible
     tab.row_edits.undo()
     _settle(studio, tab)
     assert tab.lineup.swept_beta is None
