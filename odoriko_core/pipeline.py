@@ -35,6 +35,7 @@ from odoriko_core.checkpoint import DEMO_CHECKPOINT, Checkpoint, CheckpointError
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.conditions.music import MusicEncoder
+from odoriko_core.conditions.precomputed_music import bundled as bundled_music
 from odoriko_core.conditions.text import TextEncoder
 from odoriko_core.diffusion.guidance import ESTIMATION_GUIDANCE_SCALE, GENERATION_GUIDANCE_SCALE, GuidedDenoiser
 from odoriko_core.diffusion.samplers import SamplerName, sample
@@ -139,7 +140,7 @@ class Odoriko:
         self.checkpoint = checkpoint
         self.smpl_dir = smpl_dir
         self._text_encoder = text_encoder
-        self.music_encoder = MusicEncoder()
+        self.music_encoder = MusicEncoder(precomputed=bundled_music())
         self.keypoint_encoder = KeypointEncoder()
         self._bodies: dict[str, BodyModel] = {}
         self._lock = threading.Lock()

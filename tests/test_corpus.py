@@ -325,7 +325,7 @@ def test_bundled_music_is_small_and_catalogued() -> None:
 @pytest.mark.slow
 def test_catalogued_beats_are_what_the_music_encoder_finds() -> None:
     for t in catalogue():
-        assert analyse(t.path)["beat_frames"] == t.beat_frames.tolist()
+        assert analyse(t.path)[0]["beat_frames"] == t.beat_frames.tolist()
 
 
 def test_contact_sheets_exist_for_every_family() -> None:

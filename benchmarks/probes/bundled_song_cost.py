@@ -1,6 +1,7 @@
-"""Why the first bundled song takes seconds to be ready: the time from a studio starting (in a fresh
-process) to its first and last bundled song being ready, against the same songs encoded again once the
-music encoder is warm (on first use librosa imports its submodules and loads numba's cached kernels).
+"""How long the bundled songs take to be ready: the time from a studio starting (in a fresh process) to
+its first and last bundled song being ready, read from the precomputed store, against the same songs
+analysed afresh by librosa (the first analysis of a process also imports librosa's submodules and loads
+numba's cached kernels).
 
     OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.bundled_song_cost
 """
@@ -31,10 +32,11 @@ def main() -> None:
     finally:
         running.stop()
     print(f"studio started → first song ready {first:.2f} s, all {len(songs)} {every:.2f} s", flush=True)
-    for song in songs[:2]:  # the encoder is warm now
+    for order, song in enumerate(songs[:2]):
         start = time.perf_counter()
-        MusicEncoder().encode(song)
-        print(f"the same encode again, warm: {song.name} {time.perf_counter() - start:.2f} s")
+        MusicEncoder().encode(song)  # no store: librosa's analysis
+        when = "first of the process" if order == 0 else "next"
+        print(f"the same song analysed afresh ({when}): {song.name} {time.perf_counter() - start:.2f} s")
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
+from odoriko_core.conditions.precomputed_music import PrecomputedMusic, StoredMusic, frame_peaks
 from odoriko_core.motion.clip import MOTION_FPS
 
 SAMPLE_RATE = 20480
@@ -109,17 +110,27 @@ def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = N
 
 class MusicEncoder:
     """Audio → `EncodedCondition` with (T, 37) features at 20 fps, T = duration × 20, an all-True mask,
-    the temporal mean as the global feature, and `extras` holding beat frames, beat times and tempo."""
+    the temporal mean as the global feature, and `extras` holding beat frames, beat times and tempo.
+
+    `precomputed` holds files analysed ahead of time (the bundled songs): a file found there by its bytes
+    is not analysed again."""
 
     modality = "music"
     token_dim = FEATURE_DIM
     global_dim = FEATURE_DIM
 
-    def __init__(self, *, min_duration_s: float = 1.0, max_duration_s: float = 600.0) -> None:
+    def __init__(
+        self,
+        *,
+        min_duration_s: float = 1.0,
+        max_duration_s: float = 600.0,
+        precomputed: PrecomputedMusic | None = None,
+    ) -> None:
         if not 1.0 / MOTION_FPS <= min_duration_s <= max_duration_s:
             raise ValueError(f"need 1/{MOTION_FPS:g} s <= min_duration_s <= max_duration_s")
         self.min_duration_s = min_duration_s
         self.max_duration_s = max_duration_s
+        self.precomputed = precomputed
 
     def encode(
         self, path: str | os.PathLike[str], /, *, offset_s: float = 0.0, duration_s: float | None = None
@@ -127,9 +138,9 @@ class MusicEncoder:
         """Features of the file, optionally of the `duration_s` seconds starting at `offset_s` (rounded to
         a frame): the whole file is analysed and the crop's frames cut from it, so a crop has exactly the
         numbers the whole track has at those frames."""
-        samples, sample_rate = load_audio(path, max_duration_s=self.max_duration_s)
         name = Path(path).name
-        whole = self.encode_waveform(samples, sample_rate, name=name)
+        stored = self.analyse(path)
+        whole = stored.encoded
         if offset_s == 0.0 and duration_s is None:
             return whole
         frames = _crop_frames(whole.length, offset_s, duration_s, name)
@@ -138,10 +149,27 @@ class MusicEncoder:
                 f"The crop of {name} is {(frames.stop - frames.start) / MOTION_FPS:.2f} s long; at least "
                 f"{self.min_duration_s:.1f} s of music is needed."
             )
-        crop = samples[round(frames.start / MOTION_FPS * sample_rate) : round(frames.stop / MOTION_FPS * sample_rate)]
-        if np.max(np.abs(crop)) < _SILENCE:
+        if stored.peaks[frames].max() < _SILENCE:
             raise ConditionInputError(f"The crop of {name} is silent.")
         return _frames_of(whole, frames)
+
+    def analyse(self, path: str | os.PathLike[str], /) -> StoredMusic:
+        """The whole file's features and each frame's peak amplitude, from `precomputed` when it has them."""
+        name = Path(path).name
+        stored = self.precomputed.lookup(path) if self.precomputed is not None and Path(path).is_file() else None
+        if stored is None:
+            samples, sample_rate = load_audio(path, max_duration_s=self.max_duration_s)
+            whole = self.encode_waveform(samples, sample_rate, name=name)
+            return StoredMusic(encoded=whole, peaks=frame_peaks(samples, sample_rate, whole.length))
+        duration = stored.encoded.extras["duration_s"]
+        if duration > self.max_duration_s:
+            raise ConditionInputError(_too_long(name, duration, self.max_duration_s))
+        if duration < self.min_duration_s:
+            raise ConditionInputError(
+                f"{name} is {duration:.2f} s long; at least {self.min_duration_s:.1f} s of music is needed."
+            )
+        extras = {**stored.encoded.extras, "source": name}
+        return StoredMusic(encoded=dataclasses.replace(stored.encoded, extras=extras), peaks=stored.peaks)
 
     def encode_waveform(self, samples: np.ndarray, sample_rate: int, /, *, name: str = "the audio") -> EncodedCondition:
         """Features of samples shaped (N,) or (N, channels), soundfile's layout."""

@@ -3,8 +3,9 @@
 Beats come from `MusicEncoder` (librosa's beat tracker at 20 fps frames), the same analysis the model
 sees, and are stored in `assets/audio/tracks.json` so a corpus does not depend on the librosa version
 installed at build time; `tests/test_corpus.py` re-derives them (slow). `write_catalogue` rebuilds the
-file after tracks change. The tracks' BPM labels come from their source (see PROVENANCE.md); librosa
-often reports double time on slow tracks, and the dance then accents every other beat.
+file after tracks change, and with it the tracks' precomputed features (`conditions.precomputed_music`).
+The tracks' BPM labels come from their source (see PROVENANCE.md); librosa often reports double time on
+slow tracks, and the dance then accents every other beat.
 """
 
 from __future__ import annotations
@@ -15,6 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from odoriko_core.conditions import precomputed_music
+from odoriko_core.conditions.music import MusicEncoder
+from odoriko_core.conditions.precomputed_music import StoredMusic
+from odoriko_core.io import atomic_path
 
 AUDIO_DIR = Path(__file__).resolve().parents[3] / "assets" / "audio"
 CATALOGUE = AUDIO_DIR / "tracks.json"
@@ -49,33 +55,38 @@ class Track:
         return self.beat_frames
 
 
-def analyse(path: Path) -> dict[str, object]:
-    """Run the music encoder on one file: its tempo, frame count and beat frames."""
-    from odoriko_core.conditions.music import MusicEncoder
-
-    encoded = MusicEncoder().encode(path)
-    return {
+def analyse(path: Path) -> tuple[dict[str, object], StoredMusic]:
+    """Run the music encoder on one file, afresh: its catalogue entry (tempo, frame count and beat
+    frames) and the features the studio and the evaluation read instead of analysing it again."""
+    stored = MusicEncoder().analyse(path)
+    encoded = stored.encoded
+    entry = {
         "file": path.name,
         "librosa_bpm": round(float(encoded.extras["tempo_bpm"]), 3),
         "frames": int(encoded.tokens.shape[0]),
         "beat_frames": [int(b) for b in encoded.extras["beat_frames"]],
     }
+    return entry, stored
 
 
 def write_catalogue() -> Path:
-    """Re-analyse every bundled track and rewrite tracks.json (sorted, stable formatting)."""
+    """Re-analyse every bundled track; rewrite tracks.json (sorted, stable formatting) and the tracks'
+    precomputed features."""
     import librosa
 
-    tracks = {}
+    tracks, features = {}, {}
     for track_id in sorted(LABEL_BPM):
-        entry = analyse(AUDIO_DIR / f"{track_id}.ogg")
+        path = AUDIO_DIR / f"{track_id}.ogg"
+        entry, features[path] = analyse(path)
         entry["label_bpm"] = LABEL_BPM[track_id]
         tracks[track_id] = entry
     document = {
         "analysis": f"odoriko_core.conditions.music.MusicEncoder, librosa {librosa.__version__}",
         "tracks": tracks,
     }
-    CATALOGUE.write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
+    with atomic_path(CATALOGUE) as staging:
+        staging.write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
+    precomputed_music.write(features, precomputed_music.BUNDLED)
     return CATALOGUE
 
 
