@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 import viser
+from viser import _messages
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export.placement import BODY_COLOURS
@@ -27,6 +28,27 @@ SPACING_M = 1.2
 SKIN_INFLUENCES = 4
 SKELETON_OPACITY = 0.4
 """The mesh turns see-through while the skeleton is drawn: the bones run inside it."""
+
+
+def pose_bones(mesh: viser.MeshSkinnedHandle, wxyz: np.ndarray, positions: np.ndarray) -> None:
+    """Send one frame's bone poses: the two messages per bone that `bone.wxyz = …` and `bone.position = …`
+    send, without their per-value work.
+
+    Those setters cast, compare with np.allclose and queue one value at a time: 4.8 ms for a body's 24
+    bones, so six bodies at 20 fps took more than half a core from the sampler on a 2-core machine; this
+    takes a fifth of that (`benchmarks/probes/playback_cost.py`). It writes viser 1.1's private bone
+    state (the version pyproject pins); `tests/test_studio_scene.py` checks its messages and state
+    against the public setters'.
+    """
+    for bone, quaternion, position in zip(mesh.bones, wxyz.tolist(), positions.tolist(), strict=True):
+        state = bone._impl
+        if state.mesh_impl.removed:
+            raise RuntimeError(f"cannot pose the bones of the removed mesh {state.name}")
+        state.wxyz[:] = quaternion
+        state.position[:] = position
+        queue = state.mesh_impl.api._queue_scene_message
+        queue(_messages.SetBoneOrientationMessage(state.name, state.bone_index, tuple(quaternion)))
+        queue(_messages.SetBonePositionMessage(state.name, state.bone_index, tuple(position)))
 
 
 def lane_offsets(count: int, *, spacing: float = SPACING_M) -> np.ndarray:
@@ -318,9 +340,7 @@ class BodyRig:
         wxyz, positions = self._track.frame(frame, in_place=in_place)
         meshes = [self._mesh] + ([self._skeleton] if self._skeleton is not None and self._skeleton.visible else [])
         for mesh in meshes:
-            for bone, quaternion, position in zip(mesh.bones, wxyz, positions, strict=True):
-                bone.wxyz = quaternion
-                bone.position = position
+            pose_bones(mesh, wxyz, positions)
         if self._label is not None:
             self._label.position = self._label_position(positions[0], highest=float(positions[:, 2].max()))
         if self._trajectory is not None and self._trajectory.visible:

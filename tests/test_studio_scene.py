@@ -59,3 +59,50 @@ def test_the_skeleton_follows_the_mesh_s_bones_at_every_frame() -> None:
             start, end = box[:4].mean(0), box[4:].mean(0)
             assert np.linalg.norm(start - joints[frame, parents[child]]) < 0.02
             assert np.linalg.norm(end - joints[frame, child]) < 0.02
+
+
+def test_pose_bones_sends_what_the_public_bone_setters_send() -> None:
+    """The fast bone path writes viser's private bone state: the same messages, in the same order, and
+    the same poses read back through the public handles, as the setters; a removed mesh is refused."""
+    import pytest
+    import viser
+
+    from studio.scene import pose_bones
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        rng = np.random.default_rng(0)
+        meshes = [
+            server.scene.add_mesh_skinned(
+                f"/body{index}",
+                vertices=rng.random((30, 3)).astype(np.float32),
+                faces=rng.integers(0, 30, (10, 3)).astype(np.uint32),
+                bone_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (24, 1)),
+                bone_positions=np.zeros((24, 3)),
+                skin_weights=np.full((30, 24), 1 / 24),
+            )
+            for index in range(2)
+        ]
+        wxyz = rng.normal(size=(24, 4)).astype(np.float32)
+        positions = rng.normal(size=(24, 3)).astype(np.float32)
+        sent: list[object] = []
+        server.scene._queue_scene_message = sent.append  # type: ignore[method-assign]
+        for bone, quaternion, position in zip(meshes[0].bones, wxyz, positions, strict=True):
+            bone.wxyz, bone.position = quaternion, position
+        pose_bones(meshes[1], wxyz, positions)
+        public, fast = sent[:48], sent[48:]
+        assert len(fast) == 48
+        for by_setter, by_pose in zip(public, fast, strict=True):
+            assert type(by_setter) is type(by_pose)
+            assert by_pose.name == "/body1" and by_setter.name == "/body0"
+            assert by_pose.bone_index == by_setter.bone_index
+            value = "wxyz" if hasattr(by_pose, "wxyz") else "position"
+            assert getattr(by_pose, value) == getattr(by_setter, value)  # tuples of the same floats
+        for first, second in zip(meshes[0].bones, meshes[1].bones, strict=True):
+            np.testing.assert_array_equal(first.wxyz, second.wxyz)
+            np.testing.assert_array_equal(first.position, second.position)
+        meshes[1].remove()
+        with pytest.raises(RuntimeError, match="removed mesh"):
+            pose_bones(meshes[1], wxyz, positions)
+    finally:
+        server.stop()
