@@ -510,11 +510,25 @@ def test_npz_writer_is_byte_stable(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 
 def test_rebuild_reproduces_the_shipped_files(tmp_path: Path) -> None:
-    """Every entry, dtype and shape is the shipped one, and every number agrees to 1e-9. Bytes match only
-    with the same libraries and BLAS kernels: another machine's linear algebra differs in the last bits."""
+    """On the numerical libraries that built the shipped files (assets/body/build_environment.json), the
+    rebuild is the same bytes. Elsewhere every entry, dtype and shape is the shipped one and every number
+    agrees to 1e-9, and a warning says why bytes were not compared: another BLAS kernel or release
+    differs in the last bits."""
+    import json
+    import warnings
+
+    from odoriko_core.body.build.writer import ENVIRONMENT_FILE, build_environment
+
     paths = build.build_body_files(tmp_path)
     assert [p.name for p in paths] == [build.GENDER_FILES[g] for g in GENDERS]
+    recorded = json.loads((ASSETS / ENVIRONMENT_FILE).read_text())
+    assert json.loads((tmp_path / ENVIRONMENT_FILE).read_text()) == build_environment()
+    same_libraries = build_environment() == recorded
+    if not same_libraries:
+        warnings.warn(f"bytes not compared: built with {recorded}, running {build_environment()}", stacklevel=1)
     for path in paths:
+        if same_libraries:
+            assert path.read_bytes() == (ASSETS / path.name).read_bytes(), path.name
         with np.load(path, allow_pickle=False) as rebuilt, np.load(ASSETS / path.name, allow_pickle=False) as shipped:
             assert rebuilt.files == shipped.files, path.name
             for key in shipped.files:

@@ -43,7 +43,7 @@ from odoriko_core.body.build.joints import design_joints
 from odoriko_core.body.build.mesh import SymmetricMesh, neutral_mesh
 from odoriko_core.body.build.regressor import joint_directions, joint_regressor, landmark_ids, symmetric_regressor
 from odoriko_core.body.build.skinning import skinning_weights
-from odoriko_core.body.build.writer import write_npz
+from odoriko_core.body.build.writer import write_environment, write_npz
 from odoriko_core.skeleton import SMPL_PARENTS
 
 __all__ = [
@@ -118,6 +118,7 @@ def build_body_files(out_dir: Path) -> list[Path]:
         path = out_dir / GENDER_FILES[gender]
         write_npz(path, gender_arrays(rig, gender))
         paths.append(path)
+    write_environment(out_dir)
     return paths
 
 
