@@ -320,7 +320,7 @@ class ConditionPanel:
 
     def _check_sampler(self) -> None:
         message = sampler_problem(self.sampler.value, int(self.steps.value))
-        self.sampler_note.content = f"⚠️ {literal(message)}" if message else ""
+        self.sampler_note.content = f"**Note:** {literal(message)}" if message else ""
         self.sampler_note.visible = message is not None
 
     def _show_mode(self) -> None:

@@ -147,7 +147,7 @@ class Lineup:
         self.selected = self.bodies[0].uid
 
     def remember(self) -> None:
-        """Keep the row as it is now, for Undo (a sweep, an added or removed body)."""
+        """Keep the row as it is now, for Undo (a shape edit, a sweep, an added or removed body)."""
         self._undo.append(([replace(body) for body in self.bodies], self.selected, self.swept_beta))
         del self._undo[:-UNDO_DEPTH]
 

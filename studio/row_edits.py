@@ -103,12 +103,13 @@ class RowEdits:
         self._viewport.frame_camera()
 
     def undo(self) -> None:
-        """Bring back the row before the last sweep, addition, removal, take or opened project."""
+        """Bring back the row before the last shape edit, sweep, addition, removal, take or opened project."""
         with self._tab.lock:
             if not self._lineup.restore():
                 self._tab.notify(
                     "Nothing to undo",
-                    "Undo brings back the row before a sweep, an added or a removed body, or an opened project.",
+                    "Undo brings back the row before a shape edit, a sweep, an added or a removed body, or an "
+                    "opened project.",
                     color="yellow",
                 )
                 return

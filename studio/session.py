@@ -42,7 +42,7 @@ MODE_HINTS: dict[str, str] = {
     "text + music": "Type a prompt and choose a song: the motion follows both.",
     "video / keypoints": "Upload a video or keypoints and press **Estimate**: the estimated body joins the row.",
 }
-UNTRAINED_BANNER = "⚠️ **untrained model — motions are noise until the demo checkpoint ships**"
+UNTRAINED_BANNER = "**Untrained model:** motions are noise until the demo checkpoint ships."
 
 
 class Session:

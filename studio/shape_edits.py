@@ -55,6 +55,8 @@ class ShapeEdits:
         self._retarget = retarget
         self._on_shape = on_shape
         self._edited = 0
+        self._editing = False
+        """Within one gesture (a drag, a run of typed values): the row before it is remembered once."""
         self._edit_started = 0.0
         self._last_draft = 0.0
         self._debouncer = Debouncer(self._commit, delay_s=DEBOUNCE_S)
@@ -65,6 +67,9 @@ class ShapeEdits:
         """A control changed the selected body: show it now, draft while it moves, regenerate once it stops."""
         with self._tab.lock:
             body = self._lineup.selected_body
+            if not self._editing or body.uid != self._edited:
+                self._lineup.remember()  # Undo brings back the shape and motion from before the gesture
+                self._editing = True
             body.shape = shape
             self._edited = body.uid
             self._edit_started = time.monotonic()
@@ -82,6 +87,7 @@ class ShapeEdits:
 
     def cancel(self) -> None:
         self._debouncer.cancel()
+        self._editing = False
 
     def _submit_draft(self, spec: ConditionSpec, body: BodyState) -> None:
         """The body's motion at `DRAFT_STEPS` steps from the same noise. It is shown only if no full job was
@@ -112,6 +118,7 @@ class ShapeEdits:
         """The edits paused: the full motion is queued first (what the user waits for); meanwhile the old
         motion plays on the new body."""
         with self._tab.lock:
+            self._editing = False
             body = self._lineup.find(self._edited)
             if body is None:
                 return

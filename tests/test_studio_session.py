@@ -141,6 +141,26 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
     assert [body.uid for body in tab.lineup.bodies] == [uid for uid, _, _ in before]
 
 
+def test_undo_brings_back_the_shape_and_motion_from_before_an_edit(session: tuple[Studio, Session]) -> None:
+    """One gesture (several values in a row) is one Undo: the shape and the motion from before it."""
+    studio, tab = session
+    tab.conditions.prompt.value = "a person waves"
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
+    tab.generate()
+    _settle(studio, tab)
+    before = _row(tab)
+    body = tab.lineup.selected_body
+    for value in (0.5, 1.0, 1.5):  # a drag: edits closer together than the debounce
+        tab.shape_edits.edit(body.shape.with_beta(1, value))
+    time.sleep(2 * DEBOUNCE_S)
+    _settle(studio, tab)
+    assert tab.lineup.selected_body.shape.betas[1] == 1.5 and _row(tab) != before
+    tab.row_edits.undo()
+    assert _row(tab) == before
+    assert tab.bodies_panel.betas[1].value == before[[b.uid for b in tab.lineup.bodies].index(body.uid)][0].betas[1]
+
+
 def _row(tab: Session) -> list[tuple]:
     return [
         (body.shape, body.color, body.made_from, None if body.clip is None else body.clip.body_pose.tobytes())
