@@ -7,7 +7,8 @@ Sections (each a markdown table in docs/results.md and a dictionary in results.j
   caption with the true shape, the canonical shape (male, β = 0) and the placeholder token (no shape);
   R-Precision, MM-Dist, FID, Diversity, MultiModality, action-family accuracy and the four shape metrics;
 - per family: travel, pelvis range and jump height of real and generated clips;
-- music to dance, the same four rows plus shuffled music: FID_k, FID_g, Div_k, Div_g, BAS, beat hits;
+- music to dance, the same four rows plus shuffled music: FID_k, FID_g, Div_k, Div_g, BAS, beat hits and
+  the four shape metrics;
 - Table 5: HEA, HSA and MCD by gender for real and generated walks and dances, with Gender Acc;
 - Table 6: UniPC at 1–50 steps and DDIM at 25, with the time per sample;
 - estimation, the paper's shape ablation: the estimated motion on the true shape, a neutral body, zero β

@@ -1,5 +1,5 @@
-"""Music to dance (FID_k, FID_g, Div_k, Div_g, BAS, beat hits, Gender Acc) and Table 5: HEA, HSA and MCD by
-gender for real and generated walks and dances."""
+"""Music to dance (FID_k, FID_g, Div_k, Div_g, BAS, beat hits and Table 4's shape metrics: Gender Acc, β-bin
+Acc, β MAE, β PVE) and Table 5: HEA, HSA and MCD by gender for real and generated walks and dances."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinem
 from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.kinematics import hip_excursion
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
-from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes
+from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.shape import gender_accuracy
 from odoriko_core.motion import MotionClip
@@ -36,9 +36,7 @@ def _dance_values(
         "div_g": dance.div_g(geometric, reference=reference["geometric"]),
         "bas": float(np.mean([beat_align_score(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])),
         "hits": float(np.mean([beat_hit_rate(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])),
-        "gender_acc": gender_accuracy(
-            reader.evaluators.male_probability(features), np.array([s.clip.shape.gender == "male" for s in samples])
-        ),
+        **reader.shape_metrics(features, [s.clip.shape for s in samples]),
     }
 
 
@@ -83,16 +81,18 @@ def music_to_dance(
         "div_g": "Div_g",
         "bas": "BAS",
         "hits": "beat hits",
-        "gender_acc": "Gender Acc",
     }
     lines = [
         f"{len(samples)} held-out dances (set A), {config.repeats} repeat(s); FID_k/FID_g against {len(held.dances_b)} "
         "other held-out real dances (set B), features normalised by B's statistics (Bailando). BAS is Bailando's: "
         "the mean over music beats of exp(−d²/2σ²), σ = 3 frames, d the distance to the nearest kinematic beat. "
         "Beat hits: the fraction of kinematic beats within ±2 frames of a music beat; the shuffled row is the "
-        "same music with its frames permuted in time.",
+        "same music with its frames permuted in time. Shape metrics: every row is scored against the held-out "
+        "dance's true shape, as in the text table.",
         "",
         *markdown_table("dance", table, columns),
+        "",
+        *markdown_table("dance (shape awareness, Table 4)", table, SHAPE_COLUMNS),
     ]
     return lines, {"rows": table, "dances": len(samples)}, first_true_shape
 

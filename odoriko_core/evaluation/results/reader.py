@@ -17,6 +17,8 @@ from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.pipeline import Odoriko
 
 SHAPE_ROWS = ("true shape", "canonical shape", "placeholder (no shape)")
+SHAPE_COLUMNS = {"gender_acc": "Gender Acc", "bin_acc": "β-bin Acc", "beta_mae": "β MAE", "beta_pve_mm": "β PVE (mm)"}
+"""The shape-awareness columns of Table 4, the keys `Reader.shape_metrics` returns."""
 
 
 class Reader:
@@ -40,6 +42,8 @@ class Reader:
         return [evaluation_features(clip, self.skeleton) for clip in clips]
 
     def shape_metrics(self, features: list[np.ndarray], truth: Sequence[Shape]) -> Values:
+        """Gender Acc, β-bin Acc, β MAE and β PVE (mm) of clips (their evaluator features) against the shapes
+        they should show, read by the frozen evaluators."""
         true_betas = np.stack([s.betas_array() for s in truth])
         is_male = np.array([s.gender == "male" for s in truth])
         predicted = self.evaluators.predicted_betas(features)

@@ -15,7 +15,7 @@ from odoriko_core.evaluation.distribution import diversity, fid, mm_dist, multim
 from odoriko_core.evaluation.evaluators import EvaluatorSet
 from odoriko_core.evaluation.kinematics import jump_height, pelvis_range, travel
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
-from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader, ablation_shapes
+from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.train_evaluators import caption_groups
 from odoriko_core.motion import MotionClip
@@ -126,12 +126,6 @@ def text_to_motion(
         "multimodality": "MModality",
         "family_acc": "family acc",
     }
-    shape_columns = {
-        "gender_acc": "Gender Acc",
-        "bin_acc": "β-bin Acc",
-        "beta_mae": "β MAE",
-        "beta_pve_mm": "β PVE (mm)",
-    }
     lines = [
         f"{len(samples)} held-out captions (set A), one clip per caption and row, {config.repeats} repeat(s); FID "
         f"against {len(reference_samples)} other held-out real clips (set B). R-Precision: each caption against "
@@ -142,7 +136,7 @@ def text_to_motion(
         "",
         *markdown_table("motion", table, columns),
         "",
-        *markdown_table("motion (shape awareness, Table 4)", table, shape_columns),
+        *markdown_table("motion (shape awareness, Table 4)", table, SHAPE_COLUMNS),
     ]
     return lines, {"rows": table, "captions": len(samples)}, first_clips
 
