@@ -161,6 +161,27 @@ def test_intervals_follow_the_papers_form() -> None:
     assert cell(interval([])) == "—"
 
 
+@pytest.mark.parametrize(
+    ("real_ratio", "generated_ratio", "preserved", "words"),
+    [
+        (1.12, 1.30, True, "HEA F > M in the corpus, preserved (F/M 1.120 → 1.300)"),
+        (0.84, 0.77, True, "HEA F < M in the corpus, preserved (F/M 0.840 → 0.770)"),
+        (1.12, 0.87, False, "HEA F > M in the corpus, NOT preserved (F/M 1.120 → 0.870)"),
+        (0.84, 1.05, False, "HEA F < M in the corpus, NOT preserved (F/M 0.840 → 1.050)"),
+        (float("nan"), 1.05, None, "HEA direction undefined (F/M nan → 1.050)"),
+        (1.12, float("nan"), None, "HEA direction undefined (F/M 1.120 → nan)"),
+    ],
+)
+def test_table_5_preserved_is_the_real_rows_female_male_direction_kept(
+    real_ratio: float, generated_ratio: float, preserved: bool | None, words: str
+) -> None:
+    """Preserved: the generated F/M ratio is on the same side of 1 as the real one, whichever side that is;
+    a ratio with one gender missing gives no verdict rather than a guessed direction."""
+    from odoriko_core.evaluation.results.music import direction_verdict
+
+    assert direction_verdict("HEA", real_ratio, generated_ratio) == (preserved, words)
+
+
 def test_results_on_a_real_benchmark_in_its_own_format(
     evaluators: EvaluatorSet, skeleton: ReferenceSkeleton, tmp_path: Path
 ) -> None:

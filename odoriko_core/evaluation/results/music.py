@@ -137,13 +137,22 @@ def biomechanics(
         real, generated = summary[f"{motion}/real"], summary[f"{motion}/generated"]
         verdicts = []
         for name in ("HEA", "HSA", "MCD"):
-            female_larger = real[name]["ratio"] > 1
-            kept = (generated[name]["ratio"] > 1) == female_larger
-            generated[name]["preserved"] = kept
-            verdicts.append(
-                f"{name} {'F > M' if female_larger else 'F < M'} in the corpus, "
-                f"{'preserved' if kept else 'NOT preserved'} (F/M {real[name]['ratio']:.3f} → "
-                f"{generated[name]['ratio']:.3f})"
+            generated[name]["preserved"], verdict = direction_verdict(
+                name, real[name]["ratio"], generated[name]["ratio"]
             )
+            verdicts.append(verdict)
         lines.append(f"- {motion}: " + "; ".join(verdicts) + ".")
     return lines, summary
+
+
+def direction_verdict(name: str, real_ratio: float, generated_ratio: float) -> tuple[bool | None, str]:
+    """Table 5's check of one measure: whether the generated motion keeps the corpus's female/male direction,
+    given the F/M ratios (female mean over male mean) of the real and the generated rows, and the sentence
+    saying so; None where either ratio is undefined (no clips of one gender)."""
+    ratios = f"(F/M {real_ratio:.3f} → {generated_ratio:.3f})"
+    if not (np.isfinite(real_ratio) and np.isfinite(generated_ratio)):
+        return None, f"{name} direction undefined {ratios}"
+    female_larger = real_ratio > 1
+    kept = (generated_ratio > 1) == female_larger
+    verdict = "preserved" if kept else "NOT preserved"
+    return kept, f"{name} {'F > M' if female_larger else 'F < M'} in the corpus, {verdict} {ratios}"
