@@ -48,9 +48,16 @@ def rotation_error(a: np.ndarray, b: np.ndarray) -> float:
     return float(matrix_to_axis_angle(relative).norm(dim=-1).max())
 
 
-def write_wav(path: Path, seconds: float) -> None:
+def write_wav(path: Path, seconds: float, *, bpm: float | None = None) -> None:
+    """Silence at 8 kHz (the loaders read only its length), or with `bpm` a 30 ms 440 Hz click on every
+    beat from 0.25 s on (music the music encoder accepts: it refuses silence)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    soundfile.write(path, np.zeros(int(8000 * seconds)), 8000)
+    samples = np.zeros(int(8000 * seconds))
+    if bpm is not None:
+        click = 0.8 * np.sin(2 * np.pi * 440 * np.arange(240) / 8000)
+        for start in (8000 * np.arange(0.25, seconds - 0.03, 60.0 / bpm)).astype(int):
+            samples[start : start + click.size] = click
+    soundfile.write(path, samples, 8000)
 
 
 def truncated_copy(source: Path, target: Path) -> None:
@@ -200,23 +207,37 @@ def humanml3d(tmp_path: Path) -> tuple[Path, Path, dict[str, dict]]:
         ("./pose_data/CMU/02/02_01_poses.npy", 0, 30, "000004.npy"),
         ("./pose_data/CMU/99/99_01_poses.npy", 0, 30, "000005.npy"),
     ]
-    hml.mkdir()
-    with (tmp_path / "index.csv").open("w", newline="") as handle:  # the HumanML3D repo keeps it a level up
+    tokens = "a/DET man/NOUN kick/VERB"
+    texts = {
+        "000000": f"a man kicks with his left leg.#{tokens}#0.0#0.0\n"
+        f"someone kicks high.#{tokens}#0.0#0.0\n"
+        f"the man lowers his leg.#{tokens}#1.0#3.5\n",
+        "M000000": f"a man kicks with his right leg.#{tokens}#0.0#0.0\n",
+        "000002": f"a person walks forward.#{tokens}#nan#nan\n",
+        "M000002": "no fields here\n",
+    }
+    write_humanml3d(hml, rows, texts)
+    return amass, hml, files
+
+
+def write_humanml3d(
+    folder: Path,
+    rows: list[tuple[str, int, int, str]],
+    texts: dict[str, str],
+    *,
+    splits: dict[str, list[str]] | None = None,
+) -> None:
+    """HumanML3D's files: index.csv (source_path, start_frame, end_frame, new_name) a level above `folder`,
+    as the HumanML3D repository keeps it; texts/<name>.txt; and <split>.txt listing names."""
+    (folder / "texts").mkdir(parents=True)
+    with (folder.parent / "index.csv").open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["source_path", "start_frame", "end_frame", "new_name"])
         writer.writerows(rows)
-    texts = hml / "texts"
-    texts.mkdir()
-    tokens = "a/DET man/NOUN kick/VERB"
-    (texts / "000000.txt").write_text(
-        f"a man kicks with his left leg.#{tokens}#0.0#0.0\n"
-        f"someone kicks high.#{tokens}#0.0#0.0\n"
-        f"the man lowers his leg.#{tokens}#1.0#3.5\n"
-    )
-    (texts / "M000000.txt").write_text(f"a man kicks with his right leg.#{tokens}#0.0#0.0\n")
-    (texts / "000002.txt").write_text(f"a person walks forward.#{tokens}#nan#nan\n")
-    (texts / "M000002.txt").write_text("no fields here\n")
-    return amass, hml, files
+    for name, lines in texts.items():
+        (folder / "texts" / f"{name}.txt").write_text(lines)
+    for split, names in (splits or {}).items():
+        (folder / f"{split}.txt").write_text("".join(f"{name}\n" for name in names))
 
 
 def test_amass_humanml3d_frames_trims_captions_and_skips(humanml3d: tuple[Path, Path, dict]) -> None:

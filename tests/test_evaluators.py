@@ -42,6 +42,20 @@ def evaluators(samples: list, skeleton: ReferenceSkeleton, text_encoder: TextEnc
     return train_evaluators(samples, samples, skeleton=skeleton, text_encoder=text_encoder, config=TINY, training=STEPS)
 
 
+@pytest.fixture(scope="module")
+def untrained():  # an Odoriko, imported late as the protocol tests import it
+    """A tiny untrained model: the protocol's sections run on it quickly, whatever the numbers are."""
+    from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
+    from odoriko_core.pipeline import Odoriko
+
+    return Odoriko.untrained(
+        OdorikoConfig(
+            generator=SAMTConfig(latent_dim=32, ff_dim=64, num_multimodal_blocks=1, num_refinement_blocks=1),
+            estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
+        )
+    )
+
+
 def test_features_read_the_motion_not_the_skeleton(samples: list, skeleton: ReferenceSkeleton) -> None:
     """Two bodies with the same rotations and translation give the same joint channels: the bones the
     evaluator sees are the reference skeleton's, whatever body the clip was made for."""
@@ -183,7 +197,7 @@ def test_table_5_preserved_is_the_real_rows_female_male_direction_kept(
 
 
 def test_results_on_a_real_benchmark_in_its_own_format(
-    evaluators: EvaluatorSet, skeleton: ReferenceSkeleton, tmp_path: Path
+    evaluators: EvaluatorSet, skeleton: ReferenceSkeleton, untrained, tmp_path: Path
 ) -> None:
     """EMDB files in EMDB's layout: the estimation table is measured on them, and the sections the data
     has no conditions for say so instead of drawing corpus clips."""
@@ -191,24 +205,112 @@ def test_results_on_a_real_benchmark_in_its_own_format(
 
     from odoriko_core.data.datasets import iter_samples, open_datasets
     from odoriko_core.evaluation.results import ResultsConfig, collect_datasets, run_protocol
-    from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
-    from odoriko_core.pipeline import Odoriko
 
     write_emdb(tmp_path / "EMDB/P0/00_walk_stairs/P0_00_walk_stairs_data.pkl", frames=61, emdb1=False)
     samples = list(iter_samples(open_datasets(emdb=tmp_path / "EMDB", split="test")))
-    tiny = OdorikoConfig(
-        generator=SAMTConfig(latent_dim=32, ff_dim=64, num_multimodal_blocks=1, num_refinement_blocks=1),
-        estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
-    )
-    model = Odoriko.untrained(tiny)
     config = ResultsConfig(steps=2)
-    held = collect_datasets(model, samples, config)
+    held = collect_datasets(untrained, samples, config)
     assert len(held.estimations) == 1 and not held.text_a and not held.dances_a
-    report, document = run_protocol(model, evaluators, config=config, skeleton=skeleton, held=held, log=lambda _: None)
+    report, document = run_protocol(
+        untrained, evaluators, config=config, skeleton=skeleton, held=held, log=lambda _: None
+    )
     assert report.count("(no such held-out conditions in this data)") == 4
     rows = document["estimation"]["rows"]
     assert set(rows) == {"true shape", "neutral body", "zero β (estimated gender)", "estimated shape"}
     assert all(np.isfinite(row["mpjpe"]["mean"]) for row in rows.values())
+
+
+SHAPE_METRICS = ("gender_acc", "bin_acc", "beta_mae", "beta_pve_mm")
+
+
+def test_results_on_humanml3d_in_its_own_format(
+    evaluators: EvaluatorSet, skeleton: ReferenceSkeleton, untrained, tmp_path: Path
+) -> None:
+    """AMASS motions captioned by HumanML3D's files, its test split: the text table (Table 4's rows) and
+    the sampler table are measured on the split's clips alone, two generating (set A) and two the FID
+    reference (set B); R-Precision needs 32 clips, so it is left blank rather than made up."""
+    from test_datasets import write_amass, write_humanml3d
+
+    from odoriko_core.data.datasets import iter_samples, open_datasets
+    from odoriko_core.evaluation.results import ResultsConfig, collect_datasets, run_protocol
+    from odoriko_core.evaluation.results.reader import SHAPE_ROWS
+
+    amass, hml = tmp_path / "amass", tmp_path / "HumanML3D/HumanML3D"
+    rows, texts = [], {}
+    for k, gender in enumerate(("female", "male", "male", "female", "male")):  # 60 fps: 60 HumanML3D frames
+        write_amass(amass / f"CMU/0{k}/0{k}_01_poses.npz", frames=180, fps=60.0, gender=np.array(gender), seed=k)
+        rows.append((f"./pose_data/CMU/0{k}/0{k}_01_poses.npy", 0, 60, f"00000{k}.npy"))
+        texts[f"00000{k}"] = f"a person walks forward and turns {k} times.#a/DET person/NOUN#0.0#0.0\n"
+    write_humanml3d(hml, rows, texts, splits={"test": ["000000", "000001", "000002", "000003"], "train": ["000004"]})
+    samples = list(iter_samples(open_datasets(amass=amass, humanml3d=hml, split="test")))
+    assert sorted(s.clip.metadata["name"] for s in samples) == ["000000", "000001", "000002", "000003"]
+
+    config = ResultsConfig(steps=2, repeats=1, sampler_rows=(("unipc", 1),))
+    held = collect_datasets(untrained, samples, config)
+    assert (len(held.text_a), len(held.text_b)) == (2, 2) and not held.dances_a and not held.estimations
+    report, document = run_protocol(
+        untrained, evaluators, config=config, skeleton=skeleton, held=held, log=lambda _: None
+    )
+    assert "| motion (shape awareness, Table 4) |" in report and "Per family" not in report
+    assert report.count("(no such held-out conditions in this data)") == 3  # dances, Table 5, estimation
+    text = document["text_to_motion"]
+    assert text["captions"] == 2 and list(text["rows"]) == ["real", *SHAPE_ROWS]
+    for row in text["rows"].values():
+        for name in ("mm_dist", "fid", "diversity", *SHAPE_METRICS):
+            assert np.isfinite(row[name]["mean"]) and row[name]["n"] == 1, name
+        assert row["r3"]["n"] == 0 and row["family_acc"]["n"] == 0  # fewer than 32 clips; no family labels
+    assert text["rows"]["real"]["fid"]["mean"] > 0  # set A against set B, not against itself
+    sampler = document["samplers"]["rows"]["UNIPC 1"]
+    assert all(np.isfinite(sampler[name]["mean"]) for name in ("fid", "gender_acc", "bin_acc", "seconds"))
+    json.dumps(document, default=float)
+
+
+def test_results_on_aistpp_in_its_own_format(
+    evaluators: EvaluatorSet, skeleton: ReferenceSkeleton, untrained, tmp_path: Path
+) -> None:
+    """AIST++ motions and music in AIST++'s layout, its cross-modal test split, with dancer genders: the
+    dance table and its shape-awareness table (four rows and shuffled music) and Table 5 for dances are
+    measured on the split's dances, two generating (set A, one woman, one man) and two the reference."""
+    from test_datasets import write_aistpp_motion, write_wav
+
+    from odoriko_core.data.datasets import iter_samples, open_datasets
+    from odoriko_core.evaluation.results import ResultsConfig, collect_datasets, run_protocol
+    from odoriko_core.evaluation.results.reader import SHAPE_ROWS
+
+    root = tmp_path / "aist_plusplus_final"
+    names = [f"gBR_sBM_cAll_d0{k}_mBR{k}_ch0{k}" for k in range(1, 6)]
+    for k, name in enumerate(names, start=1):
+        write_aistpp_motion(root / f"motions/{name}.pkl", frames=240, seed=k)
+        write_wav(root / f"wavs/mBR{k}.wav", 4.0, bpm=120.0)
+    (root / "splits").mkdir()
+    (root / "splits/crossmodal_test.txt").write_text("\n".join(names[:4]) + "\n")
+    genders = tmp_path / "genders.json"  # sorted, the test dances alternate A, B, A, B: A holds d01 and d03
+    genders.write_text(json.dumps({"d01": "female", "d02": "female", "d03": "male", "d04": "male", "d05": "male"}))
+    samples = list(iter_samples(open_datasets(aistpp=root, aistpp_genders=genders, split="test")))
+    assert [s.clip.metadata["name"] for s in samples] == names[:4]
+
+    config = ResultsConfig(steps=2, repeats=1, sampler_rows=())
+    held = collect_datasets(untrained, samples, config)
+    assert (len(held.dances_a), len(held.dances_b)) == (2, 2) and not held.text_a and not held.walks
+    assert all(len(c.beat_frames) > 0 for c in held.dances_a)  # the clicks are heard as beats
+    report, document = run_protocol(
+        untrained, evaluators, config=config, skeleton=skeleton, held=held, log=lambda _: None
+    )
+    assert "| dance (shape awareness, Table 4) |" in report
+    assert report.count("(no such held-out conditions in this data)") == 2  # text, estimation
+    dance = document["music_to_dance"]
+    assert dance["dances"] == 2 and list(dance["rows"]) == ["real", *SHAPE_ROWS, "true shape, shuffled music"]
+    for row in dance["rows"].values():
+        for name in ("fid_k", "fid_g", "div_k", "div_g", "bas", "hits", *SHAPE_METRICS):
+            assert np.isfinite(row[name]["mean"]) and row[name]["n"] == 1, name
+    table5 = document["biomechanics"]
+    assert set(table5) - {"seconds"} == {"dances/real", "dances/generated"}
+    for name in ("HEA", "HSA", "MCD"):
+        assert np.isfinite(table5["dances/real"][name]["ratio"]) and np.isfinite(
+            table5["dances/generated"][name]["ratio"]
+        )
+        assert table5["dances/generated"][name]["preserved"] in (True, False)
+    json.dumps(document, default=float)
 
 
 def test_the_shipped_evaluators_read_real_clips(skeleton: ReferenceSkeleton) -> None:
@@ -222,13 +324,11 @@ def test_the_shipped_evaluators_read_real_clips(skeleton: ReferenceSkeleton) -> 
     assert real["r_precision_other_families"][2] > 0.5
 
 
-def test_another_text_motion_evaluator_plugs_in(evaluators: EvaluatorSet, samples: list, skeleton) -> None:
+def test_another_text_motion_evaluator_plugs_in(evaluators: EvaluatorSet, samples: list, skeleton, untrained) -> None:
     """The text metrics read whatever `TextMotionEmbedder` the protocol is given (Guo et al.'s, say):
     one that embeds each caption and its clip at the same point gives R-Precision 1 and MM-Dist 0."""
     from odoriko_core.evaluation.results.reader import Reader
     from odoriko_core.evaluation.results.text import text_values
-    from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
-    from odoriko_core.pipeline import Odoriko
 
     class Perfect:
         def __init__(self, clips: list) -> None:
@@ -241,11 +341,7 @@ def test_another_text_motion_evaluator_plugs_in(evaluators: EvaluatorSet, sample
             return np.eye(len(self.index))[[self.index[id(c)] for c in clips]]
 
     clips = [s.clip for s in samples[:40]]
-    tiny = OdorikoConfig(
-        generator=SAMTConfig(latent_dim=32, ff_dim=64, num_multimodal_blocks=1, num_refinement_blocks=1),
-        estimator=EstimatorConfig(latent_dim=32, ff_dim=64, num_blocks=1),
-    )
-    reader = Reader(Odoriko.untrained(tiny), evaluators, skeleton, text_motion=Perfect(clips))
+    reader = Reader(untrained, evaluators, skeleton, text_motion=Perfect(clips))
     text = reader.text_motion.embed_texts([s.captions[0] for s in samples[:40]])
     values, embeddings = text_values(reader, text, None, clips, np.eye(40), 0)
     assert values["r1"] == 1.0 and values["mm_dist"] == 0.0 and embeddings.shape == (40, 40)
