@@ -362,6 +362,44 @@ def test_glb_plays_in_threejs(tmp_path: Path, comparison: tuple, node_modules: P
 # ---------------------------------------------------------------- MP4
 
 
+def test_the_rasteriser_draws_what_a_per_pixel_search_finds() -> None:
+    """Against the definition, pixel by pixel: the nearest triangle whose edges contain the pixel centre
+    (edges included, the first triangle of equal depth), its colour; triangles behind the camera skipped."""
+    from odoriko_core.export.raster import rasterize
+
+    rng = np.random.default_rng(0)
+    height, width, count = 24, 32, 40
+    projected = np.column_stack([rng.uniform(-6, width + 6, 3 * count), rng.uniform(-6, height + 6, 3 * count)])
+    projected = np.column_stack([projected, rng.uniform(0.5, 5.0, 3 * count)])
+    projected[[0, 1]] = (4.0, 4.5, 1.0), (20.0, 4.5, 1.0)  # triangle 0 shares an edge with triangle 1, through
+    projected[3] = (4.0, 4.5, 1.0)  # pixel centres: both cover them, at equal depth
+    projected[4] = (20.0, 4.5, 1.0)
+    projected[6, 2] = -1.0  # triangle 2 has a corner behind the camera
+    faces = np.arange(3 * count).reshape(count, 3)
+    colours = rng.uniform(0, 1, (count, 3))
+    image, depth = np.zeros((height, width, 3)), np.full((height, width), np.inf)
+    rasterize(image, depth, projected, faces, colours)
+
+    expected, nearest = np.zeros_like(image), np.full_like(depth, np.inf)
+    for face, (a, b, c) in enumerate(projected[faces]):
+        if min(a[2], b[2], c[2]) <= 1e-3:
+            continue
+        area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        for y in range(height):
+            for x in range(width):
+                px, py = x + 0.5, y + 0.5
+                weight_a = ((c[0] - b[0]) * (py - b[1]) - (c[1] - b[1]) * (px - b[0])) / area
+                weight_b = ((a[0] - c[0]) * (py - c[1]) - (a[1] - c[1]) * (px - c[0])) / area
+                weight_c = 1.0 - weight_a - weight_b
+                z = weight_a * a[2] + weight_b * b[2] + weight_c * c[2]  # in this order: ties are exact
+                if min(weight_a, weight_b, weight_c) >= 0 and z < nearest[y, x]:
+                    nearest[y, x], expected[y, x] = z, colours[face]
+    assert (nearest < np.inf).mean() > 0.5  # the case covers most of the image
+    np.testing.assert_allclose(depth, nearest)
+    np.testing.assert_array_equal(image, expected)
+    assert not (image == colours[2]).all(-1).any()  # the triangle behind the camera
+
+
 def test_mp4_has_one_video_frame_per_clip_frame(tmp_path: Path, comparison: tuple) -> None:
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs imageio-ffmpeg")
     clips, models = comparison

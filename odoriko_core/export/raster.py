@@ -1,14 +1,18 @@
 """A small CPU rasteriser for the MP4 export: a fixed pinhole camera, a z-buffer and flat Lambert shading.
 
-numpy only, no OpenGL, so a video renders on any machine. Triangles are rasterised in batches of equal
-bounding-box size: each batch tests every pixel of its boxes at once, then the nearest fragment per pixel
-wins. A checkered floor at z = 0 with a soft blob shadow under each body gives the motion its ground.
+No OpenGL, so a video renders on any machine. The triangle loop is compiled by numba (already installed
+with librosa): each triangle tests the pixel centres of its bounding box with edge functions and writes
+the ones nearer than the z-buffer. It takes 2-3 ms for three bodies at 640 × 480, where the earlier numpy
+version, which tested every pixel of a batch of equal-sized boxes at once, took 43 ms
+(`benchmarks/bench_export.py`). It releases the GIL, so frames render on several threads at once. A
+checkered floor at z = 0 with a soft blob shadow under each body gives the motion its ground.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 SKY = np.array([0.93, 0.94, 0.96])
@@ -16,7 +20,6 @@ FLOOR_LIGHT, FLOOR_DARK = np.array([0.80, 0.80, 0.78]), np.array([0.68, 0.68, 0.
 CHECKER_METRES = 0.5
 LIGHT_DIRECTION = np.array([0.3, 0.6, 1.0]) / np.linalg.norm([0.3, 0.6, 1.0])  # towards the light, world frame
 AMBIENT = 0.35
-_FRAGMENT_BUDGET = 2_000_000  # candidate pixels tested at once
 
 
 @dataclass(frozen=True)
@@ -123,58 +126,46 @@ def shade_faces(
 def rasterize(
     image: np.ndarray, depth: np.ndarray, projected: np.ndarray, faces: np.ndarray, colours: np.ndarray
 ) -> None:
-    """Draw triangles into `image` (H, W, 3) and `depth` (H, W) in place; `projected` is (V, 3) from `project`."""
-    height, width = depth.shape
-    corners = projected[faces]  # (F, 3, 3)
-    visible = (corners[..., 2] > 1e-3).all(1)
-    low = np.floor(corners[..., :2].min(1)).astype(np.int64)
-    high = np.floor(corners[..., :2].max(1)).astype(np.int64)
-    visible &= (high[:, 0] >= 0) & (high[:, 1] >= 0) & (low[:, 0] < width) & (low[:, 1] < height)
-    low, high = np.maximum(low, 0), np.minimum(high, [width - 1, height - 1])
-    size = (high - low).max(1) + 1
-    tiers = np.ceil(np.log2(np.maximum(size, 1))).astype(np.int64)
-    for tier in np.unique(tiers[visible]):
-        side = 2 ** int(tier)
-        chosen = np.flatnonzero(visible & (tiers == tier))
-        for start in range(0, len(chosen), max(1, _FRAGMENT_BUDGET // side**2)):
-            batch = chosen[start : start + max(1, _FRAGMENT_BUDGET // side**2)]
-            _draw_batch(image, depth, corners[batch], low[batch], colours[batch], side)
+    """Draw triangles into `image` (H, W, 3) and `depth` (H, W) in place; `projected` is (V, 3) from `project`.
 
-
-def _draw_batch(
-    image: np.ndarray, depth: np.ndarray, corners: np.ndarray, low: np.ndarray, colours: np.ndarray, side: int
-) -> None:
-    height, width = depth.shape
-    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="xy"), -1).reshape(-1, 2)
-    pixels = low[:, None, :] + grid[None]  # (B, side², 2)
-    centres = pixels + 0.5
-    a, b, c = corners[:, 0, None, :2], corners[:, 1, None, :2], corners[:, 2, None, :2]
-    area = _edge(a, b, c)  # (B, 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        weight_a = _edge(b, c, centres) / area
-        weight_b = _edge(c, a, centres) / area
-    weight_c = 1 - weight_a - weight_b
-    inside = (weight_a >= 0) & (weight_b >= 0) & (weight_c >= 0) & (np.abs(area) > 1e-12)
-    inside &= (pixels[..., 0] < width) & (pixels[..., 1] < height)
-    fragment_depth = (
-        weight_a * corners[:, 0, None, 2] + weight_b * corners[:, 1, None, 2] + weight_c * corners[:, 2, None, 2]
+    A pixel is covered when its centre lies inside the triangle or on an edge; the nearest fragment wins,
+    and of fragments at equal depth the first triangle drawn. Triangles with a corner behind the camera
+    (view depth ≤ 1 mm) are skipped."""
+    _draw_triangles(
+        image,
+        depth,
+        np.ascontiguousarray(projected[faces], dtype=np.float64),
+        np.ascontiguousarray(colours, dtype=image.dtype),
     )
-    triangle, slot = np.nonzero(inside)
-    if triangle.size == 0:
-        return
-    flat = pixels[triangle, slot, 1] * width + pixels[triangle, slot, 0]
-    z = fragment_depth[triangle, slot]
-    order = np.lexsort((z, flat))
-    flat, z, triangle = flat[order], z[order], triangle[order]
-    nearest = np.r_[True, flat[1:] != flat[:-1]]
-    flat, z, triangle = flat[nearest], z[nearest], triangle[nearest]
-    closer = z < depth.reshape(-1)[flat]
-    depth.reshape(-1)[flat[closer]] = z[closer]
-    image.reshape(-1, 3)[flat[closer]] = colours[triangle[closer]]
 
 
-def _edge(start: np.ndarray, end: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """Twice the signed area of (start, end, point): the edge function of the rasteriser."""
-    return (end[..., 0] - start[..., 0]) * (point[..., 1] - start[..., 1]) - (end[..., 1] - start[..., 1]) * (
-        point[..., 0] - start[..., 0]
-    )
+@numba.njit(cache=True, nogil=True)
+def _draw_triangles(image: np.ndarray, depth: np.ndarray, corners: np.ndarray, colours: np.ndarray) -> None:
+    height, width = depth.shape
+    for face in range(corners.shape[0]):
+        ax, ay, az = corners[face, 0, 0], corners[face, 0, 1], corners[face, 0, 2]
+        bx, by, bz = corners[face, 1, 0], corners[face, 1, 1], corners[face, 1, 2]
+        cx, cy, cz = corners[face, 2, 0], corners[face, 2, 1], corners[face, 2, 2]
+        if az <= 1e-3 or bz <= 1e-3 or cz <= 1e-3:
+            continue
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)  # twice the signed area
+        if abs(area) <= 1e-12:
+            continue
+        left = max(int(np.floor(min(ax, bx, cx))), 0)
+        right = min(int(np.floor(max(ax, bx, cx))), width - 1)
+        top = max(int(np.floor(min(ay, by, cy))), 0)
+        bottom = min(int(np.floor(max(ay, by, cy))), height - 1)
+        for y in range(top, bottom + 1):
+            py = y + 0.5
+            for x in range(left, right + 1):
+                px = x + 0.5
+                weight_a = ((cx - bx) * (py - by) - (cy - by) * (px - bx)) / area
+                weight_b = ((ax - cx) * (py - cy) - (ay - cy) * (px - cx)) / area
+                weight_c = 1.0 - weight_a - weight_b
+                if weight_a < 0.0 or weight_b < 0.0 or weight_c < 0.0:
+                    continue
+                z = weight_a * az + weight_b * bz + weight_c * cz
+                if z < depth[y, x]:
+                    depth[y, x] = z
+                    for channel in range(3):
+                        image[y, x, channel] = colours[face, channel]
