@@ -150,12 +150,14 @@ def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, 
 
 
 class PlaybackPanel:
-    """Play/pause, scrubber, speed, loop and overlay toggles; the beat strip when music drives the motion."""
+    """Play/pause, scrubber, speed, loop and overlay toggles; the beat strip when music drives the motion.
+    The transport goes into `pinned`, the folder that stays at the top of the panel."""
 
     def __init__(
         self,
         gui: viser.GuiApi,
         *,
+        pinned: viser.GuiFolderHandle,
         on_play: Callable[[bool], None],
         on_seek: Callable[[int], None],
         on_speed: Callable[[float], None],
@@ -165,12 +167,13 @@ class PlaybackPanel:
         views: Sequence[str],
     ) -> None:
         self._beats: tuple[Sequence[int], float | None] | None = None
-        self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
-        self.scrubber = gui.add_slider(
-            "Frame", min=0, max=1, step=1, initial_value=0, hint="Scrub the timeline (20 frames per second)"
-        )
-        self.beat_strip = gui.add_html("", visible=False)
-        self.time = gui.add_markdown("No motion yet: generate one.")
+        with pinned:  # the transport stays in view while the panel scrolls
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
+            self.scrubber = gui.add_slider(
+                "Frame", min=0, max=1, step=1, initial_value=0, hint="Scrub the timeline (20 frames per second)"
+            )
+            self.beat_strip = gui.add_html("", visible=False)
+            self.time = gui.add_markdown("No motion yet: generate one.")
         self.audio_note = gui.add_markdown("", visible=False)
         with gui.add_folder("View", expand_by_default=False):
             self.speed = gui.add_dropdown(

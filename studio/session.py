@@ -28,6 +28,7 @@ from studio.lineup import MAX_BODIES, BodyState, Lineup
 from studio.markup import literal
 from studio.measures import measure
 from studio.music_input import MusicInput
+from studio.pinned import add_pinned_folder
 from studio.pose_input import PoseInput
 from studio.projects import ClosedTab, Projects
 from studio.row_edits import RowEdits
@@ -71,8 +72,12 @@ class Session:
         gui.set_panel_label("Odoriko Studio")
         self.banner = gui.add_markdown(UNTRAINED_BANNER, visible=untrained)
         restore = gui.add_button("Restore the last closed tab", icon=viser.Icon.HISTORY, visible=False)
-        self.tab = Tab(client, jobs=jobs, workdir=workdir)
-        self.viewport = Viewport(self.tab, lineup=self.lineup, body_model=self.body_model, on_select=self.select)
+        timeline = add_pinned_folder(gui, "Timeline")
+        with timeline:
+            self.tab = Tab(client, jobs=jobs, workdir=workdir)
+        self.viewport = Viewport(
+            self.tab, lineup=self.lineup, body_model=self.body_model, on_select=self.select, pinned=timeline
+        )
         tabs = gui.add_tab_group()
         with tabs.add_tab("Condition", viser.Icon.SPARKLES):
             self.conditions = ConditionPanel(

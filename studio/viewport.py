@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import viser
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.motion import MotionClip, ground
@@ -35,7 +36,13 @@ class Viewport:
     """The scene and the timeline of one tab. Adds the playback controls to the panel when made."""
 
     def __init__(
-        self, tab: Tab, *, lineup: Lineup, body_model: Callable[[Shape], BodyModel], on_select: Callable[[int], None]
+        self,
+        tab: Tab,
+        *,
+        lineup: Lineup,
+        body_model: Callable[[Shape], BodyModel],
+        on_select: Callable[[int], None],
+        pinned: viser.GuiFolderHandle,
     ) -> None:
         self._tab = tab
         self._lineup = lineup
@@ -48,6 +55,7 @@ class Viewport:
         self._follow_from: np.ndarray | None = None
         self.panel = PlaybackPanel(
             tab.client.gui,
+            pinned=pinned,
             on_play=self.play,
             on_seek=self._seek,
             on_speed=self._speed,

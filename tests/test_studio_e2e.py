@@ -205,6 +205,18 @@ def set_number(page, label: str, value: float) -> None:  # noqa: ANN001
     box.press("Enter")
 
 
+def on_top(page, locator) -> bool:  # noqa: ANN001
+    """Whether the element is inside the window and is what the page shows at its centre (not covered)."""
+    box = locator.first.bounding_box()
+    if box is None:
+        return False
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    inside = 0 <= y <= page.viewport_size["height"] and 0 <= x <= page.viewport_size["width"]
+    return inside and page.evaluate(
+        "([x, y, target]) => target.contains(document.elementFromPoint(x, y))", [x, y, locator.first.element_handle()]
+    )
+
+
 UPLOT_STATE = """() => Object.values(window.__viserTestpoints?.uplots ?? {}).map((entry) => ({
     x: [entry.chart.scales.x.min, entry.chart.scales.x.max], data: entry.chart.data.map((a) => Array.from(a)),
 }))"""
@@ -402,12 +414,20 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     page.locator(".uplot").first.wait_for(timeout=TIMEOUT_S * 1000)
     xs, heights = session.bodies_panel.plot.data
     assert list(xs) == pytest.approx([-2.0, 0.0, 2.0]) and heights[0] < heights[2]  # β0 is size
-    pause_at(page, session, 20)  # the browser has drawn the plot once it shows this later frame
-    page.locator(".uplot").first.scroll_into_view_if_needed()  # typing the frame scrolled the panel up
+    pause_at(page, session, 20)
+    wait_until(  # the chart is rebuilt when its series change: wait for the one drawing these points
+        lambda: [chart["data"] for chart in page.evaluate(UPLOT_STATE)] == [[list(xs), list(heights)]],
+        what="the browser's chart of the three points",
+        state=lambda: str(page.evaluate(UPLOT_STATE)),
+    )
+    # The panel scrolls down to the plot (the page's own call: Playwright's waits for a box that holds
+    # still for two animation frames, which a page drawing six frames a second rarely gives).
+    page.locator(".uplot").first.evaluate("element => element.scrollIntoView({block: 'center'})")
     page.wait_for_timeout(500)
     scene_shot(page, "09_sweep_plot")
+    for control in (page.get_by_role("button", name=re.compile(r"^(Play|Pause)$")), page.get_by_text("frame 20")):
+        assert on_top(page, control), "the timeline scrolled out of view with the panel"
     drawn = page.evaluate(UPLOT_STATE)
-    assert [chart["data"] for chart in drawn] == [[list(xs), list(heights)]], drawn
     x_min, x_max = drawn[0]["x"]
     assert x_min <= -2.0 and x_max >= 2.0, drawn  # a NaN scale (the chart drawn blank) fails both
 
