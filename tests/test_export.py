@@ -460,6 +460,31 @@ def test_mp4_labels_are_drawn_over_the_bodies(comparison: tuple) -> None:
         next(render_frames(short, models, offsets=offsets, size=(320, 240), labels=["one"]))
 
 
+def test_mp4_bodies_wear_the_colours_given_and_fill_the_frame_at_any_size(comparison: tuple) -> None:
+    """Each body is drawn in its own colour (the studio's, shaded by the light: the channel ratios hold)
+    on its own side, and the framing scales with the chosen size."""
+    from odoriko_core.export.placement import side_by_side
+    from odoriko_core.export.video import render_frames
+
+    clips, models = comparison
+    short = [clip.slice(0, 1) for clip in clips]
+    colours = [(220, 60, 60), (60, 90, 220)]
+
+    def body_pixels(image: np.ndarray, colour: tuple[int, int, int]) -> np.ndarray:
+        hue = np.array(colour, dtype=float) / max(colour)
+        shade = image.max(-1, keepdims=True).clip(1)
+        return np.abs(image / shade - hue).max(-1) < 0.12
+
+    for size in ((320, 240), (640, 480)):
+        frame = next(render_frames(short, models, offsets=side_by_side(2), size=size, colours=colours)).astype(float)
+        masks = [body_pixels(frame, colour) for colour in colours]
+        columns = [np.nonzero(mask.any(0))[0] for mask in masks]
+        assert all(mask.mean() > 0.01 for mask in masks), [mask.mean() for mask in masks]
+        assert columns[0].mean() < size[0] / 2 < columns[1].mean()  # the first body on the left
+        height = max(np.ptp(np.nonzero(mask.any(1))[0]) for mask in masks)
+        assert height > 0.4 * size[1]  # the bodies are framed large, at either size
+
+
 def test_mp4_frames_rendered_at_once_are_those_rendered_one_by_one(
     comparison: tuple, monkeypatch: pytest.MonkeyPatch
 ) -> None:

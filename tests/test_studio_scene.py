@@ -106,3 +106,37 @@ def test_pose_bones_sends_what_the_public_bone_setters_send() -> None:
             pose_bones(meshes[1], wxyz, positions)
     finally:
         server.stop()
+
+
+def test_the_skeleton_takes_the_mesh_s_bone_poses_at_every_frame_of_playback() -> None:
+    """What drifted in the browser was two overlays updated apart: now each frame's bone poses go to the
+    mesh and to the skeleton in the same call, so the skeleton's bones hold the mesh's at every frame."""
+    import viser
+
+    from odoriko_core.body import BodyModel, Shape
+    from odoriko_core.motion import MotionClip
+    from studio.scene import BodyRig
+
+    body, shape = BodyModel.load("male"), Shape("male", [0.5] + [0.0] * 9)
+    rng = np.random.default_rng(1)
+    clip = MotionClip(
+        global_orient=rng.normal(size=(12, 3)) * 0.3,
+        body_pose=rng.normal(size=(12, 21, 3)) * 0.3,
+        transl=np.cumsum(rng.normal(size=(12, 3)) * 0.05, axis=0),
+        shape=shape,
+    )
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        rig = BodyRig(server.scene, slot=0)
+        options = {"offset": np.zeros(3), "frame": 0, "in_place": False, "skeleton": True, "trajectory": False}
+        rig.build(body, shape, uid=1, color=(200, 80, 80), label="1", clip=clip, **options)
+        for frame in range(clip.num_frames):
+            rig.show(frame, in_place=frame % 2 == 1)
+            mesh, skeleton = rig._mesh, rig._skeleton
+            assert mesh is not None and skeleton is not None
+            for mesh_bone, skeleton_bone in zip(mesh.bones, skeleton.bones, strict=True):
+                np.testing.assert_array_equal(mesh_bone.wxyz, skeleton_bone.wxyz)
+                np.testing.assert_array_equal(mesh_bone.position, skeleton_bone.position)
+            np.testing.assert_allclose(mesh.bones[0].position, rig._track.frame(frame, in_place=frame % 2 == 1)[1][0])
+    finally:
+        server.stop()
