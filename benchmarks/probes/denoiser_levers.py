@@ -1,6 +1,7 @@
 """Where a guided denoising step of the shipped generator spends its time, and what dynamic int8
 quantisation of the blocks' linear layers would give: its speed, and how far its sample moves from the
-fp32 one drawn from the same noise (a fast sample of a different motion is no lever).
+fp32 one drawn from the same noise (a fast sample of a different motion is no lever). With `--compile`,
+also `torch.compile` (inductor, static shapes) against eager, one body, in the same process.
 
 One sample = 25 UniPC steps over `--frames` frames, classifier-free guidance batched into one forward,
 a random `--text-tokens`-token condition, as `benchmarks/bench_model.py` builds it.
@@ -58,6 +59,7 @@ def main() -> None:
     parser.add_argument("--text-tokens", type=int, default=16)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--compile", action="store_true", help="also time torch.compile against eager")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     checkpoint = load_checkpoint(DEMO_CHECKPOINT)
@@ -85,6 +87,21 @@ def main() -> None:
             guided = _guided(network, batch=bodies, frames=args.frames, tokens=args.text_tokens)
             step_s, sample_s = _seconds(guided, (bodies, args.frames, motion_dim), repeats=args.repeats)
             print(f"| {name} | {bodies} | {step_s * 1e3:.1f} | {sample_s:.3f} |", flush=True)
+
+    if args.compile:
+        guided = _guided(model, batch=1, frames=args.frames, tokens=args.text_tokens)
+        shape = (1, args.frames, motion_dim)
+        _, eager_s = _seconds(guided, shape, repeats=args.repeats)
+        start = time.perf_counter()
+        guided.model = torch.compile(model, dynamic=False)
+        with torch.inference_mode():
+            guided(torch.zeros(shape), torch.zeros(1, dtype=torch.long))
+        compile_s = time.perf_counter() - start
+        _, compiled_s = _seconds(guided, shape, repeats=args.repeats)
+        print(
+            f"\ntorch.compile, one body: eager {eager_s:.3f} s, compiled {compiled_s:.3f} s a sample "
+            f"(compiling took {compile_s:.1f} s, again for every new batch, length or prompt length)"
+        )
 
     guided = _guided(model, batch=1, frames=args.frames, tokens=args.text_tokens)
     shape = (1, args.frames, motion_dim)
