@@ -144,6 +144,10 @@ class Odoriko:
         self.keypoint_encoder = KeypointEncoder()
         self._bodies: dict[str, BodyModel] = {}
         self._lock = threading.Lock()
+        self._loading = threading.Lock()
+        """Held while a lazily loaded part (the text encoder, a body) is made: two threads asking at once
+        (the studio's warm-up and a caller) would each build one, and transformers' lazy imports are not
+        safe to run from two threads at once."""
         self.body_model_id = self.body("neutral").body_model_id
         if checkpoint.body_model_id != self.body_model_id:
             warnings.warn(
@@ -203,9 +207,10 @@ class Odoriko:
 
     @property
     def text_encoder(self) -> TextEncoder:
-        if self._text_encoder is None:  # loading MiniLM costs a second; music-only use never pays it
-            self._text_encoder = TextEncoder(max_tokens=self.config.generator.max_text_tokens)
-        return self._text_encoder
+        with self._loading:
+            if self._text_encoder is None:  # loading MiniLM costs a second; music-only use never pays it
+                self._text_encoder = TextEncoder(max_tokens=self.config.generator.max_text_tokens)
+            return self._text_encoder
 
     @property
     def estimation_window(self) -> int:
@@ -216,9 +221,10 @@ class Odoriko:
         return int(min(train_config.get("estimation_max_frames", MAX_WINDOW_FRAMES), MAX_WINDOW_FRAMES))
 
     def body(self, gender: str) -> BodyModel:
-        if gender not in self._bodies:
-            self._bodies[gender] = BodyModel.load(gender, smpl_dir=self.smpl_dir)
-        return self._bodies[gender]
+        with self._loading:
+            if gender not in self._bodies:
+                self._bodies[gender] = BodyModel.load(gender, smpl_dir=self.smpl_dir)
+            return self._bodies[gender]
 
     # -------------------------------------------------------------------------------------- conditions
     def encode_music(

@@ -112,3 +112,24 @@ def test_bad_requests_raise_clear_errors(model: Odoriko, tmp_path: Path) -> None
 def test_the_shipped_demo_checkpoint_loads() -> None:
     model = Odoriko.from_pretrained()
     assert model.checkpoint.metadata["step"] > 0 and model.body_model_id == model.checkpoint.body_model_id
+
+
+def test_parts_loaded_on_first_use_are_made_once_when_threads_ask_at_once() -> None:
+    """The studio warms the text encoder up on its worker while other threads may already ask for it."""
+    import threading
+
+    model = Odoriko.untrained()
+    start = threading.Barrier(4)
+    found: list[object] = []
+
+    def ask() -> None:
+        start.wait()
+        found.extend([model.text_encoder, model.body("female")])
+
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(found) == 8
+    assert len({id(part) for part in found[0::2]}) == 1 and len({id(part) for part in found[1::2]}) == 1
