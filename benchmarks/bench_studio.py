@@ -149,6 +149,7 @@ def main() -> None:
             if args.screenshot is not None:
                 page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
                 row(page, "In place").locator("input[type=checkbox]").check()
+                page.get_by_role("tab", name="Bodies").click()  # the six-body part may have left another tab open
                 page.get_by_text("Sweep", exact=True).click()
                 page.get_by_role("button", name="Generate sweep").click()
                 wait_until(

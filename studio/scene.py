@@ -31,24 +31,31 @@ SKELETON_OPACITY = 0.4
 
 
 def pose_bones(mesh: viser.MeshSkinnedHandle, wxyz: np.ndarray, positions: np.ndarray) -> None:
-    """Send one frame's bone poses: the two messages per bone that `bone.wxyz = …` and `bone.position = …`
-    send, without their per-value work.
+    """Send one frame's bone poses: the messages `bone.wxyz = …` and `bone.position = …` would send
+    (none for a value that has not changed), without their per-value work.
 
     Those setters cast, compare with np.allclose and queue one value at a time: 4.8 ms for a body's 24
-    bones, so six bodies at 20 fps took more than half a core from the sampler on a 2-core machine; this
-    takes a fifth of that (`benchmarks/probes/playback_cost.py`). It writes viser 1.1's private bone
-    state (the version pyproject pins); `tests/test_studio_scene.py` checks its messages and state
+    bones, so six bodies at 20 fps took more than half a core from the sampler on a 2-core machine. Here
+    the comparison is one array operation for all bones, with np.allclose's tolerances, and the rest a
+    fifth of the time (`benchmarks/probes/playback_cost.py`). It reads and writes viser 1.1's private
+    bone state (the version pyproject pins); `tests/test_studio_scene.py` checks its messages and state
     against the public setters'.
     """
-    for bone, quaternion, position in zip(mesh.bones, wxyz.tolist(), positions.tolist(), strict=True):
-        state = bone._impl
-        if state.mesh_impl.removed:
-            raise RuntimeError(f"cannot pose the bones of the removed mesh {state.name}")
-        state.wxyz[:] = quaternion
-        state.position[:] = position
-        queue = state.mesh_impl.api._queue_scene_message
-        queue(_messages.SetBoneOrientationMessage(state.name, state.bone_index, tuple(quaternion)))
-        queue(_messages.SetBonePositionMessage(state.name, state.bone_index, tuple(position)))
+    states = [bone._impl for bone in mesh.bones]
+    if states and states[0].mesh_impl.removed:
+        raise RuntimeError(f"cannot pose the bones of the removed mesh {states[0].name}")
+    rotated = ~np.isclose(wxyz, np.stack([state.wxyz for state in states])).all(axis=1)
+    moved = ~np.isclose(positions, np.stack([state.position for state in states])).all(axis=1)
+    queue = states[0].mesh_impl.api._queue_scene_message if states else None
+    for state, quaternion, position, rotate, move in zip(
+        states, wxyz.tolist(), positions.tolist(), rotated, moved, strict=True
+    ):
+        if rotate:
+            state.wxyz[:] = quaternion
+            queue(_messages.SetBoneOrientationMessage(state.name, state.bone_index, tuple(quaternion)))
+        if move:
+            state.position[:] = position
+            queue(_messages.SetBonePositionMessage(state.name, state.bone_index, tuple(position)))
 
 
 def lane_offsets(count: int, *, spacing: float = SPACING_M) -> np.ndarray:

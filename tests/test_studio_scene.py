@@ -101,6 +101,13 @@ def test_pose_bones_sends_what_the_public_bone_setters_send() -> None:
         for first, second in zip(meshes[0].bones, meshes[1].bones, strict=True):
             np.testing.assert_array_equal(first.wxyz, second.wxyz)
             np.testing.assert_array_equal(first.position, second.position)
+        sent.clear()  # the same frame again, then one bone moved: only what changed is sent, by either path
+        still = positions.copy()
+        still[5] += 0.01
+        for bone, quaternion, position in zip(meshes[0].bones, wxyz, still, strict=True):
+            bone.wxyz, bone.position = quaternion, position
+        pose_bones(meshes[1], wxyz, still)
+        assert [(type(m).__name__, m.bone_index) for m in sent] == [("SetBonePositionMessage", 5)] * 2
         meshes[1].remove()
         with pytest.raises(RuntimeError, match="removed mesh"):
             pose_bones(meshes[1], wxyz, positions)
