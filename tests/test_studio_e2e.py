@@ -174,12 +174,17 @@ def click_when_settled(locator) -> None:  # noqa: ANN001
     locator.click()
 
 
-def open_tab(browser, studio, *, viewport: dict[str, int] = VIEWPORT) -> tuple[object, Session]:  # noqa: ANN001
-    """A new browser context (its own session) with the studio loaded, and that session."""
+def open_tab(  # noqa: ANN001
+    browser, studio, *, viewport: dict[str, int] = VIEWPORT, received: list[bytes] | None = None
+) -> tuple[object, Session]:
+    """A new browser context (its own session) with the studio loaded, and that session. `received`
+    collects every WebSocket frame the page receives."""
     before = set(studio.sessions)
     context = browser.new_context(viewport=viewport, accept_downloads=True)
     page = context.new_page()
     page.set_default_timeout(TIMEOUT_S * 1000)  # software WebGL on a loaded CPU answers slowly
+    if received is not None:
+        page.on("websocket", lambda socket: socket.on("framereceived", received.append))
     page.goto(studio.url)
     page.get_by_role("button", name="Generate").wait_for(timeout=180_000)  # software WebGL beside a busy tab
     wait_until(lambda: set(studio.sessions) - before, what="the tab's session")
@@ -496,6 +501,62 @@ def test_a_walk_stays_in_view_and_a_reload_restores(browser, studio) -> None:  #
             what="the restored row",
         )
         assert travel > 1.0, f"the walk travelled {travel:.2f} m: too little to test framing"
+    finally:
+        page.context.close()
+
+
+def bone_updates(frame: bytes | str) -> dict[tuple[str, int, str], tuple[float, ...]]:
+    """The bone poses in one WebSocket frame from viser: (node, bone, "wxyz" or "position") → value.
+    viser's frame: decompressed and compressed lengths (8 bytes each), then zstd-compressed msgpack."""
+    import msgspec
+    import zstandard
+
+    if isinstance(frame, str):
+        return {}
+    size = int.from_bytes(frame[8:16], "little")
+    payload = msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompress(frame[16 : 16 + size]))
+    updates = {}
+    for message in payload["messages"]:
+        for kind, field in (("SetBoneOrientationMessage", "wxyz"), ("SetBonePositionMessage", "position")):
+            if message.get("type") == kind:
+                updates[(message["name"], message["bone_index"], field)] = tuple(message[field])
+    return updates
+
+
+def test_the_skeleton_reaches_the_page_with_the_mesh_s_pose_in_every_frame(browser, studio) -> None:  # noqa: ANN001
+    """What the page receives while playing: every bone pose sent to a body's mesh comes in the same
+    WebSocket frame as the same pose for its skeleton, so the page cannot draw the two from different
+    frames (`test_studio_scene.py` checks that sticks so posed run within 2 cm of the joints)."""
+    received: list[bytes] = []
+    page, session = open_tab(browser, studio, received=received)
+    try:
+        row(page, "Prompt").locator("input").fill("a person walks forward")
+        set_number(page, "Duration (s)", 2)
+        page.get_by_role("button", name="Generate").click()
+        wait_until(lambda: session.lineup.bodies[0].clip is not None, what="the walk")
+        page.get_by_text("View", exact=True).click()
+        row(page, "Skeleton").locator("input[type=checkbox]").check()
+        wait_until(lambda: session.viewport.panel.skeleton.value, what="the skeleton shown")
+        page.wait_for_timeout(1000)
+        received.clear()
+        if not session.viewport.clock.playing:
+            page.get_by_role("button", name="Play").click()
+        page.wait_for_timeout(4000)
+        frames = [updates for updates in map(bone_updates, received) if updates]
+        checked = 0
+        for updates in frames:
+            for (node, bone, field), value in updates.items():
+                if node.endswith("/mesh") and f"{node[: -len('mesh')]}skeleton" in {n for n, _, _ in updates}:
+                    assert updates[(f"{node[: -len('mesh')]}skeleton", bone, field)] == value, (node, bone, field)
+                    checked += 1
+        playing_frames = sum(any(n.endswith("/mesh") for n, _, _ in updates) for updates in frames)
+        assert playing_frames >= 10 and checked >= 10 * 24, (playing_frames, checked)
+        assert all(  # and no frame moved a mesh without its skeleton
+            any(n == f"{node[: -len('mesh')]}skeleton" for n, _, _ in updates)
+            for updates in frames
+            for node, _, _ in updates
+            if node.endswith("/mesh")
+        )
     finally:
         page.context.close()
 
