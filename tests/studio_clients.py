@@ -1,4 +1,5 @@
-"""Ways to open a real studio's tab without a browser, shared by the studio tests and benchmarks/bench_studio."""
+"""Ways to open a real studio's tab without a browser, and the text condition it generates under, shared by the
+studio tests, benchmarks/bench_studio and the probes."""
 
 from __future__ import annotations
 
@@ -14,9 +15,27 @@ from viser._messages import ViewerCameraMessage
 from websockets.sync.client import connect
 
 from studio.app import Studio
+from studio.condition_panel import ConditionSpec
 from studio.session import Session
 
 WAIT_S = 60.0
+
+
+def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
+    """A text condition as the studio's panel would send it: UniPC, guidance 2.5, raw output (no smoothing),
+    seed 3, one noise for all bodies."""
+    return ConditionSpec(
+        mode="text",
+        text=text,
+        music=None,
+        num_frames=num_frames,
+        steps=steps,
+        guidance=2.5,
+        smoothing=0.0,
+        sampler="unipc",
+        seed=3,
+        lock_noise=True,
+    )
 
 
 def free_port() -> int:

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from studio_clients import bare_tab, free_port
+from studio_clients import bare_tab, free_port, text_spec
 
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
@@ -33,18 +33,14 @@ def session() -> Iterator[tuple[Studio, Session]]:
 
 
 def _spec() -> ConditionSpec:
-    return ConditionSpec(
-        mode="text",
-        text="a person waves",
-        music=None,
-        num_frames=20,
-        steps=10,
-        guidance=2.5,
-        smoothing=0.0,
-        sampler="unipc",
-        seed=3,
-        lock_noise=True,
-    )
+    return text_spec("a person waves", num_frames=20, steps=10)
+
+
+def _short_condition(tab: Session, prompt: str) -> None:
+    """A one-second clip at two steps: enough motion to test the row's bookkeeping, quickly."""
+    tab.conditions.prompt.value = prompt
+    tab.conditions.seconds.value = 1.0
+    tab.conditions.steps.value = 2
 
 
 def _settle(studio: Studio, tab: Session) -> None:
@@ -126,9 +122,7 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
     from studio.bodies_panel import beta_label
 
     studio, tab = session
-    tab.conditions.prompt.value = "a person walks"
-    tab.conditions.seconds.value = 1.0
-    tab.conditions.steps.value = 2
+    _short_condition(tab, "a person walks")
     before = [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies]
     tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
     assert len(tab.lineup.bodies) == 3
@@ -144,9 +138,7 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
 def test_undo_brings_back_the_shape_and_motion_from_before_an_edit(session: tuple[Studio, Session]) -> None:
     """One gesture (several values in a row) is one Undo: the shape and the motion from before it."""
     studio, tab = session
-    tab.conditions.prompt.value = "a person waves"
-    tab.conditions.seconds.value = 1.0
-    tab.conditions.steps.value = 2
+    _short_condition(tab, "a person waves")
     tab.generate()
     _settle(studio, tab)
     before = _row(tab)
@@ -170,9 +162,7 @@ def _row(tab: Session) -> list[tuple]:
 
 def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tuple[Studio, Session]) -> None:
     studio, tab = session
-    tab.conditions.prompt.value = "a person jumps"
-    tab.conditions.seconds.value = 1.0
-    tab.conditions.steps.value = 2
+    _short_condition(tab, "a person jumps")
     tab.generate()
     _settle(studio, tab)
     tab.shape_edits.edit(Shape("male", [0.5] + [0.0] * 9))
@@ -197,9 +187,7 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
 
 def test_a_closed_tab_is_offered_back_and_restores(session: tuple[Studio, Session]) -> None:
     studio, tab = session
-    tab.conditions.prompt.value = "a person waves"
-    tab.conditions.seconds.value = 1.0
-    tab.conditions.steps.value = 2
+    _short_condition(tab, "a person waves")
     tab.generate()
     _settle(studio, tab)
     closed = tab.projects.closed_tab()
@@ -225,9 +213,7 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
     from studio.bodies_panel import beta_label
 
     studio, tab = session
-    tab.conditions.prompt.value = "a person walks"
-    tab.conditions.seconds.value = 1.0
-    tab.conditions.steps.value = 2
+    _short_condition(tab, "a person walks")
     tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
     _settle(studio, tab)
     panel = tab.bodies_panel
@@ -249,9 +235,7 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
 
 def test_takes_keep_each_seed_s_motion_to_go_back_to_or_show_beside(session: tuple[Studio, Session]) -> None:
     studio, tab = session
-    tab.conditions.prompt.value = "a person waves"
-    tab.conditions.seconds.value = 1.0
-    tab.conditions.steps.value = 2
+    _short_condition(tab, "a person waves")
     poses = []
     for seed in (11, 12):
         tab.conditions.seed.value = seed

@@ -22,9 +22,8 @@ import studio.session
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
-from studio.condition_panel import ConditionSpec
 from studio.shape_edits import DEBOUNCE_S
-from tests.studio_clients import bare_tab, free_port
+from tests.studio_clients import bare_tab, free_port, text_spec
 
 spent: dict[str, list[float]] = collections.defaultdict(list)
 
@@ -52,18 +51,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     model = Odoriko.from_pretrained()
     running = Studio(model, untrained=False, port=free_port())
-    spec = ConditionSpec(
-        mode="text",
-        text="a person walks forward",
-        music=None,
-        num_frames=round(args.seconds * 20),
-        steps=25,
-        guidance=2.5,
-        smoothing=0.0,
-        sampler="unipc",
-        seed=3,
-        lock_noise=True,
-    )
+    spec = text_spec("a person walks forward", num_frames=round(args.seconds * 20), steps=25)
     try:
         with bare_tab(running) as tab:
             tab._requested = spec

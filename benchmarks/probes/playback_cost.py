@@ -19,8 +19,7 @@ import studio.scene
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
-from studio.condition_panel import ConditionSpec
-from tests.studio_clients import bare_tab, free_port
+from tests.studio_clients import bare_tab, free_port, text_spec
 
 FAST_PATH = studio.scene.pose_bones
 
@@ -64,18 +63,7 @@ def main() -> None:
                     tab.row_edits.edit("Add")
                 while len(tab.lineup.bodies) > count:
                     tab.row_edits.edit("Remove")
-                spec = ConditionSpec(
-                    mode="text",
-                    text="a person walks forward",
-                    music=None,
-                    num_frames=100,
-                    steps=10,
-                    guidance=2.5,
-                    smoothing=0.0,
-                    sampler="unipc",
-                    seed=3,
-                    lock_noise=True,
-                )
+                spec = text_spec("a person walks forward", num_frames=100, steps=10)
                 tab._requested = spec
                 tab._submit_motion(spec, list(tab.lineup.bodies), whole=True)
                 while any(body.clip is None for body in tab.lineup.bodies):
