@@ -10,7 +10,7 @@ import pytest
 import soundfile
 import torch
 
-from odoriko_core.conditions import ConditionInputError, MusicEncoder
+from odoriko_core.conditions import ConditionInputError, MusicEncoder, precomputed_music
 from odoriko_core.conditions.precomputed_music import BUNDLED, PrecomputedMusic, bundled, frame_peaks, write
 from odoriko_core.data.corpus.music import catalogue
 from odoriko_core.pipeline import Odoriko
@@ -52,7 +52,7 @@ def _song(folder: Path) -> Path:
     return path
 
 
-def test_a_stored_file_reads_as_a_fresh_analysis_does(tmp_path: Path) -> None:
+def test_a_stored_file_reads_as_a_fresh_analysis_does(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = _song(tmp_path)
     fresh = MusicEncoder()
     store_file = write({path: fresh.analyse(path)}, tmp_path / "store.safetensors")
@@ -77,6 +77,10 @@ def test_a_stored_file_reads_as_a_fresh_analysis_does(tmp_path: Path) -> None:
     soundfile.write(path, edited * 0.5, rate)  # other bytes: analysed afresh, not the stored numbers
     assert stored.precomputed.lookup(path) is None
     assert torch.allclose(stored.encode(path).tokens[:, 1:21], fresh.encode(path).tokens[:, 1:21])
+    longer = tmp_path / "longer.wav"
+    soundfile.write(longer, np.concatenate([edited, edited]), rate)
+    monkeypatch.setattr(precomputed_music, "file_digest", lambda _: pytest.fail("a file of no stored size is hashed"))
+    assert stored.precomputed.lookup(longer) is None
 
 
 def test_frame_peaks_bound_each_frame_as_a_crop_is_cut() -> None:

@@ -3,14 +3,15 @@
 A process's first librosa analysis costs about ten seconds (librosa imports its submodules and loads
 numba's kernels) before the ~1 s the analysis itself takes, and the studio's first bundled song waited
 on it. `MusicEncoder` looks a file up here by the SHA-256 of its bytes first, so a known song costs a
-hash, and an edited or unknown file is analysed as before. An entry holds the whole file's features and
+hash, and an edited or unknown file is analysed as before (only a file of a stored size is hashed, so
+an uploaded song costs one `stat`). An entry holds the whole file's features and
 each frame's peak amplitude: a crop is cut from them exactly as from a fresh analysis, silence check
 included. `odoriko_core.data.corpus.music.write_catalogue` writes the bundled songs' entries; a test
 checks them against a fresh analysis.
 
 File layout (safetensors): per entry `<sha256>.<field>` tensors (tokens, peaks, beat_frames,
-beat_times_s, onset_frames) and, in the header's metadata, `<sha256>` → JSON of source, duration_s and
-tempo_bpm.
+beat_times_s, onset_frames) and, in the header's metadata, `<sha256>` → JSON of source, duration_s,
+tempo_bpm and the file's size in bytes.
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ class StoredMusic:
 class PrecomputedMusic:
     entries: Mapping[str, StoredMusic]
     """By the SHA-256 of the file's bytes."""
+    sizes: frozenset[int] = frozenset()
+    """The stored files' sizes in bytes: a file of another size is not hashed."""
 
     @classmethod
     def read(cls, path: str | os.PathLike[str]) -> PrecomputedMusic:
@@ -73,10 +76,11 @@ class PrecomputedMusic:
         path = Path(path)
         if not path.is_file():
             return cls(entries={})
-        entries = {}
+        entries, sizes = {}, set()
         with safe_open(str(path), framework="pt") as stored:
             for digest, scalars in (stored.metadata() or {}).items():
                 fields = json.loads(scalars)
+                sizes.add(int(fields["bytes"]))
                 tokens = stored.get_tensor(f"{digest}.tokens")
                 arrays = {name: stored.get_tensor(f"{digest}.{name}").numpy() for name in _ARRAYS}
                 for array in arrays.values():
@@ -90,10 +94,10 @@ class PrecomputedMusic:
                     extras={**{name: fields[name] for name in _SCALARS}, **arrays},
                 )
                 entries[digest] = StoredMusic(encoded=encoded, peaks=stored.get_tensor(f"{digest}.peaks").numpy())
-        return cls(entries=entries)
+        return cls(entries=entries, sizes=frozenset(sizes))
 
     def lookup(self, path: str | os.PathLike[str]) -> StoredMusic | None:
-        if not self.entries:
+        if os.path.getsize(path) not in self.sizes:
             return None
         return self.entries.get(file_digest(path))
 
@@ -111,7 +115,8 @@ def write(stored: Mapping[Path, StoredMusic], out: Path) -> Path:
         tensors[f"{digest}.peaks"] = torch.from_numpy(np.ascontiguousarray(entry.peaks, dtype=np.float32))
         for name in _ARRAYS:
             tensors[f"{digest}.{name}"] = torch.from_numpy(np.array(extras[name]))
-        metadata[digest] = json.dumps({name: extras[name] for name in _SCALARS}, sort_keys=True)
+        fields = {**{name: extras[name] for name in _SCALARS}, "bytes": Path(path).stat().st_size}
+        metadata[digest] = json.dumps(fields, sort_keys=True)
     with atomic_path(out) as staging:
         save_file(tensors, str(staging), metadata=metadata)
     return out
