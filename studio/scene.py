@@ -34,19 +34,20 @@ def pose_bones(mesh: viser.MeshSkinnedHandle, wxyz: np.ndarray, positions: np.nd
     """Send one frame's bone poses: the messages `bone.wxyz = …` and `bone.position = …` would send
     (none for a value that has not changed), without their per-value work.
 
-    Those setters cast, compare with np.allclose and queue one value at a time: 4.8 ms for a body's 24
-    bones, so six bodies at 20 fps took more than half a core from the sampler on a 2-core machine. Here
-    the comparison is one array operation for all bones, with np.allclose's tolerances, and the rest a
-    fifth of the time (`benchmarks/probes/playback_cost.py`). It reads and writes viser 1.1's private
+    Those setters cast, compare with np.allclose and queue one value at a time, which for six bodies at
+    20 fps took more than half a core from the sampler on a 2-core machine. Here the comparison is one
+    array operation for all bones, with np.allclose's tolerances (`benchmarks/probes/playback_cost.py`
+    times one body's frame both ways). It reads and writes viser 1.1's private
     bone state (the version pyproject pins); `tests/test_studio_scene.py` checks its messages and state
     against the public setters'.
     """
     states = [bone._impl for bone in mesh.bones]
-    if states and states[0].mesh_impl.removed:
+    owner = states[0].mesh_impl
+    if owner.removed:
         raise RuntimeError(f"cannot pose the bones of the removed mesh {states[0].name}")
     rotated = ~np.isclose(wxyz, np.stack([state.wxyz for state in states])).all(axis=1)
     moved = ~np.isclose(positions, np.stack([state.position for state in states])).all(axis=1)
-    queue = states[0].mesh_impl.api._queue_scene_message if states else None
+    queue = owner.api._queue_scene_message
     for state, quaternion, position, rotate, move in zip(
         states, wxyz.tolist(), positions.tolist(), rotated, moved, strict=True
     ):

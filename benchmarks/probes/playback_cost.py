@@ -1,6 +1,7 @@
 """What playback costs the sampler: a bare-WebSocket studio tab with walking bodies playing in a loop,
 the CPU its playback takes, and the generate call timed while it plays and while it is paused. Once
-with viser's public bone setters and once with `studio.scene.pose_bones`, in the same process.
+with viser's public bone setters and once with `studio.scene.pose_bones`, in the same process; first,
+one body's frame of 24 bone poses sent both ways, on a mesh of its own.
 
     OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.playback_cost --bodies 1 6
 """
@@ -30,6 +31,32 @@ def public_setters(mesh: viser.MeshSkinnedHandle, wxyz: np.ndarray, positions: n
         bone.position = position
 
 
+def _frame_ms(frames: int = 400) -> dict[str, float]:
+    """Milliseconds to send one body's frame (24 bones, every one moved) by each path."""
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        rng = np.random.default_rng(0)
+        mesh = server.scene.add_mesh_skinned(
+            "/probe",
+            vertices=rng.random((30, 3)).astype(np.float32),
+            faces=rng.integers(0, 30, (10, 3)).astype(np.uint32),
+            bone_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (24, 1)),
+            bone_positions=np.zeros((24, 3)),
+            skin_weights=np.full((30, 24), 1 / 24),
+        )
+        wxyz, positions = rng.normal(size=(24, 4)), rng.normal(size=(24, 3))
+        poses = ((wxyz, positions), (-wxyz, -positions))  # alternating: every frame moves every bone
+        spent = {}
+        for name, path in (("public setters", public_setters), ("pose_bones", FAST_PATH)):
+            start = time.perf_counter()
+            for frame in range(frames):
+                path(mesh, *poses[frame % 2])
+            spent[name] = (time.perf_counter() - start) / frames * 1e3
+        return spent
+    finally:
+        server.stop()
+
+
 def _generate_s(model: Odoriko, repeats: int) -> float:
     times = []
     for _ in range(repeats):
@@ -53,6 +80,10 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    print(
+        "one body's frame of bone poses: " + ", ".join(f"{name} {ms:.2f} ms" for name, ms in _frame_ms().items()),
+        flush=True,
+    )
     model = Odoriko.from_pretrained()
     running = Studio(model, untrained=False, port=free_port())
     rows = []

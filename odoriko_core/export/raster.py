@@ -2,9 +2,10 @@
 
 No OpenGL, so a video renders on any machine. The triangle loop is compiled by numba (already installed
 with librosa): each triangle tests the pixel centres of its bounding box with edge functions and writes
-the ones nearer than the z-buffer. It takes 2-3 ms for three bodies at 640 × 480, where the earlier numpy
-version, which tested every pixel of a batch of equal-sized boxes at once, took 43 ms
-(`benchmarks/bench_export.py`). It releases the GIL, so frames render on several threads at once. A
+the ones nearer than the z-buffer. It takes 3.4 ms a frame for three bodies at 640 × 480, where the
+earlier numpy version, which tested every pixel of a batch of equal-sized boxes at once, took 30.9 ms
+(`benchmarks/probes/mp4_frame_stages.py`). It releases the GIL, so frames render on several threads at
+once. A
 checkered floor at z = 0 with a soft blob shadow under each body gives the motion its ground.
 """
 
