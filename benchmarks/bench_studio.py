@@ -74,6 +74,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--screenshot", type=Path, default=None, help="save the page with a three-body sweep here")
     parser.add_argument("--tabs", type=int, default=3, help="tabs of six bodies for the traffic and memory run")
+    parser.add_argument(
+        "--edits-only", action="store_true", help="stop after the β edits: a before/after run of the slider path"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     from playwright.sync_api import sync_playwright
@@ -138,36 +141,42 @@ def main() -> None:
                 )
             _row("β slider released → new motion, in the session", session.shape_edits.latencies[: args.edits])
             _row("β slider released → new motion, in the page", in_browser, target=1.0)
-            tab_open, reload = _second_tab(browser, running, page)
-            _row("a new tab usable while another generates", [tab_open], target=3.0)
-            _row("that tab reloaded", [reload], target=3.0)
-            traffic, fps, resident = _six_body_tabs(browser, running, tabs=args.tabs, seconds=args.seconds)
-            print(f"\nsix bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
-            print(
-                f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident (target 2 GiB)"
-            )
-            if args.screenshot is not None:
-                page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
-                row(page, "In place").locator("input[type=checkbox]").check()
-                page.get_by_role("tab", name="Bodies").click()  # the six-body part may have left another tab open
-                page.get_by_text("Sweep", exact=True).click()
-                page.get_by_role("button", name="Generate sweep").click()
-                wait_until(
-                    lambda: len(session.lineup.bodies) == 3 and all(b.clip is not None for b in session.lineup.bodies),
-                    what="the sweep",
-                )
-                pause_at(page, session, frames // 2)
-                for close in page.locator(".mantine-Notification-root button").all():  # e.g. the WebGL warning
-                    close.click()
-                page.mouse.move(10, 790)  # no tooltip in the picture
-                page.wait_for_timeout(500)
-                page.screenshot(path=str(args.screenshot))
+            if not args.edits_only:
+                _tabs_playback_memory(browser, running, page, session, args, frames)
             browser.close()
     finally:
         running.stop()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     print(f"peak memory of the studio process (model, every tab, the benchmark's own calls): {peak:.2f} GiB")
     print(f"CPU time taken by the hypervisor (steal) during the run: {steal.share():.0%}")
+
+
+def _tabs_playback_memory(  # noqa: ANN001 - Playwright objects
+    browser, running: Studio, page, session: Session, args: argparse.Namespace, frames: int
+) -> None:
+    """The rows after the edits: a second tab and its reload, six bodies playing, memory; the screenshot."""
+    tab_open, reload = _second_tab(browser, running, page)
+    _row("a new tab usable while another generates", [tab_open], target=3.0)
+    _row("that tab reloaded", [reload], target=3.0)
+    traffic, fps, resident = _six_body_tabs(browser, running, tabs=args.tabs, seconds=args.seconds)
+    print(f"\nsix bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
+    print(f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident (target 2 GiB)")
+    if args.screenshot is not None:
+        page.get_by_text("View", exact=True).click()  # "In place": the walkers stay side by side
+        row(page, "In place").locator("input[type=checkbox]").check()
+        page.get_by_role("tab", name="Bodies").click()  # the six-body part may have left another tab open
+        page.get_by_text("Sweep", exact=True).click()
+        page.get_by_role("button", name="Generate sweep").click()
+        wait_until(
+            lambda: len(session.lineup.bodies) == 3 and all(b.clip is not None for b in session.lineup.bodies),
+            what="the sweep",
+        )
+        pause_at(page, session, frames // 2)
+        for close in page.locator(".mantine-Notification-root button").all():  # e.g. the WebGL warning
+            close.click()
+        page.mouse.move(10, 790)  # no tooltip in the picture
+        page.wait_for_timeout(500)
+        page.screenshot(path=str(args.screenshot))
 
 
 def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa: ANN001 - Playwright objects

@@ -102,6 +102,9 @@ class Lineup:
         self.swept_beta: int | None = None
         """The β a sweep made this row along (its Measures plot's axis); None for any other row."""
         self._undo: list[tuple[list[BodyState], int, int | None]] = []
+        self.undo_version = 0
+        """Moves on at every remember and restore: a gesture that remembered the row at one version
+        continues only while nothing else has touched the Undo history since."""
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -150,6 +153,7 @@ class Lineup:
         """Keep the row as it is now, for Undo (a shape edit, a sweep, an added or removed body)."""
         self._undo.append(([replace(body) for body in self.bodies], self.selected, self.swept_beta))
         del self._undo[:-UNDO_DEPTH]
+        self.undo_version += 1
 
     def restore(self) -> bool:
         """Bring back the last remembered row, motions included; False when there is none. Versions move
@@ -157,6 +161,7 @@ class Lineup:
         if not self._undo:
             return False
         bodies, self.selected, self.swept_beta = self._undo.pop()
+        self.undo_version += 1
         for body in bodies:
             body.version += 1
         self.bodies = bodies

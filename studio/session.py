@@ -10,7 +10,6 @@ motion in one step.
 from __future__ import annotations
 
 import shutil
-from collections.abc import Hashable
 from pathlib import Path
 
 import viser
@@ -26,7 +25,7 @@ from studio.export_panel import ExportPanel, export_request, submit_export
 from studio.jobs import JobContext, JobQueue
 from studio.lineup import MAX_BODIES, BodyState, Lineup
 from studio.markup import literal
-from studio.measures import measure
+from studio.measures import BodyMeasures, measure
 from studio.music_input import MusicInput
 from studio.pinned import add_pinned_folder
 from studio.pose_input import PoseInput
@@ -67,6 +66,8 @@ class Session:
         """The condition the shown motions were generated under; None before the first generation."""
         self._requested: ConditionSpec | None = None
         """The condition of the latest Generate or sweep, shown or still running: what edits generate under."""
+        self._measured: dict[int, tuple[MotionClip, str, tuple[int, ...] | None, BodyMeasures]] = {}
+        """Per body uid, the clip, gender and beats last measured, and their measures."""
 
         gui = client.gui
         gui.set_panel_label("Odoriko Studio")
@@ -211,8 +212,9 @@ class Session:
         noise = noise_for(spec, bodies)
         if whole:
             self._requested = spec
+            self.shape_edits.cancel()
             self.tab.jobs.cancel(lambda key: self.tab.owns(key, "body"))
-        key: Hashable = ("motion", self.key) if whole else ("body", self.key, bodies[0].uid)
+        key = self.tab.job_key("motion") if whole else self.tab.job_key("body", bodies[0].uid)
         label = f"Generating {len(bodies)} bod{'y' if len(bodies) == 1 else 'ies'}"
 
         def work(context: JobContext) -> list[MotionClip]:
@@ -252,7 +254,6 @@ class Session:
                 music = spec.music
                 self.viewport.use_music(music, None if music is None else self.songs.samples.get(music.path))
                 self._refresh_labels()  # an estimated body regenerated from text is no longer "estimated"
-            self._refresh_measures()
             self.viewport.sync_timeline()
             if restart:  # a new condition plays from the start; a shape edit keeps the timeline as it is
                 self.viewport.restart()
@@ -262,6 +263,7 @@ class Session:
                 self.tab.set_status(f"Body {self.lineup.index(current[0].uid) + 1} {took}.")
             else:
                 self.tab.set_status(f"Showing {literal(spec.describe()) if spec else 'the estimate'}.")
+            self._refresh_measures()  # after the motion is on screen: the table is not what an edit waits for
 
     def _estimated(self, result: EstimationResult, source: Path) -> None:
         """An estimate joins the row as a new, selected body (the last one gives way when the row is full)."""
@@ -306,22 +308,24 @@ class Session:
         self.bodies_panel.show_lineup(self.lineup)
 
     def _refresh_measures(self) -> None:
-        """The Measures table (and a sweep's plot): every body with a motion, measured on its own body."""
+        """The Measures table (and a sweep's plot): every body with a motion, measured on its own body. A
+        body's measures are kept until its clip, its gender or the beats change: an edit of one body in a
+        row of six measures one clip, not six."""
         music = self.condition.music if self.condition is not None else None
         beats = music.beat_frames if music is not None else None
-        rows = [
-            (
-                self.lineup.title(index, body),
-                body.shape,
-                measure(
-                    body.clip,
-                    self.body_model(body.shape),
-                    music_beats=beats if body.made_from and not body.estimated else None,
-                ),
-            )
-            for index, body in enumerate(self.lineup.bodies)
-            if body.clip is not None
-        ]
+        kept, self._measured = self._measured, {}
+        rows = []
+        for index, body in enumerate(self.lineup.bodies):
+            if body.clip is None:
+                continue
+            own_beats = beats if body.made_from and not body.estimated else None
+            previous = kept.get(body.uid)
+            if previous is not None and previous[0] is body.clip and previous[1:3] == (body.shape.gender, own_beats):
+                measures = previous[3]
+            else:
+                measures = measure(body.clip, self.body_model(body.shape), music_beats=own_beats)
+            self._measured[body.uid] = (body.clip, body.shape.gender, own_beats, measures)
+            rows.append((self.lineup.title(index, body), body.shape, measures))
         self.bodies_panel.show_measures(rows, swept_beta=self.lineup.swept_beta)
 
     # ----------------------------------------------------------------------------------------- projects

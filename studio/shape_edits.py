@@ -20,7 +20,12 @@ from studio.sampling import noise_for, sample
 from studio.tab import Tab
 from studio.viewport import Viewport
 
-DEBOUNCE_S = 0.25
+DEBOUNCE_S = 0.1
+"""Quiet time after which an edit counts as released. viser sends no release event, so this wait is part of
+every release's latency; a drag sends values far more often than this, and a pause mid-drag that starts a
+full motion costs little, since the next value cancels it (`edit`)."""
+GESTURE_GAP_S = 1.0
+"""Edits of one body closer together than this are one gesture, which Undo takes back as a whole."""
 DRAFT_STEPS = 4
 """Denoising steps of the draft shown while a slider is dragged. benchmarks/bench_generate.py's steps
 table (docs/performance.md): one body of the shipped checkpoint takes 0.419 s at 5 steps, just over the
@@ -55,9 +60,10 @@ class ShapeEdits:
         self._retarget = retarget
         self._on_shape = on_shape
         self._edited = 0
-        self._editing = False
-        """Within one gesture (a drag, a run of typed values): the row before it is remembered once."""
-        self._edit_started = 0.0
+        self._gesture: int | None = None
+        """The row's `undo_version` once this gesture (a drag, a run of typed values) remembered the row
+        before it; None when no gesture is open."""
+        self._edit_started = float("-inf")
         self._last_draft = 0.0
         self._debouncer = Debouncer(self._commit, delay_s=DEBOUNCE_S)
         self.latencies: list[float] = []
@@ -67,12 +73,21 @@ class ShapeEdits:
         """A control changed the selected body: show it now, draft while it moves, regenerate once it stops."""
         with self._tab.lock:
             body = self._lineup.selected_body
-            if not self._editing or body.uid != self._edited:
+            now = time.monotonic()
+            gesture_goes_on = (
+                self._gesture == self._lineup.undo_version
+                and body.uid == self._edited
+                and now - self._edit_started <= GESTURE_GAP_S
+            )
+            if not gesture_goes_on:
                 self._lineup.remember()  # Undo brings back the shape and motion from before the gesture
-                self._editing = True
+                self._gesture = self._lineup.undo_version
+            # A full motion queued or running for the shape before this edit would only hold up the drafts.
+            superseded = self._tab.job_key("body", body.uid)
+            self._tab.jobs.cancel(lambda key: key == superseded)
             body.shape = shape
             self._edited = body.uid
-            self._edit_started = time.monotonic()
+            self._edit_started = now
             self._on_shape()
             spec = self._requested()
             if not body.estimated and spec is not None and self._edit_started - self._last_draft >= DRAFT_INTERVAL_S:
@@ -86,8 +101,9 @@ class ShapeEdits:
         return f"regenerated {self.latencies[-1]:.1f} s after the edit"
 
     def cancel(self) -> None:
+        """End the gesture and drop its pending regeneration: the row is being generated anew, or closed."""
         self._debouncer.cancel()
-        self._editing = False
+        self._gesture = None
 
     def _submit_draft(self, spec: ConditionSpec, body: BodyState) -> None:
         """The body's motion at `DRAFT_STEPS` steps from the same noise. It is shown only if no full job was
@@ -111,22 +127,22 @@ class ShapeEdits:
                 )
 
         self._tab.jobs.submit(
-            ("draft", self._tab.key, body.uid), work, owner=self._tab.key, on_done=done, on_error=self._tab.report
+            self._tab.job_key("draft", body.uid), work, owner=self._tab.key, on_done=done, on_error=self._tab.report
         )
 
     def _commit(self) -> None:
         """The edits paused: the full motion is queued first (what the user waits for); meanwhile the old
         motion plays on the new body."""
         with self._tab.lock:
-            self._editing = False
             body = self._lineup.find(self._edited)
-            if body is None:
-                return
+            if body is None or self._gesture != self._lineup.undo_version:
+                return  # the body went, or Undo (or another change Undo covers) came after the edit
             body.version += 1
             spec = self._requested()
             if not body.estimated and spec is not None:
                 # A draft still queued or running would only delay the full motion: it is dropped.
-                self._tab.jobs.cancel(lambda key: key == ("draft", self._tab.key, body.uid))
+                draft = self._tab.job_key("draft", body.uid)
+                self._tab.jobs.cancel(lambda key: key == draft)
                 self._submit_motion(spec, [body], self._edit_started)
             if body.clip is not None:
                 body.clip = self._retarget(body.clip, body.shape, "all_frames" if body.estimated else "first_frame")

@@ -51,6 +51,10 @@ class Tab:
     def key(self) -> int:
         return self.client.client_id
 
+    def job_key(self, kind: str, *parts: Hashable) -> tuple[Hashable, ...]:
+        """The key of this tab's job of `kind` ("motion", "body", "draft", ...), `parts` naming which one."""
+        return (kind, self.key, *parts)
+
     def owns(self, key: Hashable, *kinds: str) -> bool:
         """Whether a job key is this tab's (and, with `kinds`, of one of those kinds)."""
         return isinstance(key, tuple) and len(key) > 1 and key[1] == self.key and (not kinds or key[0] in kinds)

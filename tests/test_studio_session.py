@@ -253,3 +253,79 @@ def test_takes_keep_each_seed_s_motion_to_go_back_to_or_show_beside(session: tup
     np.testing.assert_array_equal(tab.lineup.bodies[-1].clip.body_pose, poses[1])
     tab.row_edits.undo()
     assert len(tab.lineup) == count
+
+
+def test_an_edit_drops_the_full_motion_queued_for_the_shape_before_it(session: tuple[Studio, Session]) -> None:
+    """A pause mid-drag queues a full motion; the next value makes it moot, so it never runs or shows."""
+    studio, tab = session
+    tab._requested = _spec()
+    tab.lineup.selected = tab.lineup.bodies[0].uid
+    gate = threading.Event()
+    studio.jobs.submit("hold", lambda _: gate.wait(WAIT_S), owner="test", on_done=lambda _: None, on_error=print)
+    edits = tab.shape_edits
+    delivered = len(edits.latencies)
+    paused_at, released_at = Shape("male", [0.8] + [0.0] * 9), Shape("male", [-0.6] + [0.0] * 9)
+    for shape in (paused_at, released_at):
+        edits.edit(shape)
+        edits._debouncer.cancel()
+        edits._commit()  # the first commit is the pause, the second the release
+    gate.set()
+    _settle(studio, tab)
+    assert len(edits.latencies) == delivered + 1  # one full motion delivered: the released shape's
+    np.testing.assert_allclose(
+        tab.lineup.bodies[0].clip.body_pose, _expected(studio, tab, released_at, _spec().steps), atol=1e-5
+    )
+
+
+def test_a_gesture_ends_when_undo_or_a_pause_comes_between_edits(
+    session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    studio, tab = session
+    _short_condition(tab, "a person waves")
+    tab.generate()
+    _settle(studio, tab)
+    original = _row(tab)
+    body = tab.lineup.selected_body
+    edits = tab.shape_edits
+    edits.edit(body.shape.with_beta(2, 0.5))
+    tab.row_edits.undo()  # undone at once ...
+    edits.edit(tab.lineup.selected_body.shape.with_beta(2, 1.0))  # ... and edited again: a new gesture
+    time.sleep(2 * DEBOUNCE_S)
+    _settle(studio, tab)
+    tab.row_edits.undo()
+    _settle(studio, tab)
+    assert _row(tab) == original
+
+    monkeypatch.setattr("studio.shape_edits.GESTURE_GAP_S", 0.0)  # every edit its own gesture
+    first, second = (tab.lineup.selected_body.shape.with_beta(2, value) for value in (0.3, 0.6))
+    for shape in (first, second):
+        edits.edit(shape)
+    edits._debouncer.cancel()
+    tab.row_edits.undo()
+    assert tab.lineup.selected_body.shape == first
+    tab.row_edits.undo()
+    assert _row(tab) == original
+
+
+def test_an_edit_of_one_body_measures_that_body_alone(
+    session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from studio import session as session_module
+    from studio.bodies_panel import beta_label
+
+    studio, tab = session
+    _short_condition(tab, "a person walks")
+    tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
+    _settle(studio, tab)
+    measured: list[float] = []
+    measure = session_module.measure
+    monkeypatch.setattr(session_module, "measure", lambda clip, *a, **k: (measured.append(1), measure(clip, *a, **k))[1])
+    tab.lineup.selected = tab.lineup.bodies[1].uid
+    tab.shape_edits.edit(tab.lineup.selected_body.shape.with_beta(3, 1.0))
+    time.sleep(2 * DEBOUNCE_S)
+    _settle(studio, tab)
+    assert len(measured) == 1
+    assert len(tab.bodies_panel.measures.content.splitlines()) >= 5  # the table still lists all three bodies
+    tab.row_edits.undo()
+    tab.row_edits.undo()
+    _settle(studio, tab)
