@@ -1,0 +1,93 @@
+"""How much of gender and β the estimator's proportion features hold: off-the-shelf classifiers and
+regressors fitted on the training clips' features, scored on the evaluation's held-out clips.
+
+The estimator reads each window's 2D body proportions (`odoriko_core/model/proportions.py`) beside the
+keypoint tokens. If a plain fit on those features alone scores no better than the estimator, a better
+shape estimate needs more than those ratios: keypoints are box-normalised, so the body's overall size
+(β0) is not in them. The held-out clips are the protocol's (`heldout_samples`), encoded as the pipeline
+encodes keypoints, so the scores sit beside the estimation rows of docs/results.md.
+
+    python benchmarks/probes/shape_from_proportions.py --prepared runs/corpus/prepared.safetensors
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors import safe_open
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.linear_model import LogisticRegression, Ridge
+from sklearn.neighbors import KNeighborsClassifier, KNeighborsRegressor
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from odoriko_core.body.build import BETA_NAMES
+from odoriko_core.conditions.keypoints import KeypointEncoder
+from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
+from odoriko_core.model.proportions import keypoint_proportions
+
+
+def features(tokens: torch.Tensor) -> np.ndarray:
+    """The estimator's proportion features of a whole clip's (T, 54) keypoint tokens."""
+    return keypoint_proportions(tokens[None].float(), torch.ones(1, len(tokens), dtype=torch.bool))[0].numpy()
+
+
+def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Features, gender (1 = male) and β of every prepared training clip with keypoints."""
+    rows, genders, betas = [], [], []
+    with safe_open(str(path), framework="pt") as handle:
+        names = set(handle.keys())  # noqa: SIM118 - safe_open API
+        for index, entry in enumerate(json.loads((handle.metadata() or {})["samples"])):
+            if f"s{index}.keypoints" not in names:
+                continue
+            rows.append(features(handle.get_tensor(f"s{index}.keypoints")))
+            genders.append(entry["gender"])
+            betas.append(handle.get_tensor(f"s{index}.betas").numpy())
+    return np.stack(rows), np.array(genders), np.stack(betas)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--prepared", type=Path, required=True, help="a corpus's prepared.safetensors (odoriko train)")
+    parser.add_argument("--clips", type=int, default=48, help="held-out clips (the quick protocol's 48)")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+
+    train_x, train_gender, train_betas = training_set(args.prepared)
+    encoder = KeypointEncoder()
+    samples = [sample for _, sample in zip(range(args.clips), heldout_samples(ProtocolConfig()), strict=False)]
+    test_x = np.stack([features(encoder.encode_array(sample.keypoints_2d).tokens) for sample in samples])
+    test_gender = np.array([int(sample.clip.shape.gender == "male") for sample in samples])
+    test_betas = np.stack([sample.clip.shape.betas_array() for sample in samples])
+
+    print(f"{len(train_x)} training clips, {len(samples)} held-out clips ({test_gender.mean():.3f} male)\n")
+    components = " | ".join(f"β{i} {name}" for i, name in enumerate(BETA_NAMES))
+    print(f"| fit on the proportions | gender accuracy | β MAE | {components} |")
+    print("|---|---:|---:|" + "---:|" * len(BETA_NAMES))
+    majority = int(train_gender.mean() >= 0.5)
+    fits = {
+        "training mean (majority gender, mean β)": None,
+        "logistic / ridge regression": (LogisticRegression(max_iter=2000), Ridge(alpha=1.0)),
+        "25 nearest neighbours": (KNeighborsClassifier(25), KNeighborsRegressor(25)),
+    }
+    for name, fit in fits.items():
+        if fit is None:
+            gender, betas = np.full(len(samples), majority), np.broadcast_to(train_betas.mean(axis=0), test_betas.shape)
+        else:
+            classifier, regressor = (make_pipeline(StandardScaler(), model) for model in fit)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gender = classifier.fit(train_x, train_gender).predict(test_x)
+                betas = regressor.fit(train_x, train_betas).predict(test_x)
+        per_beta = np.abs(betas - test_betas).mean(axis=0)
+        cells = " | ".join(f"{value:.2f}" for value in per_beta)
+        print(f"| {name} | {(gender == test_gender).mean():.3f} | {per_beta.mean():.3f} | {cells} |")
+
+
+if __name__ == "__main__":
+    main()
