@@ -10,7 +10,9 @@ from scipy.spatial.transform import Rotation
 from odoriko_core.evaluation.beats import beat_align_score
 from odoriko_core.evaluation.dance import (
     HUMERUS,
+    div_g,
     div_k,
+    fid_g,
     fid_k,
     geometric_features,
     kinetic_features,
@@ -236,6 +238,15 @@ def test_fid_k_and_div_k_normalise_by_the_real_set() -> None:
     assert fid_k(1000.0 * generated, 1000.0 * real) == pytest.approx(6.0)
     # [1, 3, 5] -> [0, 2, 4]: pairwise distances 2, 4, 2.
     assert div_k(np.array([[1.0], [3.0], [5.0]]), reference=real) == pytest.approx(8 / 3)
+
+
+def test_a_feature_constant_over_the_real_set_is_left_out_of_the_normalised_metrics() -> None:
+    """Bailando's std + 1e-10 would scale the second column's 0.1 by 10¹⁰: an FID of 10¹⁸ from one flag."""
+    real, generated = np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([[1.0, 0.1], [5.0, 0.0]])
+    assert fid_g(generated, real) == pytest.approx(6.0)  # the first column's, as in the test above
+    assert div_g(np.array([[1.0, 0.3], [3.0, 0.0], [5.0, 0.0]]), reference=real) == pytest.approx(8 / 3)
+    with pytest.raises(ValueError, match="no feature varies"):
+        fid_g(generated, np.zeros((3, 2)))
 
 
 def test_beat_align_score_of_coinciding_and_offset_beats() -> None:

@@ -192,12 +192,28 @@ def geometric_features(joints: np.ndarray, *, frame_time: float = 1.0 / 120.0) -
     return np.array([relation.mean() for relation in relations])
 
 
+CONSTANT_STD = 1e-8
+"""A reference feature whose std is at most this does not vary over the reference set."""
+
+
+def varying_features(reference: np.ndarray) -> np.ndarray:
+    """(D,) mask of the features that vary over the reference set (M, D): the ones a normalisation by its
+    std can scale."""
+    return np.asarray(reference, dtype=np.float64).std(axis=0) > CONSTANT_STD
+
+
 def _normalised(features: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Bailando's `normalize`: features scaled by the reference set's mean and (population) std + 1e-10."""
+    """Bailando's `normalize`, features scaled by the reference set's mean and (population) std, over the
+    features that vary in the reference. Bailando adds 1e-10 to the std instead; on a small reference set
+    a geometric feature can be constant (no real dance moves its pelvis fast, say), and one generated dance
+    that does then weighs 10¹⁰ times a real difference: FIDs of 10¹⁴ that measure nothing but that."""
     features, reference = np.asarray(features, dtype=np.float64), np.asarray(reference, dtype=np.float64)
     if features.ndim != 2 or reference.ndim != 2 or features.shape[1] != reference.shape[1]:
         raise ValueError(f"features must be (N, D) and reference (M, D), got {features.shape}, {reference.shape}")
-    return (features - reference.mean(axis=0)) / (reference.std(axis=0) + 1e-10)
+    varying = varying_features(reference)
+    if not varying.any():
+        raise ValueError("no feature varies over the reference set: it cannot normalise anything")
+    return (features[:, varying] - reference[:, varying].mean(axis=0)) / reference[:, varying].std(axis=0)
 
 
 def _normalised_fid(generated: np.ndarray, real: np.ndarray) -> float:

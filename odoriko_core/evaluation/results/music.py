@@ -40,6 +40,12 @@ def _dance_values(
     }
 
 
+def _constant_note(reference: dict[str, np.ndarray]) -> str:
+    """How many features set B holds constant, left out of the normalised metrics (`dance._normalised`)."""
+    counts = {name: int((~dance.varying_features(features)).sum()) for name, features in reference.items()}
+    return f"constant in B and left out: {counts['kinetic']} kinetic, {counts['geometric']} geometric"
+
+
 def music_to_dance(
     reader: Reader, held: HeldOut, config: ResultsConfig
 ) -> tuple[list[str], dict[str, Any], list[MotionClip]]:
@@ -84,7 +90,8 @@ def music_to_dance(
     }
     lines = [
         f"{len(samples)} held-out dances (set A), {config.repeats} repeat(s); FID_k/FID_g against {len(held.dances_b)} "
-        "other held-out real dances (set B), features normalised by B's statistics (Bailando). BAS is Bailando's: "
+        "other held-out real dances (set B), features normalised by B's statistics (Bailando), over the features "
+        f"that vary in B ({_constant_note(reference)}). BAS is Bailando's: "
         "the mean over music beats of exp(−d²/2σ²), σ = 3 frames, d the distance to the nearest kinematic beat. "
         "Beat hits: the fraction of kinematic beats within ±2 frames of a music beat; the shuffled row is the "
         "same music with its frames permuted in time. Shape metrics: every row is scored against the held-out "
