@@ -346,3 +346,18 @@ def test_two_process_ddp_keeps_replicas_identical(tmp_path: Path) -> None:
     rank0, rank1 = (tmp_path / "rank0.txt").read_text(), (tmp_path / "rank1.txt").read_text()
     assert rank0 == rank1
     assert json.loads((tmp_path / "ddp" / "training_state.json").read_text())["world_size"] == 2
+
+
+def test_a_zero_generation_batch_trains_the_estimator_alone(data, tmp_path: Path) -> None:
+    config = dataclasses.replace(TINY_TRAINING, batch_size=0, estimation_batch_size=4)
+    trainer = Trainer(
+        data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
+    )
+    before = parameters(trainer)
+    terms = trainer.train_step()
+    assert "generation" not in terms and "gender" in terms
+    after = parameters(trainer)
+    assert all(torch.equal(after[name], value) for name, value in before.items() if name.startswith("generator."))
+    assert any(not torch.equal(after[name], value) for name, value in before.items() if name.startswith("estimator."))
+    with pytest.raises(ValueError, match="one of them"):
+        dataclasses.replace(TINY_TRAINING, batch_size=0, estimation_batch_size=0)

@@ -97,11 +97,16 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Ranges checked where a bad value would otherwise fail deep in a step (a zero `save_every`
         divides by zero, a zero batch builds an empty tensor) or quietly train nothing."""
-        for name in ("steps", "batch_size", "log_every", "save_every", "estimation_min_frames"):
+        for name in ("steps", "log_every", "save_every", "estimation_min_frames"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if self.estimation_batch_size < 0 or self.estimation_max_frames < self.estimation_min_frames:
-            raise ValueError("estimation_batch_size must be >= 0 and estimation_max_frames >= estimation_min_frames")
+        if min(self.batch_size, self.estimation_batch_size) < 0 or self.batch_size + self.estimation_batch_size < 1:
+            raise ValueError(
+                "batch_size and estimation_batch_size must be >= 0, and one of them >= 1 (0 trains the other "
+                f"network alone), got {self.batch_size} and {self.estimation_batch_size}"
+            )
+        if self.estimation_max_frames < self.estimation_min_frames:
+            raise ValueError("estimation_max_frames must be >= estimation_min_frames")
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ValueError(f"learning_rate must be a positive number, got {self.learning_rate}")
         probabilities = ("condition_drop_probability", "placeholder_probability", "music_only_probability",
@@ -290,6 +295,8 @@ class Trainer:
                 if needed and not pool:
                     raise ValueError(f"dance_fraction {fraction} needs {task} samples, and the data has none")
         self.estimation_pool = data.estimation_indices() if train_config.estimation_batch_size > 0 else []
+        if not train_config.batch_size and not self.estimation_pool:
+            raise ValueError("batch_size 0 trains the estimator alone, and the data has no estimation samples")
         for name, size in (
             ("batch_size", train_config.batch_size),
             ("estimation_batch_size", train_config.estimation_batch_size),
