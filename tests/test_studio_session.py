@@ -317,9 +317,14 @@ def test_an_edit_of_one_body_measures_that_body_alone(
     _short_condition(tab, "a person walks")
     tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
     _settle(studio, tab)
-    measured: list[float] = []
+    measured: list[object] = []
     measure = session_module.measure
-    monkeypatch.setattr(session_module, "measure", lambda clip, *a, **k: (measured.append(1), measure(clip, *a, **k))[1])
+
+    def counted(clip: object, *args: object, **kwargs: object) -> object:
+        measured.append(clip)
+        return measure(clip, *args, **kwargs)
+
+    monkeypatch.setattr(session_module, "measure", counted)
     tab.lineup.selected = tab.lineup.bodies[1].uid
     tab.shape_edits.edit(tab.lineup.selected_body.shape.with_beta(3, 1.0))
     time.sleep(2 * DEBOUNCE_S)
