@@ -2,7 +2,8 @@
 
 Each column is one results.json (name=path); each row one figure of the true-shape generation (or the
 estimation with the estimated shape), with the corpus's own value (the first file's "real" row) beside
-it. Compare quick runs with quick runs: the quick protocol draws fewer samples and one repeat.
+it. The last rows are Table 5's female/male ratios of the hip rules, on walks and on dances. Compare
+quick runs with quick runs: the quick protocol draws fewer samples and one repeat.
 
     python benchmarks/compare_results.py shipped=runs/shipped_quick/results.json k4=runs/k4_eval/results.json
 """
@@ -32,13 +33,18 @@ ROWS: list[tuple[str, tuple[str, ...], str]] = [
     ("estimation PA-MPJPE (mm)", ("estimation", "rows", "estimated shape", "pa_mpjpe", "mean"), "lower"),
     ("estimated gender correct", ("estimation", "gender_accuracy"), "higher"),
     ("estimated β MAE", ("estimation", "beta_mae"), "lower"),
+    *(
+        (f"{what}' F/M of {rule} (Table 5)", ("biomechanics", f"{what}/{{side}}", rule, "ratio"), "near real")
+        for what in ("walks", "dances")
+        for rule in ("HEA", "HSA", "MCD")
+    ),
 ]
 
 
 def _value(document: dict[str, Any], path: tuple[str, ...], row: str) -> float | None:
     value: Any = document
     for key in path:
-        key = key.format(row=row)
+        key = key.format(row=row, side="real" if row == "real" else "generated")
         if not isinstance(value, dict) or key not in value:
             return None
         value = value[key]
@@ -52,7 +58,7 @@ def table(results: dict[str, dict[str, Any]]) -> str:
         "|---|---:|" + "---:|" * len(results) + "---|",
     ]
     for label, path, better in ROWS:
-        real = _value(first, path, "real") if "{row}" in path else None
+        real = _value(first, path, "real") if any("{" in key for key in path) else None
         cells = [_value(document, path, "true shape") for document in results.values()]
         shown = ["" if cell is None else f"{cell:.3f}" for cell in cells]
         lines.append(f"| {label} | {'' if real is None else f'{real:.3f}'} | " + " | ".join(shown) + f" | {better} |")
