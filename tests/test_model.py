@@ -376,6 +376,11 @@ def test_config_round_trip() -> None:
         SAMTConfig.from_dict({**SAMTConfig.demo().to_dict(), "latnet_dim": 3})
     with pytest.raises(ValueError):
         SAMTConfig(latent_dim=30, num_heads=4)
+    # A config.json written before proportion_norm existed is the per-window LayerNorm it was trained with.
+    older = {k: v for k, v in EstimatorConfig().to_dict().items() if k != "proportion_norm"}
+    assert EstimatorConfig.from_dict(older).proportion_norm == "layer"
+    with pytest.raises(ValueError, match="proportion_norm"):
+        EstimatorConfig(proportion_norm="instance")
 
 
 def _expected_samt_parameters(c: SAMTConfig) -> int:

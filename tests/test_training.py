@@ -349,9 +349,13 @@ def test_two_process_ddp_keeps_replicas_identical(tmp_path: Path) -> None:
 
 
 def test_a_zero_generation_batch_trains_the_estimator_alone(data, tmp_path: Path) -> None:
+    """With the proportions standardised per feature over the training windows, as the demo estimator."""
+    model = dataclasses.replace(
+        TINY_MODEL, estimator=dataclasses.replace(TINY_MODEL.estimator, proportion_norm="batch")
+    )
     config = dataclasses.replace(TINY_TRAINING, batch_size=0, estimation_batch_size=4)
     trainer = Trainer(
-        data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
+        data, model_config=model, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
     )
     before = parameters(trainer)
     terms = trainer.train_step()
@@ -359,5 +363,10 @@ def test_a_zero_generation_batch_trains_the_estimator_alone(data, tmp_path: Path
     after = parameters(trainer)
     assert all(torch.equal(after[name], value) for name, value in before.items() if name.startswith("generator."))
     assert any(not torch.equal(after[name], value) for name, value in before.items() if name.startswith("estimator."))
+    running_mean = trainer.model.estimator.proportions[0].running_mean
+    assert not torch.equal(running_mean, torch.zeros_like(running_mean))  # the windows' statistics, kept
+    trainer.save()
+    loaded = Odoriko.from_pretrained(tmp_path / "checkpoint").model.estimator
+    torch.testing.assert_close(loaded.proportions[0].running_mean, running_mean)
     with pytest.raises(ValueError, match="one of them"):
         dataclasses.replace(TINY_TRAINING, batch_size=0, estimation_batch_size=0)

@@ -138,6 +138,9 @@ class SAMTConfig:
         return _from_dict(cls, data)
 
 
+PROPORTION_NORMS = ("layer", "batch")
+
+
 @dataclass(frozen=True)
 class EstimatorConfig:
     """Lightweight video/keypoints-to-motion module (appendix A): refinement blocks only, no text."""
@@ -153,11 +156,18 @@ class EstimatorConfig:
     frames_per_token: int = 1
     dropout: float = 0.1
     num_betas: int = 10
+    proportion_norm: str = "layer"
+    """How the 2D proportions are scaled before their adapter (`estimator.py`): "layer" across a window's
+    features, as the checkpoints trained before it; "batch" per feature over the training windows, which
+    keeps what the features share (a linear fit on the held-out clips tells gender 0.917 / 0.760 of the
+    time from the two: benchmarks/probes/shape_from_proportions.py)."""
 
     def __post_init__(self) -> None:
         _check_patch(self.frames_per_token)
         _check_sizes(self)
         _check_attention(self.latent_dim, self.num_heads)
+        if self.proportion_norm not in PROPORTION_NORMS:
+            raise ValueError(f"proportion_norm must be one of {PROPORTION_NORMS}, got {self.proportion_norm!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -183,7 +193,8 @@ class OdorikoConfig:
         """The demo halves the estimator's width too (latent 128): at the paper's 256 it cost more CPU time
         per training step than the whole demo generator. Without dropout, as the generator (docs/training-notebook.md,
         run 11, has what it cost)."""
-        return cls(generator=SAMTConfig.demo(), estimator=EstimatorConfig(latent_dim=128, ff_dim=256, dropout=0.0))
+        estimator = EstimatorConfig(latent_dim=128, ff_dim=256, dropout=0.0, proportion_norm="batch")
+        return cls(generator=SAMTConfig.demo(), estimator=estimator)
 
     def to_dict(self) -> dict[str, Any]:
         return {"generator": self.generator.to_dict(), "estimator": self.estimator.to_dict()}

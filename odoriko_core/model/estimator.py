@@ -43,11 +43,15 @@ class EstimationModule(nn.Module):
         self.keypoints = AlignedModality(config.keypoint_dim, dim, frames_per_token=config.frames_per_token)
         self.estimate = nn.Parameter(torch.randn(dim) * 0.02)
         # The ratios differ far less between bodies than between segments (hip width is a small fraction of
-        # the torso, a shin most of it); standardised across the features, the bodies' differences reach
-        # the adapter at the scale of its other inputs instead of as small offsets on fixed levels.
-        self.proportions = nn.Sequential(
-            nn.LayerNorm(NUM_PROPORTIONS, elementwise_affine=False), MLPAdapter(NUM_PROPORTIONS, dim)
+        # the torso, a shin most of it), so they are standardised before the adapter: per feature over the
+        # training windows ("batch"), or across one window's features ("layer", the older checkpoints'),
+        # which also removes what a body's ratios share.
+        scale: nn.Module = (
+            nn.BatchNorm1d(NUM_PROPORTIONS, affine=False)
+            if config.proportion_norm == "batch"
+            else nn.LayerNorm(NUM_PROPORTIONS, elementwise_affine=False)
         )
+        self.proportions = nn.Sequential(scale, MLPAdapter(NUM_PROPORTIONS, dim))
         self.modulation = AdaLNSingle(dim)
         self.blocks = nn.ModuleList(
             RefinementBlock(dim, config.ff_dim, num_heads=config.num_heads, dropout=config.dropout)
