@@ -37,6 +37,11 @@ def features(tokens: torch.Tensor) -> np.ndarray:
     return keypoint_proportions(tokens[None].float(), torch.ones(1, len(tokens), dtype=torch.bool))[0].numpy()
 
 
+def across_features(features: np.ndarray) -> np.ndarray:
+    """Each row standardised across its own features, as `nn.LayerNorm` without affine does."""
+    return (features - features.mean(axis=1, keepdims=True)) / np.sqrt(features.var(axis=1, keepdims=True) + 1e-5)
+
+
 def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Features, gender (1 = male) and β of every prepared training clip with keypoints."""
     rows, genders, betas = [], [], []
@@ -70,20 +75,26 @@ def main() -> None:
     print(f"| fit on the proportions | gender accuracy | β MAE | {components} |")
     print("|---|---:|---:|" + "---:|" * len(BETA_NAMES))
     majority = int(train_gender.mean() >= 0.5)
+    linear = (LogisticRegression(max_iter=2000), Ridge(alpha=1.0))
     fits = {
-        "training mean (majority gender, mean β)": None,
-        "logistic / ridge regression": (LogisticRegression(max_iter=2000), Ridge(alpha=1.0)),
-        "25 nearest neighbours": (KNeighborsClassifier(25), KNeighborsRegressor(25)),
+        "training mean (majority gender, mean β)": (None, None),
+        "logistic / ridge regression": (linear, None),
+        "the same, each clip's features first LayerNorm-ed across them (the estimator's older scaling)": (
+            linear,
+            across_features,
+        ),
+        "25 nearest neighbours": ((KNeighborsClassifier(25), KNeighborsRegressor(25)), None),
     }
-    for name, fit in fits.items():
+    for name, (fit, rescale) in fits.items():
         if fit is None:
             gender, betas = np.full(len(samples), majority), np.broadcast_to(train_betas.mean(axis=0), test_betas.shape)
         else:
+            fit_x, score_x = (train_x, test_x) if rescale is None else (rescale(train_x), rescale(test_x))
             classifier, regressor = (make_pipeline(StandardScaler(), model) for model in fit)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
-                gender = classifier.fit(train_x, train_gender).predict(test_x)
-                betas = regressor.fit(train_x, train_betas).predict(test_x)
+                gender = classifier.fit(fit_x, train_gender).predict(score_x)
+                betas = regressor.fit(fit_x, train_betas).predict(score_x)
         per_beta = np.abs(betas - test_betas).mean(axis=0)
         cells = " | ".join(f"{value:.2f}" for value in per_beta)
         print(f"| {name} | {(gender == test_gender).mean():.3f} | {per_beta.mean():.3f} | {cells} |")
