@@ -35,6 +35,7 @@ import torch
 
 from benchmarks.cpu_steal import StealMeter
 from odoriko_core.body import Shape
+from odoriko_core.motion import MOTION_FPS
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.condition_panel import demo_tracks
@@ -257,10 +258,12 @@ def _six_body_tabs(browser, running: Studio, *, tabs: int, seconds: float) -> tu
         _six_bodies(session, seconds=seconds)
         wait_until(lambda: session.viewport.clock.playing, what="playback")
         page.wait_for_timeout(1000)
-        start_bytes, start_frame = received[0], session.viewport.clock.frame
+        start_bytes, started = received[0], time.perf_counter()
         fps = float(page.evaluate(FRAME_RATE_JS))
-        played = (session.viewport.clock.frame - start_frame) % max(session.lineup.num_frames, 1)
-        traffic = (received[0] - start_bytes) / max(played, 1)
+        # Frames played, from the time: the clip loops, and a window longer than the clip would wrap a
+        # difference of frame numbers (which is how earlier runs read 967, 5,542 and 22,172 bytes).
+        played = (time.perf_counter() - started) * MOTION_FPS * session.viewport.clock.speed
+        traffic = (received[0] - start_bytes) / max(played, 1.0)
         resident = _resident_gib()
         page.context.close()
     return traffic, fps, resident
