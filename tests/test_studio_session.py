@@ -43,6 +43,13 @@ def _short_condition(tab: Session, prompt: str) -> None:
     tab.conditions.steps.value = 2
 
 
+def _generate_short(studio: Studio, tab: Session, prompt: str) -> None:
+    """Generate the row under a short condition of `prompt` and wait for it."""
+    _short_condition(tab, prompt)
+    tab.generate()
+    _settle(studio, tab)
+
+
 def _settle(studio: Studio, tab: Session) -> None:
     """Wait for the tab's queued jobs: a job of the same owner runs after them."""
     done = threading.Event()
@@ -138,9 +145,7 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
 def test_undo_brings_back_the_shape_and_motion_from_before_an_edit(session: tuple[Studio, Session]) -> None:
     """One gesture (several values in a row) is one Undo: the shape and the motion from before it."""
     studio, tab = session
-    _short_condition(tab, "a person waves")
-    tab.generate()
-    _settle(studio, tab)
+    _generate_short(studio, tab, "a person waves")
     before = _row(tab)
     body = tab.lineup.selected_body
     for value in (0.5, 1.0, 1.5):  # a drag: edits closer together than the debounce
@@ -162,9 +167,7 @@ def _row(tab: Session) -> list[tuple]:
 
 def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tuple[Studio, Session]) -> None:
     studio, tab = session
-    _short_condition(tab, "a person jumps")
-    tab.generate()
-    _settle(studio, tab)
+    _generate_short(studio, tab, "a person jumps")
     tab.shape_edits.edit(Shape("male", [0.5] + [0.0] * 9))
     time.sleep(2 * DEBOUNCE_S)  # the edit rests: its full motion is queued
     _settle(studio, tab)
@@ -187,9 +190,7 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
 
 def test_a_closed_tab_is_offered_back_and_restores(session: tuple[Studio, Session]) -> None:
     studio, tab = session
-    _short_condition(tab, "a person waves")
-    tab.generate()
-    _settle(studio, tab)
+    _generate_short(studio, tab, "a person waves")
     closed = tab.projects.closed_tab()
     assert closed is not None and closed.bodies == len(tab.lineup)
     before = _row(tab)
@@ -281,9 +282,7 @@ def test_a_gesture_ends_when_undo_or_a_pause_comes_between_edits(
     session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     studio, tab = session
-    _short_condition(tab, "a person waves")
-    tab.generate()
-    _settle(studio, tab)
+    _generate_short(studio, tab, "a person waves")
     original = _row(tab)
     body = tab.lineup.selected_body
     edits = tab.shape_edits
