@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
+from typing import NamedTuple
 
 import viser
 
@@ -45,6 +46,18 @@ MODE_HINTS: dict[str, str] = {
 UNTRAINED_BANNER = "**Untrained model:** motions are noise until the demo checkpoint ships."
 
 
+class _Measured(NamedTuple):
+    """A body's measures and what they were measured on."""
+
+    clip: MotionClip
+    gender: str
+    beats: tuple[int, ...] | None
+    measures: BodyMeasures
+
+    def measures_the(self, clip: MotionClip, gender: str, beats: tuple[int, ...] | None) -> bool:
+        return self.clip is clip and self.gender == gender and self.beats == beats
+
+
 class Session:
     """The studio of one browser tab."""
 
@@ -66,8 +79,8 @@ class Session:
         """The condition the shown motions were generated under; None before the first generation."""
         self._requested: ConditionSpec | None = None
         """The condition of the latest Generate or sweep, shown or still running: what edits generate under."""
-        self._measured: dict[int, tuple[MotionClip, str, tuple[int, ...] | None, BodyMeasures]] = {}
-        """Per body uid, the clip, gender and beats last measured, and their measures."""
+        self._measured: dict[int, _Measured] = {}
+        """Per body uid, what was measured last and its measures."""
 
         gui = client.gui
         gui.set_panel_label("Odoriko Studio")
@@ -320,12 +333,11 @@ class Session:
                 continue
             own_beats = beats if body.made_from and not body.estimated else None
             previous = kept.get(body.uid)
-            if previous is not None and previous[0] is body.clip and previous[1:3] == (body.shape.gender, own_beats):
-                measures = previous[3]
-            else:
+            if previous is None or not previous.measures_the(body.clip, body.shape.gender, own_beats):
                 measures = measure(body.clip, self.body_model(body.shape), music_beats=own_beats)
-            self._measured[body.uid] = (body.clip, body.shape.gender, own_beats, measures)
-            rows.append((self.lineup.title(index, body), body.shape, measures))
+                previous = _Measured(body.clip, body.shape.gender, own_beats, measures)
+            self._measured[body.uid] = previous
+            rows.append((self.lineup.title(index, body), body.shape, previous.measures))
         self.bodies_panel.show_measures(rows, swept_beta=self.lineup.swept_beta)
 
     # ----------------------------------------------------------------------------------------- projects
