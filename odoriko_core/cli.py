@@ -12,8 +12,12 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
+
+if TYPE_CHECKING:
+    from odoriko_core.model.config import OdorikoConfig
 
 EXPORT_FORMATS = ("npz", "bvh", "bvh-m", "glb", "mp4")  # bvh-m: BVH in metres, for Blender
 _ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -162,6 +166,7 @@ def _train(args: argparse.Namespace) -> int:
     if args.frames_per_token is not None:
         generator = dataclasses.replace(model_config.generator, frames_per_token=args.frames_per_token)
         model_config = dataclasses.replace(model_config, generator=generator)
+    model_config = _config_of_run(Path(args.out), requested=model_config)
     train_config = TrainConfig(
         steps=args.steps,
         batch_size=args.batch_size,
@@ -211,6 +216,25 @@ def _train(args: argparse.Namespace) -> int:
         print(f"starting from the weights of {args.init_from}; initialised afresh: {', '.join(fresh) or 'none'}")
     trainer.fit(max_seconds=None if args.minutes is None else 60 * args.minutes)
     return 0
+
+
+def _config_of_run(out_dir: Path, *, requested: OdorikoConfig) -> OdorikoConfig:
+    """A resumed run keeps the model it began with, so that a default changed since does not orphan it.
+
+    The flags name the generator (--config, --frames-per-token), which must match the run's; the
+    estimator is the run's own (runs begun before `proportion_norm` existed keep their LayerNorm).
+    """
+    meta_path = out_dir / "training_state.json"
+    if not meta_path.is_file():
+        return requested
+    import json
+
+    from odoriko_core.model.config import OdorikoConfig
+
+    saved = OdorikoConfig.from_dict(json.loads(meta_path.read_text())["model_config"])
+    if saved.generator != requested.generator:
+        raise ValueError(f"{out_dir} holds a run of another generator config; use a new --out")
+    return saved
 
 
 def _evaluate(args: argparse.Namespace) -> int:

@@ -13,6 +13,7 @@ import torch
 from safetensors.torch import load_file
 from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 
+from odoriko_core.cli import _config_of_run
 from odoriko_core.conditions import TextEncoder
 from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
@@ -235,6 +236,30 @@ def test_resume_continues_exactly(data, tmp_path: Path) -> None:
     for name, value in parameters(straight).items():
         assert torch.equal(value, parameters(resumed)[name]), name
     assert straight.history.losses["total"] == resumed.history.losses["total"]
+
+
+def test_a_run_saved_before_a_config_field_existed_resumes_as_it_began(data, tmp_path: Path) -> None:
+    """Runs saved before `proportion_norm` existed hold no such key: the CLI rebuilds their LayerNorm
+    estimator rather than today's default, and the trainer resumes it; a different generator is refused."""
+    trainer = make_trainer(data, tmp_path)  # TINY_MODEL's estimator has the LayerNorm
+    trainer.fit(until=2, show_progress=False)
+    meta_path = tmp_path / "training_state.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["model_config"]["estimator"]["proportion_norm"]
+    meta_path.write_text(json.dumps(meta))
+    today = dataclasses.replace(
+        TINY_MODEL, estimator=dataclasses.replace(TINY_MODEL.estimator, proportion_norm="batch")
+    )
+    config = _config_of_run(tmp_path, requested=today)
+    assert config == TINY_MODEL
+    resumed = Trainer(
+        data, model_config=config, train_config=TINY_TRAINING, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
+    )
+    assert resumed.resume() and resumed.step == 2
+    wider = dataclasses.replace(TINY_MODEL, generator=dataclasses.replace(TINY_MODEL.generator, frames_per_token=4))
+    with pytest.raises(ValueError, match="another generator config"):
+        _config_of_run(tmp_path, requested=wider)
+    assert _config_of_run(tmp_path / "new", requested=today) == today
 
 
 def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) -> None:

@@ -109,8 +109,14 @@ class TrainConfig:
             raise ValueError("estimation_max_frames must be >= estimation_min_frames")
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ValueError(f"learning_rate must be a positive number, got {self.learning_rate}")
-        probabilities = ("condition_drop_probability", "placeholder_probability", "music_only_probability",
-                         "text_token_drop_probability", "music_high_noise_probability", "low_noise_probability")
+        probabilities = (
+            "condition_drop_probability",
+            "placeholder_probability",
+            "music_only_probability",
+            "text_token_drop_probability",
+            "music_high_noise_probability",
+            "low_noise_probability",
+        )
         for name in probabilities:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
@@ -463,7 +469,7 @@ class Trainer:
         if not (state_path.is_file() and meta_path.is_file()):
             return False
         meta = json.loads(meta_path.read_text())
-        if meta["model_config"] != self.model_config.to_dict():
+        if OdorikoConfig.from_dict(meta["model_config"]) != self.model_config:
             raise ValueError(f"{self.out_dir} holds a run of another model config; use a new --out")
         tensors = load_file(str(state_path), device=str(self.device))
         self.model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")}, strict=True)
