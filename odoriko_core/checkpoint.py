@@ -179,3 +179,38 @@ def assemble(*, generator: Checkpoint, estimator: Checkpoint) -> Checkpoint:
         body_model_id=generator.body_model_id,
         metadata={**generator.metadata, "estimator_from": estimator.metadata},
     )
+
+
+def blend_generators(base: Checkpoint, tuned: Checkpoint, *, weight: float) -> Checkpoint:
+    """`base` with its generator weights moved `weight` of the way to `tuned`'s: (1 − w)·base + w·tuned.
+
+    A continuation from the same starting point trades some of what its start did well for what it
+    learnt (in this project the walks' female/male differences for text fidelity); interpolating the two
+    in weight space keeps part of each, as WiSE-FT does for fine-tuned classifiers. Both must be one
+    generator architecture normalised by one corpus's statistics; the estimator is `base`'s.
+    """
+    if not 0.0 <= weight <= 1.0:
+        raise ValueError(f"the blend weight must lie in [0, 1], got {weight}")
+    if base.config.generator != tuned.config.generator:
+        raise CheckpointError("the generators to blend have different configs")
+    if base.body_model_id != tuned.body_model_id:
+        raise CheckpointError(
+            f"the generators refer to different bodies: {base.body_model_id!r}, {tuned.body_model_id!r}"
+        )
+    for name in ("generation_stats", "music_stats"):
+        mine, theirs = getattr(base, name), getattr(tuned, name)
+        if not (torch.equal(mine.mean, theirs.mean) and torch.equal(mine.std, theirs.std)):
+            raise CheckpointError(f"the generators to blend were normalised by different {name.replace('_', ' ')}")
+    state_dict = dict(base.state_dict)
+    for name, tensor in base.state_dict.items():
+        if name.startswith("generator.") and tensor.is_floating_point():
+            state_dict[name] = torch.lerp(tensor, tuned.state_dict[name].to(tensor.dtype), weight)
+    return Checkpoint(
+        config=base.config,
+        state_dict=state_dict,
+        generation_stats=base.generation_stats,
+        estimation_stats=base.estimation_stats,
+        music_stats=base.music_stats,
+        body_model_id=base.body_model_id,
+        metadata={**base.metadata, "blended_with": {"weight": weight, "metadata": tuned.metadata}},
+    )

@@ -120,12 +120,14 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _assemble(args: argparse.Namespace) -> int:
-    from odoriko_core.checkpoint import assemble, load_checkpoint, save_checkpoint
+    from odoriko_core.checkpoint import assemble, blend_generators, load_checkpoint, save_checkpoint
 
     out = Path(args.out)
     if out.exists() and not args.overwrite:
         raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
     generator, estimator = load_checkpoint(Path(args.generator)), load_checkpoint(Path(args.estimator))
+    if args.blend is not None:
+        generator = blend_generators(generator, load_checkpoint(Path(args.blend)), weight=args.blend_weight)
     combined = assemble(generator=generator, estimator=estimator)
     save_checkpoint(combined, out)
     print(out)
@@ -462,6 +464,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     assembled.add_argument("--generator", required=True, help="checkpoint whose generator half is taken")
     assembled.add_argument("--estimator", required=True, help="checkpoint whose estimation half is taken")
+    assembled.add_argument(
+        "--blend",
+        default=None,
+        metavar="CHECKPOINT",
+        help="a continuation of --generator's: the generator's weights become (1 - w)·generator + w·blend",
+    )
+    assembled.add_argument(
+        "--blend-weight", type=float, default=0.5, metavar="W", help="w of --blend, in [0, 1] (default: 0.5)"
+    )
     assembled.add_argument("--out", required=True, help="the new checkpoint folder")
     assembled.add_argument("--overwrite", action="store_true")
     assembled.set_defaults(handler=_assemble)

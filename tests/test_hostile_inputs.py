@@ -325,3 +325,30 @@ def test_assemble_takes_each_half_from_its_checkpoint(tmp_path: Path) -> None:
     other = a.__class__(**{**a.__dict__, "body_model_id": "another body"})
     with pytest.raises(CheckpointError, match="different bodies"):
         assemble(generator=other, estimator=b)
+
+
+def test_a_blend_interpolates_the_generator_and_refuses_what_does_not_match(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from odoriko_core.checkpoint import blend_generators
+    from odoriko_core.cli import main
+    from odoriko_core.motion.normalization import MotionStats
+    from odoriko_core.pipeline import Odoriko
+
+    for seed, name in ((1, "a"), (2, "b"), (3, "e")):
+        Odoriko.untrained(seed=seed).save_pretrained(tmp_path / name)
+    common = ["assemble-checkpoint", "--generator", str(tmp_path / "a"), "--estimator", str(tmp_path / "e")]
+    assert main([*common, "--blend", str(tmp_path / "b"), "--blend-weight", "0.25", "--out", str(tmp_path / "c")]) == 0
+    a, b, e, c = (load_checkpoint(tmp_path / name) for name in "abec")
+    for name, tensor in c.state_dict.items():
+        expected = 0.75 * a.state_dict[name] + 0.25 * b.state_dict[name] if name.startswith("generator.") else None
+        if expected is None:
+            assert torch.equal(tensor, e.state_dict[name]), name
+        elif tensor.is_floating_point():
+            torch.testing.assert_close(tensor, expected, rtol=0, atol=1e-6)
+    assert main([*common, "--blend", str(tmp_path / "b"), "--blend-weight", "1.5", "--out", str(tmp_path / "d")]) == 2
+    assert "[0, 1]" in capsys.readouterr().err and not (tmp_path / "d").exists()
+    stats = a.generation_stats
+    restated = b.__class__(**{**b.__dict__, "generation_stats": MotionStats(stats.mean + 1.0, stats.std)})
+    with pytest.raises(CheckpointError, match="different generation stats"):
+        blend_generators(a, restated, weight=0.5)
