@@ -78,6 +78,9 @@ def main() -> None:
     parser.add_argument(
         "--edits-only", action="store_true", help="stop after the β edits: a before/after run of the slider path"
     )
+    parser.add_argument(
+        "--shadows", action="store_true", help="every tab with shadows on, as before they were off by default"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     from playwright.sync_api import sync_playwright
@@ -85,14 +88,15 @@ def main() -> None:
     steal = StealMeter()
     frames = round(args.seconds * 20)
     print(
-        f"threads={args.threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} frames={frames}",
+        f"threads={args.threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} frames={frames} "
+        f"shadows={'on' if args.shadows else 'off'}",
         flush=True,
     )
     launched = time.perf_counter()
     model = Odoriko.from_pretrained()
     loaded_s = time.perf_counter() - launched
     started = time.perf_counter()
-    running = Studio(model, untrained=False, host="127.0.0.1", port=free_port())
+    running = Studio(model, untrained=False, host="127.0.0.1", port=free_port(), shadows=args.shadows)
     serving_s = time.perf_counter() - started
     print(
         f"launch: model loaded in {loaded_s:.2f} s, studio serving {serving_s:.2f} s later "

@@ -67,6 +67,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="require this access token (a random one if none is given): the studio is then "
         "opened only through the printed link. Use it with --host beyond loopback",
     )
+    parser.add_argument(
+        "--shadows",
+        action="store_true",
+        help="open every tab with shadows on (View panel); off by default, since a browser without a "
+        "GPU draws them in software, slowing every tab",
+    )
     return parser
 
 
@@ -98,7 +104,8 @@ class Studio:
     """A running studio: the viser server, the model, the job queue and the live sessions by client id.
 
     Only pages of the studio's own origin may connect (`studio.guard`); with `token`, only those opened
-    through `url`, which carries it. `port` 0 picks a free port; any other port must be free.
+    through `url`, which carries it. `port` 0 picks a free port; any other port must be free. `shadows` is
+    every new tab's first View setting.
     """
 
     def __init__(
@@ -109,8 +116,10 @@ class Studio:
         host: str = "127.0.0.1",
         port: int = 8080,
         token: str | None = None,
+        shadows: bool = False,
     ) -> None:
         self.model = model
+        self.shadows = shadows
         self.untrained = untrained
         self.token = token
         self.jobs = JobQueue()
@@ -154,6 +163,7 @@ class Studio:
             workdir=workdir,
             tracks=self.tracks,
             closed_tab=self.closed_tab,
+            shadows=self.shadows,
         )
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
@@ -212,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     try:
         model, untrained = load_model(args.checkpoint, smpl_dir=args.smpl_dir)
-        studio = Studio(model, untrained=untrained, host=args.host, port=args.port, token=token)
+        studio = Studio(model, untrained=untrained, host=args.host, port=args.port, token=token, shadows=args.shadows)
     except (CheckpointError, BodyModelFileError, StudioStartError) as error:
         print(f"launch_studio.py: error: {error}", file=sys.stderr)
         return 2

@@ -163,8 +163,10 @@ class PlaybackPanel:
         on_speed: Callable[[float], None],
         on_loop: Callable[[bool], None],
         on_view: Callable[[], None],
+        on_shadows: Callable[[bool], None],
         on_frame_camera: Callable[[], None],
         views: Sequence[str],
+        shadows: bool,
     ) -> None:
         self._beats: tuple[Sequence[int], float | None] | None = None
         with pinned:  # the transport stays in view while the panel scrolls
@@ -185,6 +187,11 @@ class PlaybackPanel:
             )
             self.skeleton = gui.add_checkbox("Skeleton", False, hint="Draw the joints and bones over each body")
             self.trajectory = gui.add_checkbox("Root path", False, hint="Draw each body's pelvis path on the floor")
+            self.shadows = gui.add_checkbox(
+                "Shadows",
+                shadows,
+                hint="Shadows on the floor: the browser draws the scene twice a frame, slow without a GPU",
+            )
             self.camera = gui.add_dropdown(
                 "Camera",
                 tuple(views),
@@ -205,6 +212,7 @@ class PlaybackPanel:
         self.loop.on_update(lambda _: on_loop(self.loop.value))
         for toggle in (self.in_place, self.skeleton, self.trajectory):
             toggle.on_update(lambda _: on_view())
+        self.shadows.on_update(lambda _: on_shadows(self.shadows.value))
         self.frame_camera.on_click(lambda _: on_frame_camera())
         for control in (self.camera, self.narrow):
             control.on_update(lambda event: on_frame_camera() if event.client is not None else None)

@@ -395,9 +395,17 @@ class BodyRig:
         return path
 
 
-def add_stage(scene: viser.SceneApi) -> None:
+def add_stage(scene: viser.SceneApi, *, shadows: bool) -> None:
     scene.set_up_direction("+z")
     scene.add_grid("/ground", width=20.0, height=20.0, plane="xy", cell_size=0.5, section_size=1.0)
+    set_shadows(scene, shadows)
+
+
+def set_shadows(scene: viser.SceneApi, on: bool) -> None:
+    """Off by default: the lights' shadow map draws the scene a second time every frame, which in the
+    software WebGL of a machine without a GPU slows every tab open beside it, for a soft patch under
+    each body (docs/performance.md)."""
+    scene.configure_default_lights(enabled=True, cast_shadow=on)
 
 
 def palette_color(index: int, *, used: Sequence[tuple[int, int, int]] = ()) -> tuple[int, int, int]:

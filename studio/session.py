@@ -71,8 +71,10 @@ class Session:
         workdir: Path,
         tracks: TrackLibrary | None = None,
         closed_tab: ClosedTab | None = None,
+        shadows: bool = False,
     ) -> None:
-        """`closed_tab`, the project of the tab that closed last, is offered back (a reload restores)."""
+        """`closed_tab`, the project of the tab that closed last, is offered back (a reload restores);
+        `shadows` is the View panel's first setting."""
         self.model = model
         self.lineup = Lineup(Shape("female"), beta_names=model.body("neutral").data.beta_names)
         self.condition: ConditionSpec | None = None
@@ -90,7 +92,12 @@ class Session:
         with timeline:
             self.tab = Tab(client, jobs=jobs, workdir=workdir)
         self.viewport = Viewport(
-            self.tab, lineup=self.lineup, body_model=self.body_model, on_select=self.select, pinned=timeline
+            self.tab,
+            lineup=self.lineup,
+            body_model=self.body_model,
+            on_select=self.select,
+            pinned=timeline,
+            shadows=shadows,
         )
         tabs = gui.add_tab_group()
         with tabs.add_tab("Condition", viser.Icon.SPARKLES):

@@ -21,7 +21,7 @@ from studio.condition_panel import MusicTrack
 from studio.jobs import Debouncer
 from studio.lineup import BodyState, Lineup
 from studio.playback import Clock, PlaybackPanel
-from studio.scene import BodyRig, add_stage, lane_offsets
+from studio.scene import BodyRig, add_stage, lane_offsets, set_shadows
 from studio.tab import Tab
 
 
@@ -43,6 +43,7 @@ class Viewport:
         body_model: Callable[[Shape], BodyModel],
         on_select: Callable[[int], None],
         pinned: viser.GuiFolderHandle,
+        shadows: bool,
     ) -> None:
         self._tab = tab
         self._lineup = lineup
@@ -61,14 +62,16 @@ class Viewport:
             on_speed=self._speed,
             on_loop=lambda loop: self.clock.set_loop(loop),
             on_view=self._view,
+            on_shadows=lambda on: set_shadows(tab.client.scene, on),
             on_frame_camera=self.frame_camera,
             views=VIEWS,
+            shadows=shadows,
         )
         self.music = MusicPlayer(tab.client)
         self.panel.set_audio_note(None if self.music.available else UNAVAILABLE_NOTE)
         self.clock = Clock(self._show_frame, on_wrap=self._wrapped, on_end=self._ended)
         self._resync = Debouncer(lambda: self.panel.resync(self.clock.frame), delay_s=0.3)
-        add_stage(tab.client.scene)
+        add_stage(tab.client.scene, shadows=shadows)
 
     # ------------------------------------------------------------------------------------------- bodies
     def view_options(self) -> dict[str, bool]:

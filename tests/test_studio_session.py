@@ -333,3 +333,28 @@ def test_an_edit_of_one_body_measures_that_body_alone(
     tab.row_edits.undo()
     tab.row_edits.undo()
     _settle(studio, tab)
+
+
+def test_shadows_start_as_the_studio_says_and_follow_the_view_toggle(monkeypatch: pytest.MonkeyPatch) -> None:
+    import viser
+
+    lit: list[tuple[bool, bool]] = []
+    monkeypatch.setattr(
+        viser.SceneApi,
+        "configure_default_lights",
+        lambda self, enabled=True, cast_shadow=True: lit.append((enabled, cast_shadow)),
+    )
+    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port(), shadows=True)
+    try:
+        with bare_tab(studio) as tab:
+            assert tab.viewport.panel.shadows.value
+            assert lit == [(True, True)]
+            tab.viewport.panel.shadows.value = False
+            assert lit == [(True, True), (True, False)]
+    finally:
+        studio.stop()
+
+
+def test_a_tab_opens_without_shadows_by_default(session: tuple[Studio, Session]) -> None:
+    _, tab = session
+    assert not tab.viewport.panel.shadows.value
