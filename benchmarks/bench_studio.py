@@ -5,7 +5,10 @@
   (debounce, 0.25 s, included), and in the page, by `performance.now()` from Enter going down to the
   status line reporting the new motion (it is sent after the meshes). The generate call alone is timed
   on the same model.
-- **Tabs**: a second tab opened while the first generates, until its panel answers; then its reload.
+- **Tabs**: a second tab opened while the first generates, until its panel answers; then its reload. Twice:
+  with the first page drawing beside it (two windows side by side), and with the first page behind it,
+  its requestAnimationFrame held as Chromium holds it for a tab that is not in front (headless Chromium
+  draws every page, so the benchmark holds it itself).
 - **Six bodies playing**: `--tabs` tabs each with a six-body sweep (all but one opened by a bare WebSocket
   client: a second software-WebGL page on two cores starves the first); in the browser's, the WebSocket bytes
   the page receives per played frame (bone transforms, labels and the timeline; no vertices), and the
@@ -160,9 +163,10 @@ def _tabs_playback_memory(  # noqa: ANN001 - Playwright objects
     browser, running: Studio, page, session: Session, args: argparse.Namespace, frames: int
 ) -> None:
     """The rows after the edits: a second tab and its reload, six bodies playing, memory; the screenshot."""
-    tab_open, reload = _second_tab(browser, running, page)
-    _row("a new tab usable while another generates", [tab_open], target=3.0)
-    _row("that tab reloaded", [reload], target=3.0)
+    for behind, where in ((False, "drawing beside it"), (True, "behind it")):
+        tab_open, reload = _second_tab(browser, running, page, behind=behind)
+        _row(f"a new tab usable while another generates, the other {where}", [tab_open], target=3.0)
+        _row(f"that tab reloaded, the other {where}", [reload], target=3.0)
     traffic, fps, resident = _six_body_tabs(browser, running, tabs=args.tabs, seconds=args.seconds)
     print(f"\nsix bodies playing: {traffic:.0f} bytes per frame received by the page, {fps:.1f} frames/s drawn")
     print(f"studio process with {args.tabs} tabs of six bodies open: {resident:.2f} GiB resident (target 2 GiB)")
@@ -184,10 +188,22 @@ def _tabs_playback_memory(  # noqa: ANN001 - Playwright objects
         page.screenshot(path=str(args.screenshot))
 
 
-def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa: ANN001 - Playwright objects
+# What Chromium does to a tab that is not in front: its requestAnimationFrame callbacks wait, so it draws
+# nothing until it is shown again (here: until __odorikoShow()).
+HOLD_FRAMES_JS = """() => {
+    const held = [], request = window.requestAnimationFrame.bind(window);
+    window.requestAnimationFrame = callback => held.push(callback);
+    window.__odorikoShow = () => { window.requestAnimationFrame = request; held.splice(0).forEach(request); };
+}"""
+
+
+def _second_tab(browser, running: Studio, first, *, behind: bool) -> tuple[float, float]:  # noqa: ANN001
     """Seconds until a second tab shows its body and answers, while the first tab's Generate runs; then
-    until that tab, reloaded, does so again."""
+    until that tab, reloaded, does so again. `behind`: the first page draws nothing meanwhile, as a tab
+    that the new one went in front of."""
     first.get_by_role("tab", name="Condition").click()
+    if behind:
+        first.evaluate(HOLD_FRAMES_JS)
     first.get_by_role("button", name="Generate").click()
     page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
 
@@ -202,6 +218,8 @@ def _second_tab(browser, running: Studio, first) -> tuple[float, float]:  # noqa
     tab_open = usable(lambda: page.goto(running.url))
     reload = usable(page.reload)
     page.context.close()
+    if behind:
+        first.evaluate("window.__odorikoShow()")
     return tab_open, reload
 
 
