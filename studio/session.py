@@ -236,6 +236,9 @@ class Session:
             self.tab.jobs.cancel(lambda key: self.tab.owns(key, "body"))
         key = self.tab.job_key("motion") if whole else self.tab.job_key("body", bodies[0].uid)
         label = f"Generating {len(bodies)} bod{'y' if len(bodies) == 1 else 'ies'}"
+        # A released edit: the old motion would only be drawn until the new one replaces it, so the row
+        # stands still meanwhile, leaving the cores to the sampler (Viewport.hold).
+        release = self.viewport.hold() if edit_started is not None else None
 
         def work(context: JobContext) -> list[MotionClip]:
             return sample(self.model, spec, shapes, noise, progress=context.progress)
@@ -245,7 +248,7 @@ class Session:
                 dict(zip(versions, clips, strict=True)), versions, spec, restart=whole, edit_started=edit_started
             )
 
-        self.tab.submit(key, work, done, label)
+        self.tab.submit(key, work, done, label, on_settled=release)
 
     def _deliver(
         self,

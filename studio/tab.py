@@ -59,8 +59,17 @@ class Tab:
         """Whether a job key is this tab's (and, with `kinds`, of one of those kinds)."""
         return isinstance(key, tuple) and len(key) > 1 and key[1] == self.key and (not kinds or key[0] in kinds)
 
-    def submit(self, key: Hashable, work: Callable[[JobContext], T], done: Callable[[T], None], label: str) -> None:
-        """Queue a job with this tab's progress bar and error reporting wired in."""
+    def submit(
+        self,
+        key: Hashable,
+        work: Callable[[JobContext], T],
+        done: Callable[[T], None],
+        label: str,
+        *,
+        on_settled: Callable[[], None] | None = None,
+    ) -> None:
+        """Queue a job with this tab's progress bar and error reporting wired in. `on_settled` runs once the
+        job is over, however it ended: delivered, failed, cancelled or replaced."""
         with self.lock:
             self._pending += 1
 
@@ -77,6 +86,8 @@ class Tab:
             if idle:
                 self.progress.value, self.progress.animated = 0.0, False
                 self.cancel_button.disabled = True
+            if on_settled is not None:
+                on_settled()
 
         self.jobs.submit(
             key,

@@ -4,6 +4,7 @@ the music that plays along. It reads the lineup and never changes it.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -54,6 +55,8 @@ class Viewport:
         self._loaded_audio: Path | None = None
         self._camera: CameraPose | None = None
         self._follow_from: np.ndarray | None = None
+        self._holds = 0
+        """Holds taken by `hold` and not yet released: while any is, playing frames are not sent."""
         self.panel = PlaybackPanel(
             tab.client.gui,
             pinned=pinned,
@@ -180,6 +183,24 @@ class Viewport:
             self.music.pause()
         self.panel.set_playing(self.clock.playing)
 
+    def hold(self) -> Callable[[], None]:
+        """Stop sending playing frames until the returned release is called (once; more calls do nothing).
+        The clock and the music run on, so the bodies resume at the frame the music is at.
+
+        A browser without a GPU spends most of two cores drawing a playing body (docs/performance.md), so
+        while the motion that replaces it is sampled, a still body leaves the cores to the sampler."""
+        with self._tab.lock:
+            self._holds += 1
+        released = threading.Event()
+
+        def release() -> None:
+            with self._tab.lock:
+                if not released.is_set():
+                    released.set()
+                    self._holds -= 1
+
+        return release
+
     def use_music(self, music: MusicTrack | None, samples: np.ndarray | None) -> None:
         """Audio and beat strip follow the motions on screen, not the panel's current choice."""
         self.panel.set_beats(
@@ -198,7 +219,7 @@ class Viewport:
 
     def _show_frame(self) -> None:
         with self._tab.lock:
-            if self._tab.closed:
+            if self._tab.closed or (self._holds and self.clock.playing):
                 return
             frame = self.clock.frame  # read under the lock: see Clock
             in_place = self.panel.in_place.value

@@ -358,3 +358,37 @@ def test_shadows_start_as_the_studio_says_and_follow_the_view_toggle(monkeypatch
 def test_a_tab_opens_without_shadows_by_default(session: tuple[Studio, Session]) -> None:
     _, tab = session
     assert not tab.viewport.panel.shadows.value
+
+
+def test_playing_frames_hold_while_an_edit_s_motion_is_sampled_and_resume_however_it_ends(
+    session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    studio, tab = session
+    _generate_short(studio, tab, "a person walks")
+    tab.viewport.play(True)
+    shown: list[int] = []
+    monkeypatch.setattr(tab.viewport.panel, "show_frame", lambda frame, num_frames: shown.append(frame))
+
+    def released_edit(beta0: float) -> threading.Event:
+        """A released edit whose motion waits behind a held worker; the gate lets the worker go."""
+        gate = threading.Event()
+        studio.jobs.submit("hold", lambda _: gate.wait(WAIT_S), owner="test", on_done=lambda _: None, on_error=print)
+        tab.shape_edits.edit(tab.lineup.bodies[0].shape.with_beta(0, beta0))
+        tab.shape_edits._debouncer.cancel()
+        tab.shape_edits._commit()
+        time.sleep(0.2)
+        shown.clear()
+        time.sleep(0.4)  # eight ticks of the clock
+        assert shown == []
+        return gate
+
+    released_edit(1.0).set()  # delivered
+    _settle(studio, tab)
+    time.sleep(0.4)
+    assert shown
+    gate = released_edit(-1.0)
+    tab.tab.cancel_all()  # cancelled before it ran
+    time.sleep(0.4)
+    assert shown
+    gate.set()
+    _settle(studio, tab)

@@ -3,15 +3,17 @@ session (a bare WebSocket client stands in for the browser), the shipped checkpo
 whose old motion keeps playing while the new one is sampled, as in the studio.
 
 Each edit is one value (a click or a typed number: no drag), so the time includes the debounce. Beside
-it, the same generate call timed alone, with nothing playing.
+it, the same generate call timed alone, with nothing playing. `--browser` opens the tab in headless
+Chromium instead, which draws the playing body on the same cores.
 
-    OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.edit_latency_split --edits 4
+    OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.edit_latency_split --edits 4 [--browser]
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import statistics
 import time
 from collections.abc import Callable
@@ -24,6 +26,7 @@ from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.shape_edits import DEBOUNCE_S
 from tests.studio_clients import bare_tab, free_port, text_spec
+from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab
 
 spent: dict[str, list[float]] = collections.defaultdict(list)
 
@@ -47,13 +50,23 @@ def main() -> None:
     parser.add_argument("--edits", type=int, default=4)
     parser.add_argument("--seconds", type=float, default=5.0, help="clip duration")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--browser", action="store_true", help="the tab in headless Chromium, not a bare client")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     model = Odoriko.from_pretrained()
     running = Studio(model, untrained=False, port=free_port())
     spec = text_spec("a person walks forward", num_frames=round(args.seconds * 20), steps=25)
     try:
-        with bare_tab(running) as tab:
+        with contextlib.ExitStack() as opened:
+            if args.browser:
+                from playwright.sync_api import sync_playwright
+
+                playwright = opened.enter_context(sync_playwright())
+                browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+                opened.callback(browser.close)
+                _, tab = open_tab(browser, running)
+            else:
+                tab = opened.enter_context(bare_tab(running))
             tab._requested = spec
             tab._submit_motion(spec, list(tab.lineup.bodies), whole=True)
             while tab.lineup.bodies[0].clip is None:
