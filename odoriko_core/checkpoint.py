@@ -181,6 +181,10 @@ def assemble(*, generator: Checkpoint, estimator: Checkpoint) -> Checkpoint:
     )
 
 
+STATS_TOLERANCE = 1e-4
+"""How far two checkpoints' normalisation may differ, in standard deviations, to count as the same."""
+
+
 def blend_generators(base: Checkpoint, tuned: Checkpoint, *, weight: float) -> Checkpoint:
     """`base` with its generator weights moved `weight` of the way to `tuned`'s: (1 − w)·base + w·tuned.
 
@@ -199,7 +203,9 @@ def blend_generators(base: Checkpoint, tuned: Checkpoint, *, weight: float) -> C
         )
     for name in ("generation_stats", "music_stats"):
         mine, theirs = getattr(base, name), getattr(tuned, name)
-        if not (torch.equal(mine.mean, theirs.mean) and torch.equal(mine.std, theirs.std)):
+        # In units of the feature's spread: the same corpus prepared on another machine differs by ~1e-7.
+        moved = torch.maximum((mine.mean - theirs.mean).abs(), (mine.std - theirs.std).abs()) / mine.std
+        if moved.max() > STATS_TOLERANCE:
             raise CheckpointError(f"the generators to blend were normalised by different {name.replace('_', ' ')}")
     state_dict = dict(base.state_dict)
     for name, tensor in base.state_dict.items():
