@@ -190,7 +190,7 @@ class PlaybackPanel:
             self.shadows = gui.add_checkbox(
                 "Shadows",
                 shadows,
-                hint="Shadows on the floor: the browser draws the scene twice a frame, slow without a GPU",
+                hint="Shadows on the floor: four drawing passes a frame instead of one, slow without a GPU",
             )
             self.camera = gui.add_dropdown(
                 "Camera",

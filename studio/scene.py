@@ -402,9 +402,9 @@ def add_stage(scene: viser.SceneApi, *, shadows: bool) -> None:
 
 
 def set_shadows(scene: viser.SceneApi, on: bool) -> None:
-    """Off by default: the lights' shadow map draws the scene a second time every frame, which in the
-    software WebGL of a machine without a GPU slows every tab open beside it, for a soft patch under
-    each body (docs/performance.md)."""
+    """Off by default: the default lights' three shadow maps make every frame four passes instead of one,
+    which in the software WebGL of a machine without a GPU slows every tab open beside it, for a soft
+    patch under each body (docs/performance.md)."""
     scene.configure_default_lights(enabled=True, cast_shadow=on)
 
 

@@ -4,7 +4,6 @@ the music that plays along. It reads the lineup and never changes it.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -191,12 +190,13 @@ class Viewport:
         while the motion that replaces it is sampled, a still body leaves the cores to the sampler."""
         with self._tab.lock:
             self._holds += 1
-        released = threading.Event()
+        held = True
 
         def release() -> None:
+            nonlocal held
             with self._tab.lock:
-                if not released.is_set():
-                    released.set()
+                if held:
+                    held = False
                     self._holds -= 1
 
         return release
