@@ -1,9 +1,8 @@
 """What a studio page costs the browser to draw, shadows on and off: the CPU of Chromium's GPU process
 (where SwiftShader draws every page's WebGL), the page's frame rate (requestAnimationFrame) and the
 WebGL render passes per second (each clears its target once: a shadow map, the frame itself), with one
-body standing and with six bodies playing. Both settings in one page, alternated. `--viewport` sizes the
-page: what scales with it is Chromium compositing the page, not the scene (which viser's `?fixedDpr=`
-scales alone).
+body standing, one playing and six playing. Both settings in one page, alternated; `--viewport` sizes
+the page.
 
     OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.render_cost --repeats 2 [--viewport 640x400]
 """
@@ -19,6 +18,7 @@ from playwright.sync_api import Page, sync_playwright
 from benchmarks.bench_studio import FRAME_RATE_JS, _six_bodies
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
+from studio.session import Session
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, wait_until
 
 # Counts the render passes: three.js clears its target once per pass (a shadow map, the frame itself).
@@ -57,6 +57,14 @@ def measure(page: Page, *, seconds: float) -> tuple[float, float, float]:
     return cpu, fps, passes
 
 
+def _one_body(session: Session, *, seconds: float) -> None:
+    """One body walking, as Generate makes it, and wait until it plays."""
+    session.conditions.prompt.value = "a person walks forward"
+    session.conditions.seconds.value = seconds
+    session.generate()
+    wait_until(lambda: session.lineup.bodies[0].clip is not None and session.viewport.clock.playing, what="motion")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2, help="off/on pairs per scene")
@@ -72,7 +80,9 @@ def main() -> None:
             page.evaluate(COUNT_CLEARS_JS)
             print("| scene | shadows | GPU process (CPU s/s) | page frames /s | WebGL render passes /s |")
             print("|---|---|---:|---:|---:|", flush=True)
-            for scene in ("one body standing", "six bodies playing"):
+            for scene in ("one body standing", "one body playing", "six bodies playing"):
+                if scene == "one body playing":
+                    _one_body(session, seconds=5.0)
                 if scene == "six bodies playing":
                     _six_bodies(session, seconds=5.0)
                     wait_until(lambda: session.viewport.clock.playing, what="playback")
