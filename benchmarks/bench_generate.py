@@ -5,7 +5,8 @@ UniPC, median of ``--repeats`` calls after one warm-up:
 
 1. latency for steps 1, 5, 10, 25, 50 × bodies 1, 2, 4, 6, with each cell's ratio to one body at the
    same steps (the speed issue's "four bodies ≤ 2× one body") and to its target (1 s for one body at 25
-   steps, slider release to motion; 1.5 s for four; 0.4 s for a draft);
+   steps, slider release to motion; 1.5 s for four; 0.4 s for a draft), a row per guidance interval
+   given (``--guidance-min-timesteps 0 25``: guided at every step, and at t ≥ 25 only);
 2. one call split by stage: text encoding, the denoiser (sampling), decoding the features into SMPL
    parameters, forward kinematics and grounding, and the rest. Stages are timed by wrapping the
    functions `generate` calls, so nothing is changed inside it.
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import statistics
 import time
 from collections import defaultdict
@@ -24,6 +26,7 @@ from collections.abc import Callable, Iterator
 
 import odoriko_core.pipeline as pipeline
 from odoriko_core.body import Shape
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
 from odoriko_core.pipeline import Odoriko
 
 PROMPT = "a person walks forward and waves with the right hand"
@@ -87,18 +90,25 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--steps", type=int, nargs="+", default=[1, 5, 10, 25, 50])
     parser.add_argument("--bodies", type=int, nargs="+", default=[1, 2, 4, 6])
+    parser.add_argument(
+        "--guidance-min-timesteps",
+        type=int,
+        nargs="+",
+        default=[GENERATION_GUIDANCE_MIN_TIMESTEP],
+        help="guide only at t ≥ each of these, one table each (default: the pipeline's)",
+    )
     args = parser.parse_args()
     model = Odoriko.from_pretrained(args.checkpoint)
     print(f"checkpoint: {args.checkpoint or 'shipped demo'}, {args.frames} frames, median of {args.repeats}\n")
 
-    print("| steps | " + " | ".join(f"{n} bod{'y' if n == 1 else 'ies'}" for n in args.bodies) + " |")
-    print("|---:|" + "---:|" * len(args.bodies))
-    for steps in args.steps:
+    print("| guided at t ≥ | steps | " + " | ".join(f"{n} bod{'y' if n == 1 else 'ies'}" for n in args.bodies) + " |")
+    print("|---:|---:|" + "---:|" * len(args.bodies))
+    for steps, min_timestep in itertools.product(args.steps, args.guidance_min_timesteps):
         cells, single = [], None
         for bodies in args.bodies:
             seconds = _median_seconds(
-                lambda s=steps, b=bodies: model.generate(
-                    text=PROMPT, shapes=_shapes(b), num_frames=args.frames, steps=s
+                lambda s=steps, b=bodies, t=min_timestep: model.generate(
+                    text=PROMPT, shapes=_shapes(b), num_frames=args.frames, steps=s, guidance_min_timestep=t
                 ),
                 args.repeats,
             )
@@ -110,7 +120,7 @@ def main() -> None:
             if target is not None:
                 cell += f", {seconds / target:.2f} of {target:g} s"
             cells.append(cell)
-        print(f"| {steps} | " + " | ".join(cells) + " |")
+        print(f"| {min_timestep} | {steps} | " + " | ".join(cells) + " |")
 
     print("\n| stage (25 steps) | 1 body | 4 bodies |\n|---|---:|---:|")
     split = {n: stage_split(model, bodies=n, steps=25, frames=args.frames, repeats=args.repeats) for n in (1, 4)}

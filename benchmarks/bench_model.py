@@ -6,7 +6,8 @@ and unconditional passes batched into one forward per step, with a known body, c
 of ``--text-tokens`` tokens: 16 by default (the corpus's captions are 8–20 MiniLM tokens with the
 special tokens), ``max_text_tokens`` (40, the longest the text encoder hands over) for the worst case.
 Weights are random: latency does not depend on them. This is the model alone (`sample`), not the
-pipeline's encode/decode/grounding. Run with ``OMP_WAIT_POLICY=PASSIVE`` so idle OpenMP threads do
+pipeline's encode/decode/grounding. ``--guidance-min-timestep 25`` guides only the steps at t ≥ 25, the
+conditional pass alone below (`GuidedDenoiser`). Run with ``OMP_WAIT_POLICY=PASSIVE`` so idle OpenMP threads do
 not spin.
 
 A cell whose single guided step, times the step count, would exceed ``--max-sample-s`` is not run in
@@ -27,6 +28,7 @@ import time
 import torch
 
 from odoriko_core.diffusion import GuidedDenoiser, sample
+from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.model import ConditionBatch, Gender, SAMTConfig, ShapeAwareMotionTransformer, ShapeBatch
 
 PRESETS = {
@@ -41,7 +43,9 @@ TARGET_S = {1: 0.5, 4: 1.0}
 """The generator issue's targets for one and four bodies, fp32."""
 
 
-def _guided(model: ShapeAwareMotionTransformer, *, batch: int, frames: int, tokens: int) -> GuidedDenoiser:
+def _guided(
+    model: ShapeAwareMotionTransformer, *, batch: int, frames: int, tokens: int, min_timestep: int
+) -> GuidedDenoiser:
     config = model.config
     conditions = ConditionBatch.create(
         text_tokens=torch.randn(batch, tokens, config.text_token_dim),
@@ -51,7 +55,7 @@ def _guided(model: ShapeAwareMotionTransformer, *, batch: int, frames: int, toke
     gender = torch.full((batch,), int(Gender.FEMALE))
     shape = ShapeBatch.condition(gender, torch.randn(batch, config.num_betas))
     frame_mask = torch.ones(batch, frames, dtype=torch.bool)
-    return GuidedDenoiser(model, conditions=conditions, shape=shape, frame_mask=frame_mask)
+    return GuidedDenoiser(model, conditions=conditions, shape=shape, frame_mask=frame_mask, min_timestep=min_timestep)
 
 
 def _cell(
@@ -65,12 +69,13 @@ def _cell(
     budget_s: float,
     max_sample_s: float,
     tokens: int,
+    min_timestep: int,
 ) -> tuple[float, str]:
-    """(seconds, 'runs' or 'est'): the median over full samples, or steps × one timed step."""
-    denoiser = _guided(model, batch=batch, frames=frames, tokens=tokens)
+    """(seconds, 'runs' or 'est'): the median over full samples, or steps × one timed guided step."""
+    denoiser = _guided(model, batch=batch, frames=frames, tokens=tokens, min_timestep=min_timestep)
     shape = (batch, frames, model.config.motion_dim)
     autocast = torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
-    x_t, timesteps = torch.zeros(shape), torch.zeros(batch, dtype=torch.long)
+    x_t, timesteps = torch.zeros(shape), torch.full((batch,), CosineSchedule().num_train_timesteps - 1)
     times: list[float] = []
     with torch.inference_mode(), autocast:
         denoiser(x_t, timesteps)  # warms up the allocator and oneDNN's kernels for these shapes
@@ -93,6 +98,9 @@ def main() -> None:
     parser.add_argument("--batches", nargs="+", type=int, default=[1, 4])
     parser.add_argument("--frames", type=int, default=196)
     parser.add_argument("--steps", type=int, default=25)
+    parser.add_argument(
+        "--guidance-min-timestep", type=int, default=0, help="guide only at t ≥ this (default 0: every step)"
+    )
     parser.add_argument("--repeats", type=int, default=5, help="most timed samples per cell")
     parser.add_argument("--budget-s", type=float, default=30.0, help="no new sample once a cell has used this")
     parser.add_argument("--max-sample-s", type=float, default=300.0, help="estimate cells slower than this")
@@ -107,7 +115,7 @@ def main() -> None:
     print(
         f"threads={torch.get_num_threads()} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} "
         f"torch={torch.__version__} frames={args.frames} steps={args.steps} text tokens={args.text_tokens} "
-        "(UniPC, CFG batched)"
+        f"(UniPC, CFG batched, guided at t ≥ {args.guidance_min_timestep})"
     )
     print(
         "| config | params | batch | fp32 median (s) | runs | × demo-k1 | × target | bf16 autocast median (s) | runs |"
@@ -130,6 +138,7 @@ def main() -> None:
                     budget_s=args.budget_s,
                     max_sample_s=args.max_sample_s,
                     tokens=min(args.text_tokens, model.config.max_text_tokens),
+                    min_timestep=args.guidance_min_timestep,
                 )
                 for bf16 in (False, True)
             )

@@ -96,6 +96,7 @@ def _generate(args: argparse.Namespace) -> int:
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
         **_smoothing(args),
+        **_guidance_interval(args),
     )
     _write(clips, args, soundtrack=args.music, soundtrack_offset_s=args.music_offset)
     return 0
@@ -263,7 +264,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     config = ResultsConfig.quick() if args.quick else ResultsConfig()
-    config = dataclasses.replace(config, steps=args.steps, corpus_seed=args.seed)
+    config = dataclasses.replace(config, steps=args.steps, corpus_seed=args.seed, **_guidance_interval(args))
     text_motion = None
     if args.guo_evaluator:
         from odoriko_core.evaluation.guo import GuoTextMotion
@@ -407,6 +408,20 @@ def _smoothing(args: argparse.Namespace) -> dict[str, float]:
     return {} if args.smoothing is None else {"smoothing": args.smoothing}
 
 
+def _add_guidance_interval_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--guidance-min-timestep",
+        type=int,
+        default=None,
+        help="guide only at timesteps t ≥ this of the 50, the conditional pass alone below (default: the pipeline's)",
+    )
+
+
+def _guidance_interval(args: argparse.Namespace) -> dict[str, int]:
+    """`--guidance-min-timestep` when given, as `_smoothing` does for its flag."""
+    return {} if args.guidance_min_timestep is None else {"guidance_min_timestep": args.guidance_min_timestep}
+
+
 def _add_output_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output file or folder")
     parser.add_argument("--format", choices=EXPORT_FORMATS, default="npz", help="file format (default: npz)")
@@ -433,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--seconds", type=_finite, default=None, help="duration (default: 6 s, or the music's)")
     generate.add_argument("--guidance", type=_finite, default=2.5, help="classifier-free guidance scale (default 2.5)")
     generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
+    _add_guidance_interval_flag(generate)
     generate.add_argument(
         "--independent-noise",
         action="store_true",
@@ -536,6 +552,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_flags(evaluate)
     evaluate.add_argument("--out", default="docs/results.md", help="markdown report; the JSON goes beside it")
     evaluate.add_argument("--quick", action="store_true", help="fewer samples and one repeat (minutes, for training)")
+    _add_guidance_interval_flag(evaluate)
     evaluate.add_argument(
         "--evaluators", default=str(_ASSETS / "evaluators"), help="evaluator folder (default: assets/evaluators)"
     )

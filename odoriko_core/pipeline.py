@@ -37,8 +37,14 @@ from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.conditions.music import MusicEncoder
 from odoriko_core.conditions.precomputed_music import bundled as bundled_music
 from odoriko_core.conditions.text import TextEncoder
-from odoriko_core.diffusion.guidance import ESTIMATION_GUIDANCE_SCALE, GENERATION_GUIDANCE_SCALE, GuidedDenoiser
+from odoriko_core.diffusion.guidance import (
+    ESTIMATION_GUIDANCE_SCALE,
+    GENERATION_GUIDANCE_MIN_TIMESTEP,
+    GENERATION_GUIDANCE_SCALE,
+    GuidedDenoiser,
+)
 from odoriko_core.diffusion.samplers import SamplerName, sample
+from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.model.inputs import ConditionBatch, Gender, ShapeBatch
 from odoriko_core.model.odoriko import OdorikoModel
@@ -275,6 +281,7 @@ class Odoriko:
         num_frames: int | None = None,
         steps: int = 25,
         guidance: float = GENERATION_GUIDANCE_SCALE,
+        guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP,
         sampler: SamplerName = "unipc",
         seed: int = 0,
         noise: Tensor | None = None,
@@ -284,7 +291,8 @@ class Odoriko:
         progress: ProgressCallback | None = None,
     ) -> list[MotionClip]:
         """One clip per shape, all under the same condition (text, music or both). `smoothing` is the σ in
-        frames of the Gaussian that takes the generator's frame-to-frame jitter out (0: the raw output)."""
+        frames of the Gaussian that takes the generator's frame-to-frame jitter out (0: the raw output).
+        `guidance_min_timestep` limits guidance to the noisier timesteps (`GuidedDenoiser`)."""
         if text is None and music is None:
             raise ValueError("give a text prompt, music, or both")
         shapes = list(shapes)
@@ -296,6 +304,7 @@ class Odoriko:
             _check_integer("num_frames", num_frames, 2, MAX_FRAMES)
         if isinstance(guidance, bool) or not isinstance(guidance, int | float) or not 0 <= guidance <= MAX_GUIDANCE:
             raise ValueError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {guidance!r}")
+        _check_integer("guidance_min_timestep", guidance_min_timestep, 0, CosineSchedule().num_train_timesteps)
         check_smoothing(smoothing)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None
@@ -327,6 +336,7 @@ class Odoriko:
                 noise=noise.expand(batch, -1, -1),
                 steps=steps,
                 guidance=guidance,
+                guidance_min_timestep=guidance_min_timestep,
                 sampler=sampler,
                 progress=progress,
             )
@@ -338,6 +348,7 @@ class Odoriko:
             "sampler": sampler,
             "steps": str(steps),
             "guidance": f"{guidance:g}",
+            "guidance_min_timestep": str(guidance_min_timestep),
             "smoothing": f"{smoothing:g}",
             "body_model": self.body_model_id,
         }
@@ -352,6 +363,7 @@ class Odoriko:
         noise: Tensor,
         steps: int,
         guidance: float,
+        guidance_min_timestep: int,
         sampler: SamplerName,
         progress: ProgressCallback | None,
     ) -> Tensor:
@@ -370,6 +382,7 @@ class Odoriko:
                 shape=shape,
                 frame_mask=torch.ones(batch, frames, dtype=torch.bool),
                 scale=guidance,
+                min_timestep=guidance_min_timestep,
             )
             if number > 0:
                 known_until = starts[number - 1] + MAX_WINDOW_FRAMES

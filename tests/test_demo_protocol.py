@@ -34,3 +34,6 @@ def test_protocolgenerate_fors_at_its_guidance_scale() -> None:
     raw = generate_for(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance=2.5, smoothing=0.0))[0]
     assert clips[2.5].metadata["smoothing"] == f"{GENERATION_SMOOTHING:g}" and raw.metadata["smoothing"] == "0"
     assert not np.allclose(raw.body_pose, clips[2.5].body_pose)
+    limited = generate_for(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance_min_timestep=50))[0]
+    assert limited.metadata["guidance_min_timestep"] == "50" and clips[2.5].metadata["guidance_min_timestep"] == "0"
+    assert np.allclose(limited.body_pose, clips[1.0].body_pose)

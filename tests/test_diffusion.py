@@ -189,6 +189,31 @@ def test_guidance_scale_one_is_a_single_conditional_pass(model: ShapeAwareMotion
     assert torch.equal(out.x0, direct.x0) and torch.equal(out.betas, direct.betas)
 
 
+@torch.no_grad()
+def test_guidance_interval_guides_only_the_noisier_timesteps(model: ShapeAwareMotionTransformer) -> None:
+    config = model.config
+    x_t, _, frame_mask = motion_inputs(config, BATCH)
+    conditions, shape = text_and_music(config, BATCH), known_bodies(BATCH)
+    batches: list[int] = []
+
+    def counting(x: torch.Tensor, t: torch.Tensor, **kwargs: object) -> DenoiserOutput:
+        batches.append(x.shape[0])
+        return model(x, t, **kwargs)
+
+    limited = GuidedDenoiser(counting, conditions=conditions, shape=shape, frame_mask=frame_mask, min_timestep=25)
+    everywhere = GuidedDenoiser(model, conditions=conditions, shape=shape, frame_mask=frame_mask)
+    for t in (24, 25, 49):
+        timesteps = torch.full((BATCH,), t)
+        cond = model(x_t, timesteps, conditions=conditions, shape=shape, frame_mask=frame_mask).x0
+        out = limited(x_t, timesteps).x0
+        if t < 25:
+            assert torch.equal(out, cond)
+        else:
+            torch.testing.assert_close(out, everywhere(x_t, timesteps).x0, atol=1e-6, rtol=0)
+            assert (out - cond).abs().max() > 1e-3
+    assert batches == [BATCH, 2 * BATCH, 2 * BATCH]
+
+
 def test_condition_dropout_spares_estimation_samples() -> None:
     n = 20_000
     conditions = ConditionBatch.create(batch_size=n, drop=torch.zeros(n, dtype=torch.bool))

@@ -95,6 +95,8 @@ TRACK = Path(__file__).resolve().parents[1] / "assets" / "audio" / "calm_acousti
 GENERATE_CASES: list[tuple[str, dict, str]] = [
     ("guidance 1e9", {"guidance": 1e9}, r"guidance must be a number in \[0, 20\]"),
     ("guidance NaN", {"guidance": float("nan")}, "guidance must be"),
+    ("guidance from t 51", {"guidance_min_timestep": 51}, r"guidance_min_timestep must be an integer in \[0, 50\]"),
+    ("guidance from t 2.5", {"guidance_min_timestep": 2.5}, "guidance_min_timestep must be an integer"),
     ("smoothing 1e6", {"smoothing": 1e6}, r"smoothing must be a number of frames in \[0, 10\]"),
     ("seed -1", {"seed": -1}, "seed must be an integer"),
     ("seed 2**64", {"seed": 2**64}, "seed must be an integer"),

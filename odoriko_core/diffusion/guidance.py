@@ -3,6 +3,10 @@
 x̂0 = f(x_t, t, ∅, s) + w · (f(x_t, t, c, s) − f(x_t, t, ∅, s)), w = 2.5 for generation and w = 1 for
 estimation, where the unconditional pass is skipped. Shape s is never dropped: guidance sharpens the
 condition, not the body.
+
+Guidance may be limited to the noisier timesteps, t ≥ t_min, with the conditional prediction alone below
+(Kynkäänniemi et al. 2024, "Applying guidance in a limited interval"): at low noise the sample's
+layout is settled and guidance only sharpens detail, so those steps cost one pass instead of two.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from odoriko_core.model.outputs import DenoiserOutput
 
 __all__ = [
     "ESTIMATION_GUIDANCE_SCALE",
+    "GENERATION_GUIDANCE_MIN_TIMESTEP",
     "GENERATION_GUIDANCE_SCALE",
     "TRAINING_DROP_PROBABILITY",
     "ConditionalDenoiser",
@@ -25,6 +30,8 @@ __all__ = [
 ]
 
 GENERATION_GUIDANCE_SCALE = 2.5
+GENERATION_GUIDANCE_MIN_TIMESTEP = 0
+"""Guidance at every timestep, the paper's sampler."""
 ESTIMATION_GUIDANCE_SCALE = 1.0
 TRAINING_DROP_PROBABILITY = 0.1
 
@@ -60,6 +67,7 @@ class GuidedDenoiser:
 
     With ``scale != 1`` the conditional and unconditional passes run as ONE forward of a 2B batch
     (the second half with every condition dropped); the shape estimates come from the conditional half.
+    At timesteps below ``min_timestep`` the conditional pass runs alone, a forward of B.
     """
 
     def __init__(
@@ -70,27 +78,28 @@ class GuidedDenoiser:
         shape: ShapeBatch,
         frame_mask: Tensor,
         scale: float = GENERATION_GUIDANCE_SCALE,
+        min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP,
     ) -> None:
         self.model = model
         self.scale = scale
+        self.min_timestep = min_timestep
         self.batch_size = conditions.batch_size
-        if scale == 1.0:
-            self.conditions, self.shape, self.frame_mask = conditions, shape, frame_mask
-        else:
+        self.conditions, self.shape, self.frame_mask = conditions, shape, frame_mask
+        if scale != 1.0:
             unconditional = conditions.with_drop(torch.ones_like(conditions.drop))
-            self.conditions = ConditionBatch.cat([conditions, unconditional])
-            self.shape = ShapeBatch.cat([shape, shape])
-            self.frame_mask = torch.cat([frame_mask, frame_mask])
+            self.both_conditions = ConditionBatch.cat([conditions, unconditional])
+            self.both_shapes = ShapeBatch.cat([shape, shape])
+            self.both_frame_masks = torch.cat([frame_mask, frame_mask])
 
     def __call__(self, x_t: Tensor, timesteps: Tensor) -> DenoiserOutput:
-        if self.scale == 1.0:
+        if self.scale == 1.0 or int(timesteps.max()) < self.min_timestep:
             return self.model(x_t, timesteps, conditions=self.conditions, shape=self.shape, frame_mask=self.frame_mask)
         out = self.model(
             torch.cat([x_t, x_t]),
             torch.cat([timesteps, timesteps]),
-            conditions=self.conditions,
-            shape=self.shape,
-            frame_mask=self.frame_mask,
+            conditions=self.both_conditions,
+            shape=self.both_shapes,
+            frame_mask=self.both_frame_masks,
         )
         cond, uncond = out.x0.float().split(self.batch_size)
         return DenoiserOutput(

@@ -37,7 +37,7 @@ from odoriko_core.data.corpus.contact_sheet import SheetRow, render
 from odoriko_core.data.corpus.generate import ALL_FAMILIES, HELDOUT_FRACTION, clip_rng, generate_clip
 from odoriko_core.data.corpus.sample import CorpusSample
 from odoriko_core.data.corpus.subject import sample_shape
-from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_GUIDANCE_SCALE
 from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.kinematics import (
     gait_parameters,
@@ -76,6 +76,7 @@ class ProtocolConfig:
     """Indices of the training corpus, whose mean shape is the estimation baseline."""
     steps: int = 25
     guidance: float = GENERATION_GUIDANCE_SCALE
+    guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP
     smoothing: float = GENERATION_SMOOTHING
     """The pipeline's jitter filter; the beat check also reports the raw output (0)."""
 
@@ -138,7 +139,7 @@ def generate_for(
 ) -> list[MotionClip]:
     """Generate for a held-out clip's own condition (its first caption, or its music), as long as the clip,
     with `config`'s steps, guidance and smoothing; `seed` defaults to the clip's index and `options`
-    (steps, sampler) go to `Odoriko.generate`. Any config with those three fields will do."""
+    (steps, sampler) go to `Odoriko.generate`. Any config with those fields will do."""
     if sample.task == "m2d":
         condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
     else:
@@ -149,6 +150,7 @@ def generate_for(
         num_frames=sample.clip.num_frames,
         steps=options.pop("steps", config.steps),
         guidance=config.guidance,
+        guidance_min_timestep=config.guidance_min_timestep,
         smoothing=config.smoothing,
         seed=sample.index if seed is None else seed,
         **options,

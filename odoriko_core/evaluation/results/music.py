@@ -20,6 +20,8 @@ from odoriko_core.evaluation.results.tables import Values, interval, markdown_ta
 from odoriko_core.evaluation.shape import gender_accuracy
 from odoriko_core.motion import MotionClip
 
+TABLE5_MEASURES = ("HEA", "HSA", "MCD")
+
 
 def _dance_values(
     reader: Reader, clips: Sequence[MotionClip], samples: Sequence[Condition], reference: dict[str, np.ndarray]
@@ -127,13 +129,8 @@ def biomechanics(
     summary: dict[str, Any] = {}
     for (motion, source), (samples, clips) in sets.items():
         is_female = np.array([s.clip.shape.gender == "female" for s in samples])
-        measures = [hip_excursion(reader.joints(clip), walking=motion == "walks") for clip in clips]
-        cells, row = [], {}
-        for name in ("HEA", "HSA", "MCD"):
-            values = np.array([m[name] for m in measures])
-            female, male = float(values[is_female].mean()), float(values[~is_female].mean())
-            row[name] = {"female": female, "male": male, "ratio": female / male}
-            cells += [f"{female:.4f}", f"{male:.4f}", f"{female / male:.3f}"]
+        row: dict[str, Any] = dict(female_male(reader, samples, clips, walking=motion == "walks"))
+        cells = [f"{row[n]['female']:.4f} | {row[n]['male']:.4f} | {row[n]['ratio']:.3f}" for n in TABLE5_MEASURES]
         row["gender_acc"] = gender_accuracy(reader.evaluators.male_probability(reader.features(clips)), ~is_female)
         summary[f"{motion}/{source}"] = row
         lines.append(f"| {motion} | {source} | {len(samples)} | " + " | ".join(cells) + f" | {row['gender_acc']:.3f} |")
@@ -143,13 +140,27 @@ def biomechanics(
             continue
         real, generated = summary[f"{motion}/real"], summary[f"{motion}/generated"]
         verdicts = []
-        for name in ("HEA", "HSA", "MCD"):
+        for name in TABLE5_MEASURES:
             generated[name]["preserved"], verdict = direction_verdict(
                 name, real[name]["ratio"], generated[name]["ratio"]
             )
             verdicts.append(verdict)
         lines.append(f"- {motion}: " + "; ".join(verdicts) + ".")
     return lines, summary
+
+
+def female_male(
+    reader: Reader, samples: Sequence[Condition], clips: Sequence[MotionClip], *, walking: bool
+) -> dict[str, dict[str, float]]:
+    """Table 5's measures of clips made for `samples`: each one's female and male means, and F/M."""
+    is_female = np.array([s.clip.shape.gender == "female" for s in samples])
+    measures = [hip_excursion(reader.joints(clip), walking=walking) for clip in clips]
+    means = {}
+    for name in TABLE5_MEASURES:
+        values = np.array([m[name] for m in measures])
+        female, male = float(values[is_female].mean()), float(values[~is_female].mean())
+        means[name] = {"female": female, "male": male, "ratio": female / male}
+    return means
 
 
 def direction_verdict(name: str, real_ratio: float, generated_ratio: float) -> tuple[bool | None, str]:

@@ -1,0 +1,94 @@
+"""Table 5 over sampling seeds: does a checkpoint keep the corpus's female/male direction of HEA, HSA and
+MCD on walks and dances from seed to seed, and how far are its F/M ratios from the corpus's?
+
+The generator issue's target: the corpus's direction on all three measures in at least 4 of 5 seeds, and
+each F/M ratio within ±0.2 of the corpus's. `odoriko evaluate` measures one seed (its walks and its
+first repeat's dances); seed 0 here is exactly that seed, so its row reproduces the protocol's Table 5.
+Seed k draws every clip's noise from its index + 7919 k, as the protocol's repeats do.
+
+    python -m benchmarks.table5_seeds --checkpoint assets/checkpoints/demo --seeds 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from odoriko_core.evaluation.demo_protocol import generate_for
+from odoriko_core.evaluation.evaluators import EvaluatorSet
+from odoriko_core.evaluation.features import ReferenceSkeleton
+from odoriko_core.evaluation.results import ResultsConfig
+from odoriko_core.evaluation.results.heldout import collect
+from odoriko_core.evaluation.results.music import TABLE5_MEASURES, direction_verdict, female_male
+from odoriko_core.evaluation.results.reader import Reader
+from odoriko_core.pipeline import Odoriko
+
+SEED_STRIDE = 7919
+"""The protocol's stride between repeats' seeds (`music_to_dance`)."""
+RATIO_TOLERANCE = 0.2
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: the shipped demo)")
+    parser.add_argument("--evaluators", default="assets/evaluators")
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--walks", type=int, default=ResultsConfig.walks, help="held-out walks (the protocol's)")
+    parser.add_argument("--dances", type=int, default=ResultsConfig.dances, help="held-out dances (the protocol's)")
+    parser.add_argument("--guidance-min-timestep", type=int, default=ResultsConfig.guidance_min_timestep)
+    args = parser.parse_args()
+    if args.seeds < 1:
+        parser.error("--seeds must be at least 1")
+
+    model = Odoriko.from_pretrained(args.checkpoint)
+    reader = Reader(model, EvaluatorSet.load(Path(args.evaluators)), ReferenceSkeleton())
+    config = ResultsConfig(
+        walks=args.walks,
+        dances=args.dances,
+        captions=0,
+        estimations=0,
+        guidance_min_timestep=args.guidance_min_timestep,
+    )
+    held = collect(config)
+    sets = {"walks": held.walks, "dances": held.dances_a}
+    real = {
+        motion: female_male(reader, samples, [s.clip for s in samples], walking=motion == "walks")
+        for motion, samples in sets.items()
+    }
+    print(
+        f"checkpoint {args.checkpoint or 'shipped demo'}; {len(held.walks)} walks, {len(held.dances_a)} dances; "
+        f"guidance {config.guidance} from t ≥ {config.guidance_min_timestep}; {config.steps} steps"
+    )
+    header = " | ".join(f"{m} {n}" for m in sets for n in TABLE5_MEASURES)
+    print(f"\n| seed | {header} | directions kept | within ±{RATIO_TOLERANCE} | seconds |")
+    print("|---|" + "---:|" * (2 * len(TABLE5_MEASURES) + 3))
+    print("| corpus | " + " | ".join(f"{real[m][n]['ratio']:.3f}" for m in sets for n in TABLE5_MEASURES) + " | | | |")
+    all_kept = {motion: 0 for motion in sets}
+    for seed in range(args.seeds):
+        started = time.perf_counter()
+        cells, kept, close = [], 0, 0
+        for motion, samples in sets.items():
+            clips = [
+                generate_for(model, s, [s.clip.shape], config, seed=s.index + SEED_STRIDE * seed)[0] for s in samples
+            ]
+            generated = female_male(reader, samples, clips, walking=motion == "walks")
+            verdicts = [
+                direction_verdict(n, real[motion][n]["ratio"], generated[n]["ratio"])[0] for n in TABLE5_MEASURES
+            ]
+            distances = [abs(generated[n]["ratio"] - real[motion][n]["ratio"]) for n in TABLE5_MEASURES]
+            all_kept[motion] += all(verdicts)
+            kept += sum(bool(v) for v in verdicts)
+            close += sum(d <= RATIO_TOLERANCE for d in distances)
+            marks = [{True: "", False: " ✗", None: " ?"}[v] for v in verdicts]
+            cells += [f"{generated[n]['ratio']:.3f}{m}" for n, m in zip(TABLE5_MEASURES, marks, strict=True)]
+        seconds = time.perf_counter() - started
+        print(f"| {seed} | " + " | ".join(cells) + f" | {kept} of 6 | {close} of 6 | {seconds:.0f} |", flush=True)
+    print()
+    for motion, count in all_kept.items():
+        print(f"- {motion}: all three directions the corpus's in {count} of {args.seeds} seeds (target: 4 of 5)")
+    print("(✗: the F/M ratio on the other side of 1 from the corpus's; ?: a gender without clips)")
+
+
+if __name__ == "__main__":
+    main()
