@@ -13,7 +13,7 @@ import viser
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
 from odoriko_core.conditions.video import video_estimation_available
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
-from odoriko_core.pipeline import GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
+from odoriko_core.pipeline import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
 from studio.bounds import chosen, within
 from studio.markup import literal
 from studio.project_file import ProjectCondition
@@ -73,6 +73,7 @@ class ConditionSpec:
     num_frames: int
     steps: int
     guidance: float
+    guidance_min_timestep: int
     smoothing: float
     sampler: Sampler
     seed: int
@@ -178,6 +179,15 @@ class ConditionPanel:
                 initial_value=GENERATION_GUIDANCE_SCALE,
                 hint="Classifier-free guidance scale",
             )
+            self.guidance_min_timestep = gui.add_slider(
+                "Guide from t",
+                min=0,
+                max=TRAINING_STEPS,
+                step=1,
+                initial_value=GENERATION_GUIDANCE_MIN_TIMESTEP,
+                hint=f"Guidance only at the noisier timesteps t ≥ this (of {TRAINING_STEPS}); below it the "
+                "conditional prediction alone, one pass instead of two. 0 guides every step, as the paper",
+            )
             self.steps = gui.add_slider(
                 "Steps",
                 min=1,
@@ -236,6 +246,7 @@ class ConditionPanel:
             num_frames=num_frames,
             steps=int(within(self.steps, "Steps")),
             guidance=within(self.guidance, "Guidance"),
+            guidance_min_timestep=int(within(self.guidance_min_timestep, "Guide from t")),
             smoothing=within(self.smoothing, "Smoothing"),
             sampler=chosen(self.sampler, "Sampler"),  # type: ignore[arg-type]
             seed=int(within(self.seed, "Seed")),
@@ -250,6 +261,7 @@ class ConditionPanel:
             seconds=float(self.seconds.value),
             steps=int(self.steps.value),
             guidance=float(self.guidance.value),
+            guidance_min_timestep=int(self.guidance_min_timestep.value),
             smoothing=float(self.smoothing.value),
             sampler=self.sampler.value,
             seed=int(self.seed.value),
@@ -264,6 +276,7 @@ class ConditionPanel:
             (self.seconds, condition.seconds, "Duration (s)"),
             (self.steps, condition.steps, "Steps"),
             (self.guidance, condition.guidance, "Guidance"),
+            (self.guidance_min_timestep, condition.guidance_min_timestep, "Guide from t"),
             (self.smoothing, condition.smoothing, "Smoothing"),
             (self.seed, condition.seed, "Seed"),
         )

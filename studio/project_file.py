@@ -60,6 +60,8 @@ class ProjectCondition:
     sampler: str
     seed: int
     lock_noise: bool
+    guidance_min_timestep: int = 0
+    """Projects saved before this option existed were guided at every step."""
     song: str | None = None
 
 
@@ -282,5 +284,6 @@ def _condition(raw: object, songs: dict[str, bytes]) -> ProjectCondition:
         sampler=_field(raw, "sampler", str, where),
         seed=_field(raw, "seed", int, where),
         lock_noise=_field(raw, "lock_noise", bool, where),
+        guidance_min_timestep=_field(raw, "guidance_min_timestep", int, where) if "guidance_min_timestep" in raw else 0,
         song=_song(raw.get("song"), songs, where),
     )

@@ -45,6 +45,7 @@ def sample(
         num_frames=spec.num_frames,
         steps=spec.steps if steps is None else steps,
         guidance=spec.guidance,
+        guidance_min_timestep=spec.guidance_min_timestep,
         sampler=spec.sampler,
         seed=spec.seed,
         noise=noise,

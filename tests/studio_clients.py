@@ -22,8 +22,8 @@ WAIT_S = 60.0
 
 
 def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
-    """A text condition as the studio's panel would send it: UniPC, guidance 2.5, raw output (no smoothing),
-    seed 3, one noise for all bodies."""
+    """A text condition as the studio's panel would send it: UniPC, guidance 2.5 at every step, raw output
+    (no smoothing), seed 3, one noise for all bodies."""
     return ConditionSpec(
         mode="text",
         text=text,
@@ -31,6 +31,7 @@ def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
         num_frames=num_frames,
         steps=steps,
         guidance=2.5,
+        guidance_min_timestep=0,
         smoothing=0.0,
         sampler="unipc",
         seed=3,

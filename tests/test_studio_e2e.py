@@ -78,6 +78,7 @@ def test_one_body_regenerated_alone_matches_the_batch() -> None:
             num_frames=30,
             steps=2,
             guidance=2.5,
+            guidance_min_timestep=0,
             smoothing=0.75,
             sampler="unipc",
             seed=7,
