@@ -28,6 +28,7 @@ import time
 import torch
 
 from odoriko_core.diffusion import GuidedDenoiser, sample
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.model import ConditionBatch, Gender, SAMTConfig, ShapeAwareMotionTransformer, ShapeBatch
 
@@ -99,7 +100,10 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=196)
     parser.add_argument("--steps", type=int, default=25)
     parser.add_argument(
-        "--guidance-min-timestep", type=int, default=0, help="guide only at t ≥ this (default 0: every step)"
+        "--guidance-min-timestep",
+        type=int,
+        default=GENERATION_GUIDANCE_MIN_TIMESTEP,
+        help="guide only at t ≥ this (default: the pipeline's; 0 guides every step, the paper's sampler)",
     )
     parser.add_argument("--repeats", type=int, default=5, help="most timed samples per cell")
     parser.add_argument("--budget-s", type=float, default=30.0, help="no new sample once a cell has used this")

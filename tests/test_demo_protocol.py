@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from training_fixtures import TINY_MODEL
 
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, generate_for, heldout_samples, run
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
@@ -35,5 +36,7 @@ def test_protocolgenerate_fors_at_its_guidance_scale() -> None:
     assert clips[2.5].metadata["smoothing"] == f"{GENERATION_SMOOTHING:g}" and raw.metadata["smoothing"] == "0"
     assert not np.allclose(raw.body_pose, clips[2.5].body_pose)
     limited = generate_for(model, sample, [sample.clip.shape], ProtocolConfig(steps=2, guidance_min_timestep=50))[0]
-    assert limited.metadata["guidance_min_timestep"] == "50" and clips[2.5].metadata["guidance_min_timestep"] == "0"
+    assert limited.metadata["guidance_min_timestep"] == "50" and clips[2.5].metadata["guidance_min_timestep"] == str(
+        GENERATION_GUIDANCE_MIN_TIMESTEP
+    )
     assert np.allclose(limited.body_pose, clips[1.0].body_pose)

@@ -30,8 +30,11 @@ __all__ = [
 ]
 
 GENERATION_GUIDANCE_SCALE = 2.5
-GENERATION_GUIDANCE_MIN_TIMESTEP = 0
-"""Guidance at every timestep, the paper's sampler."""
+GENERATION_GUIDANCE_MIN_TIMESTEP = 25
+"""Guidance at the upper half of the 50 timesteps (13 of 25 UniPC steps); 0 is the paper's sampler, guided
+at every step. Chosen among 0, 15, 25 and 35 on validation conditions that the reported evaluation does
+not use (corpus seed 1): the dances' FID_g fell by 45 % and their beat margin over shuffled music grew
+fivefold, the text rows moved within one clip (docs/training.md)."""
 ESTIMATION_GUIDANCE_SCALE = 1.0
 TRAINING_DROP_PROBABILITY = 0.1
 
