@@ -38,6 +38,7 @@ import torch
 
 from benchmarks.cpu_steal import StealMeter
 from odoriko_core.body import Shape
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
 from odoriko_core.motion import MOTION_FPS
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
@@ -82,6 +83,12 @@ def main() -> None:
         "--edits-only", action="store_true", help="stop after the β edits: a before/after run of the slider path"
     )
     parser.add_argument(
+        "--guidance-min-timestep",
+        type=int,
+        default=GENERATION_GUIDANCE_MIN_TIMESTEP,
+        help="the first tab's Guide from t, and the generate call alone's (0: guided at every step, as before)",
+    )
+    parser.add_argument(
         "--shadows", action="store_true", help="every tab with shadows on, as before they were off by default"
     )
     args = parser.parse_args()
@@ -93,6 +100,7 @@ def main() -> None:
     print(
         f"threads={args.threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')} frames={frames} "
         f"shadows={'on' if args.shadows else 'off'}",
+        f"guided at t ≥ {args.guidance_min_timestep}",
         flush=True,
     )
     launched = time.perf_counter()
@@ -119,7 +127,12 @@ def main() -> None:
     generate_s = []
     for beta in (0.0, 1.0, -1.0):  # the launch's warm-up is done: the model alone
         began = time.perf_counter()
-        model.generate(text="a person walks forward", shapes=[Shape("male").with_beta(0, beta)], num_frames=frames)
+        model.generate(
+            text="a person walks forward",
+            shapes=[Shape("male").with_beta(0, beta)],
+            num_frames=frames,
+            guidance_min_timestep=args.guidance_min_timestep,
+        )
         generate_s.append(time.perf_counter() - began)
     _row("generate call alone, one body", generate_s)
     try:
@@ -128,6 +141,7 @@ def main() -> None:
             page, session = open_tab(browser, running)
             row(page, "Prompt").locator("input").fill("a person walks forward")
             set_number(page, "Duration (s)", args.seconds)
+            session.conditions.guidance_min_timestep.value = args.guidance_min_timestep
             page.get_by_role("button", name="Generate").click()
             wait_until(
                 lambda: session.lineup.bodies[0].clip is not None and session.viewport.clock.playing, what="the motion"

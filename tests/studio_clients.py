@@ -14,6 +14,7 @@ import viser
 from viser._messages import ViewerCameraMessage
 from websockets.sync.client import connect
 
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
 from studio.app import Studio
 from studio.condition_panel import ConditionSpec
 from studio.session import Session
@@ -22,8 +23,8 @@ WAIT_S = 60.0
 
 
 def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
-    """A text condition as the studio's panel would send it: UniPC, guidance 2.5 at every step, raw output
-    (no smoothing), seed 3, one noise for all bodies."""
+    """A text condition as the studio's panel would send it: UniPC, guidance 2.5 from the pipeline's
+    timestep, raw output (no smoothing), seed 3, one noise for all bodies."""
     return ConditionSpec(
         mode="text",
         text=text,
@@ -31,7 +32,7 @@ def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
         num_frames=num_frames,
         steps=steps,
         guidance=2.5,
-        guidance_min_timestep=0,
+        guidance_min_timestep=GENERATION_GUIDANCE_MIN_TIMESTEP,
         smoothing=0.0,
         sampler="unipc",
         seed=3,
