@@ -29,7 +29,7 @@ import torch
 
 from odoriko_core.diffusion import GuidedDenoiser, sample
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
-from odoriko_core.diffusion.schedule import CosineSchedule
+from odoriko_core.diffusion.schedule import NUM_TRAIN_TIMESTEPS
 from odoriko_core.model import ConditionBatch, Gender, SAMTConfig, ShapeAwareMotionTransformer, ShapeBatch
 
 PRESETS = {
@@ -76,7 +76,7 @@ def _cell(
     denoiser = _guided(model, batch=batch, frames=frames, tokens=tokens, min_timestep=min_timestep)
     shape = (batch, frames, model.config.motion_dim)
     autocast = torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
-    x_t, timesteps = torch.zeros(shape), torch.full((batch,), CosineSchedule().num_train_timesteps - 1)
+    x_t, timesteps = torch.zeros(shape), torch.full((batch,), NUM_TRAIN_TIMESTEPS - 1)
     times: list[float] = []
     with torch.inference_mode(), autocast:
         denoiser(x_t, timesteps)  # warms up the allocator and oneDNN's kernels for these shapes

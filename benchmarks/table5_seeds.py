@@ -4,7 +4,7 @@ MCD on walks and dances from seed to seed, and how far are its F/M ratios from t
 The generator issue's target: the corpus's direction on all three measures in at least 4 of 5 seeds, and
 each F/M ratio within ±0.2 of the corpus's. `odoriko evaluate` measures one seed (its walks and its
 first repeat's dances); seed 0 here is exactly that seed, so its row reproduces the protocol's Table 5.
-Seed k draws every clip's noise from its index + 7919 k, as the protocol's repeats do.
+Seed k draws every clip's noise as the protocol's repeat k does (`REPEAT_SEED_STRIDE`).
 
     python -m benchmarks.table5_seeds --checkpoint assets/checkpoints/demo --seeds 5
 """
@@ -22,10 +22,9 @@ from odoriko_core.evaluation.results import ResultsConfig
 from odoriko_core.evaluation.results.heldout import collect
 from odoriko_core.evaluation.results.music import TABLE5_MEASURES, direction_verdict, female_male
 from odoriko_core.evaluation.results.reader import Reader
+from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE
 from odoriko_core.pipeline import Odoriko
 
-SEED_STRIDE = 7919
-"""The protocol's stride between repeats' seeds (`music_to_dance`)."""
 RATIO_TOLERANCE = 0.2
 
 
@@ -70,7 +69,8 @@ def main() -> None:
         cells, kept, close = [], 0, 0
         for motion, samples in sets.items():
             clips = [
-                generate_for(model, s, [s.clip.shape], config, seed=s.index + SEED_STRIDE * seed)[0] for s in samples
+                generate_for(model, s, [s.clip.shape], config, seed=s.index + REPEAT_SEED_STRIDE * seed)[0]
+                for s in samples
             ]
             generated = female_male(reader, samples, clips, walking=motion == "walks")
             verdicts = [

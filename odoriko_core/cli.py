@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
 
@@ -95,8 +95,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
-        **_smoothing(args),
-        **_guidance_interval(args),
+        **_given(args, "smoothing", "guidance_min_timestep"),
     )
     _write(clips, args, soundtrack=args.music, soundtrack_offset_s=args.music_offset)
     return 0
@@ -110,7 +109,7 @@ def _estimate(args: argparse.Namespace) -> int:
         source_fps=args.fps,
         steps=args.steps,
         seed=args.seed,
-        **_smoothing(args),
+        **_given(args, "smoothing"),
     )
     print(
         f"estimated {result.shape.gender} (p_male = {result.male_probability:.2f}), "
@@ -264,7 +263,9 @@ def _evaluate(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     config = ResultsConfig.quick() if args.quick else ResultsConfig()
-    config = dataclasses.replace(config, steps=args.steps, corpus_seed=args.seed, **_guidance_interval(args))
+    config = dataclasses.replace(
+        config, steps=args.steps, corpus_seed=args.seed, **_given(args, "guidance_min_timestep")
+    )
     text_motion = None
     if args.guo_evaluator:
         from odoriko_core.evaluation.guo import GuoTextMotion
@@ -402,10 +403,10 @@ def _add_smoothing_flag(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _smoothing(args: argparse.Namespace) -> dict[str, float]:
-    """`--smoothing` when given; otherwise nothing, so the pipeline's own default applies (the parser
-    does not import the pipeline, and torch with it, to read that default)."""
-    return {} if args.smoothing is None else {"smoothing": args.smoothing}
+def _given(args: argparse.Namespace, *names: str) -> dict[str, Any]:
+    """The named flags that were given; the others are left out, so the pipeline's own defaults apply
+    (the parser does not import the pipeline, and torch with it, to read those defaults)."""
+    return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
 
 
 def _add_guidance_interval_flag(parser: argparse.ArgumentParser) -> None:
@@ -415,11 +416,6 @@ def _add_guidance_interval_flag(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="guide only at timesteps t ≥ this of the 50, the conditional pass alone below (default: the pipeline's)",
     )
-
-
-def _guidance_interval(args: argparse.Namespace) -> dict[str, int]:
-    """`--guidance-min-timestep` when given, as `_smoothing` does for its flag."""
-    return {} if args.guidance_min_timestep is None else {"guidance_min_timestep": args.guidance_min_timestep}
 
 
 def _add_output_flags(parser: argparse.ArgumentParser) -> None:

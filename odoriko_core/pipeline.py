@@ -44,7 +44,7 @@ from odoriko_core.diffusion.guidance import (
     GuidedDenoiser,
 )
 from odoriko_core.diffusion.samplers import SamplerName, sample
-from odoriko_core.diffusion.schedule import CosineSchedule
+from odoriko_core.diffusion.schedule import NUM_TRAIN_TIMESTEPS
 from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.model.inputs import ConditionBatch, Gender, ShapeBatch
 from odoriko_core.model.odoriko import OdorikoModel
@@ -304,7 +304,7 @@ class Odoriko:
             _check_integer("num_frames", num_frames, 2, MAX_FRAMES)
         if isinstance(guidance, bool) or not isinstance(guidance, int | float) or not 0 <= guidance <= MAX_GUIDANCE:
             raise ValueError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {guidance!r}")
-        _check_integer("guidance_min_timestep", guidance_min_timestep, 0, CosineSchedule().num_train_timesteps)
+        _check_integer("guidance_min_timestep", guidance_min_timestep, 0, NUM_TRAIN_TIMESTEPS)
         check_smoothing(smoothing)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None

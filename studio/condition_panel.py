@@ -12,6 +12,7 @@ import viser
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
 from odoriko_core.conditions.video import video_estimation_available
+from odoriko_core.diffusion.schedule import NUM_TRAIN_TIMESTEPS
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
 from odoriko_core.pipeline import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
 from studio.bounds import chosen, within
@@ -25,8 +26,8 @@ DEMO_AUDIO_DIR = Path(__file__).resolve().parents[1] / "assets" / "audio"
 AUDIO_SUFFIXES = (".wav", ".flac", ".ogg", ".mp3")
 KEYPOINT_SUFFIXES = (".npy", ".npz", ".zip")
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".webm", ".mkv")
-TRAINING_STEPS = 50
-"""The diffusion schedule's length (the paper's 50 steps); DDIM's step count must divide it."""
+TRAINING_STEPS = NUM_TRAIN_TIMESTEPS
+"""DDIM's step count must divide it; the guidance interval counts in it."""
 MAX_SECONDS = 30.0
 DEFAULT_SECONDS = 6.0
 NO_TRACK = "(no track)"

@@ -284,6 +284,6 @@ def _condition(raw: object, songs: dict[str, bytes]) -> ProjectCondition:
         sampler=_field(raw, "sampler", str, where),
         seed=_field(raw, "seed", int, where),
         lock_noise=_field(raw, "lock_noise", bool, where),
-        guidance_min_timestep=_field(raw, "guidance_min_timestep", int, where) if "guidance_min_timestep" in raw else 0,
+        guidance_min_timestep=_optional(raw, "guidance_min_timestep", int, where) or 0,
         song=_song(raw.get("song"), songs, where),
     )

@@ -26,6 +26,10 @@ def cosine_betas(num_steps: int, *, offset: float = 0.008, max_beta: float = 0.9
     return torch.tensor(betas, dtype=torch.float64)
 
 
+NUM_TRAIN_TIMESTEPS = 50
+"""The paper's 50 diffusion steps: every schedule, sampler and guidance interval counts in these."""
+
+
 class CosineSchedule:
     """Discrete variance-preserving schedule; timestep ``t`` ∈ {0, …, T−1} indexes ``alphas_cumprod``.
 
@@ -33,7 +37,7 @@ class CosineSchedule:
     hand it during sampling (both built from :attr:`betas`), so training and inference agree.
     """
 
-    def __init__(self, *, num_train_timesteps: int = 50) -> None:
+    def __init__(self, *, num_train_timesteps: int = NUM_TRAIN_TIMESTEPS) -> None:
         self.num_train_timesteps = num_train_timesteps
         self.betas = cosine_betas(num_train_timesteps)
         self.alphas_cumprod = torch.cumprod(1.0 - self.betas, dim=0)

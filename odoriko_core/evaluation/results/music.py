@@ -16,7 +16,7 @@ from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.kinematics import hip_excursion
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
-from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
+from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE, Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.shape import gender_accuracy
 from odoriko_core.motion import MotionClip
 
@@ -66,7 +66,7 @@ def music_to_dance(
     for repeat in range(config.repeats):
         generated: dict[str, list[MotionClip]] = {row: [] for row in rows}
         for sample, music in zip(samples, musics, strict=True):
-            seed = sample.index + 7919 * repeat
+            seed = sample.index + REPEAT_SEED_STRIDE * repeat
             for row, clip in zip(
                 SHAPE_ROWS,
                 generate_for(reader.model, sample, ablation_shapes(sample), config, seed=seed, music=music),

@@ -7,6 +7,9 @@ from collections.abc import Sequence
 import numpy as np
 
 Values = dict[str, float]
+REPEAT_SEED_STRIDE = 7919
+"""Repeat r of a protocol section draws a clip's noise from seed index + r · this (a prime, so no two
+clips' seeds meet across repeats)."""
 Table = dict[str, dict[str, dict[str, float | int]]]
 """row -> metric -> {mean, ci95, n}."""
 

@@ -16,7 +16,7 @@ from odoriko_core.evaluation.evaluators import EvaluatorSet
 from odoriko_core.evaluation.kinematics import jump_height, pelvis_range, travel
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
-from odoriko_core.evaluation.results.tables import Values, interval, markdown_table, over_repeats
+from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE, Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.train_evaluators import caption_groups
 from odoriko_core.motion import MotionClip
 
@@ -89,7 +89,7 @@ def text_to_motion(
         generated: dict[str, list[MotionClip]] = {row: [] for row in SHAPE_ROWS}
         for sample in samples:
             clips = generate_for(
-                reader.model, sample, ablation_shapes(sample), config, seed=sample.index + 7919 * repeat
+                reader.model, sample, ablation_shapes(sample), config, seed=sample.index + REPEAT_SEED_STRIDE * repeat
             )
             for row, clip in zip(SHAPE_ROWS, clips, strict=True):
                 generated[row].append(clip)
