@@ -149,7 +149,13 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
     assert text["real"]["fid"]["mean"] > 0 and text["true shape"]["r3"]["n"] == 2
     assert np.isfinite(text["true shape"]["gender_acc"]["ci95"])
     assert np.isfinite(text["true shape"]["multimodality"]["mean"])
-    assert list(document["music_to_dance"]["rows"]) == ["real", *SHAPE_ROWS, "true shape, shuffled music"]
+    dance_rows = document["music_to_dance"]["rows"]
+    assert list(dance_rows) == ["real", *SHAPE_ROWS, "true shape, shuffled music"]
+    # The paired margin's mean is the two rows' difference in mean hit rate, and the report says it.
+    margin = document["music_to_dance"]["beat_margin"]
+    expected = dance_rows["true shape"]["hits"]["mean"] - dance_rows["true shape, shuffled music"]["hits"]["mean"]
+    assert margin["margin"] == pytest.approx(expected) and margin["standard_error"] >= 0
+    assert f"{margin['margin']:+.3f}, standard error" in report
     assert set(document["samplers"]["rows"]) == {"UNIPC 1", "DDIM 2"}
     assert set(document["biomechanics"]) - {"seconds"} == {
         "walks/real",

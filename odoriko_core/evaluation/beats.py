@@ -36,6 +36,17 @@ def beat_hit_rate(motion_beats: np.ndarray, music_beats: np.ndarray, *, toleranc
     return float(np.mean(distance <= tolerance))
 
 
+def paired_margin(with_music: np.ndarray, without: np.ndarray) -> tuple[float, float]:
+    """Mean and standard error of the per-dance difference `with_music − without` (each (N,), one value per
+    dance, the same dance and noise in both): the pairing removes what the dances differ by on their own,
+    so the margin is measured against its own spread rather than the rates' spread."""
+    with_music, without = np.asarray(with_music, dtype=np.float64), np.asarray(without, dtype=np.float64)
+    if with_music.shape != without.shape or with_music.ndim != 1 or len(with_music) < 2:
+        raise ValueError(f"need two (N >= 2,) arrays of one shape, got {with_music.shape} and {without.shape}")
+    difference = with_music - without
+    return float(difference.mean()), float(difference.std(ddof=1) / np.sqrt(len(difference)))
+
+
 def beat_align_score(
     motion_beats: np.ndarray,
     music_beats: np.ndarray,

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from odoriko_core.evaluation import dance
-from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
+from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats, paired_margin
 from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.kinematics import hip_excursion
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
@@ -25,21 +25,23 @@ TABLE5_MEASURES = ("HEA", "HSA", "MCD")
 
 def _dance_values(
     reader: Reader, clips: Sequence[MotionClip], samples: Sequence[Condition], reference: dict[str, np.ndarray]
-) -> Values:
+) -> tuple[Values, np.ndarray]:
+    """The row's metrics, and its beat hit rate per dance (for the paired margin against shuffled music)."""
     joints = [reader.joints(clip) for clip in clips]
     kinetic = np.stack([dance.kinetic_features(j, fps=20.0) for j in joints])
     geometric = np.stack([dance.geometric_features(j) for j in joints])
     beats = [kinematic_beats(j) for j in joints]
     features = reader.features(clips)
+    hits = np.array([beat_hit_rate(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])
     return {
         "fid_k": dance.fid_k(kinetic, reference["kinetic"]),
         "fid_g": dance.fid_g(geometric, reference["geometric"]),
         "div_k": dance.div_k(kinetic, reference=reference["kinetic"]),
         "div_g": dance.div_g(geometric, reference=reference["geometric"]),
         "bas": float(np.mean([beat_align_score(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])),
-        "hits": float(np.mean([beat_hit_rate(b, s.beat_frames) for b, s in zip(beats, samples, strict=True)])),
+        "hits": float(hits.mean()),
         **reader.shape_metrics(features, [s.clip.shape for s in samples]),
-    }
+    }, hits
 
 
 def _constant_note(reference: dict[str, np.ndarray]) -> str:
@@ -57,9 +59,10 @@ def music_to_dance(
         "kinetic": np.stack([dance.kinetic_features(j, fps=20.0) for j in reference_joints]),
         "geometric": np.stack([dance.geometric_features(j) for j in reference_joints]),
     }
-    real = _dance_values(reader, [s.clip for s in samples], samples, reference)
+    real, _ = _dance_values(reader, [s.clip for s in samples], samples, reference)
     rows = (*SHAPE_ROWS, "true shape, shuffled music")
     runs: list[dict[str, Values]] = []
+    hits_with_music, hits_shuffled = [], []
     first_true_shape: list[MotionClip] = []
     shuffle = np.random.default_rng(config.corpus_seed)
     musics = [reader.model.encode_music(s.music_path, offset_s=s.music_offset_s) for s in samples]
@@ -78,7 +81,10 @@ def music_to_dance(
             generated[rows[-1]].append(
                 generate_for(reader.model, sample, [sample.clip.shape], config, seed=seed, music=shuffled)[0]
             )
-        runs.append({row: _dance_values(reader, clips, samples, reference) for row, clips in generated.items()})
+        scored = {row: _dance_values(reader, clips, samples, reference) for row, clips in generated.items()}
+        runs.append({row: values for row, (values, _) in scored.items()})
+        hits_with_music.append(scored[SHAPE_ROWS[0]][1])
+        hits_shuffled.append(scored[rows[-1]][1])
         if repeat == 0:
             first_true_shape = generated[SHAPE_ROWS[0]]
     table = {"real": {k: interval([v]) for k, v in real.items()}, **over_repeats(runs)}
@@ -103,7 +109,18 @@ def music_to_dance(
         "",
         *markdown_table("dance (shape awareness, Table 4)", table, SHAPE_COLUMNS),
     ]
-    return lines, {"rows": table, "dances": len(samples)}, first_true_shape
+    document: dict[str, Any] = {"rows": table, "dances": len(samples)}
+    if len(samples) >= 2:
+        margin, error = paired_margin(np.mean(hits_with_music, axis=0), np.mean(hits_shuffled, axis=0))
+        document["beat_margin"] = {"margin": margin, "standard_error": error}
+        ratio = f", {margin / error:.1f} standard errors" if error > 0 else ""
+        lines[1:1] = [
+            "",
+            f"Beat hits with the real music against the shuffled, true shape, paired per dance (each dance's "
+            f"rate averaged over the repeats): {margin:+.3f}, standard error {error:.3f} over {len(samples)} "
+            f"dances{ratio}.",
+        ]
+    return lines, document, first_true_shape
 
 
 def biomechanics(

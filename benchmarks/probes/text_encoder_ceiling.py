@@ -1,0 +1,127 @@
+"""How much of a held-out caption's action does the frozen text encoder carry? The generator reads
+captions only through the encoder's token states and sentence embedding, so if a classifier fitted on
+training captions' embeddings cannot tell a held-out caption's family, no amount of generator training
+will: the paraphrase gap is then the encoder's, and the lever is the encoder (or the captions), not the
+generator.
+
+Captions of one action per family are drawn from each pool's templates (slot words at random), embedded
+by the model's `TextEncoder`, and the held-out ones classified by three readers fitted on the training
+ones: the nearest training caption, the nearest family centroid and a logistic regression (all on the
+unit sentence embedding, cosine). Fresh training-pool captions are classified alike, as the control.
+
+    python benchmarks/probes/text_encoder_ceiling.py --captions 40
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+
+import numpy as np
+import torch
+
+from odoriko_core.conditions.text import TextEncoder
+from odoriko_core.data.corpus.captions import (
+    ANGLE,
+    COUNT,
+    DIRECTION,
+    FAMILIES,
+    HEIGHT,
+    SPEED,
+    TEMPO,
+    captions,
+)
+
+_WORDS = {
+    "speed": tuple(SPEED),
+    "direction": tuple(DIRECTION),
+    "count": tuple(COUNT),
+    "angle": tuple(ANGLE),
+    "height": tuple(HEIGHT),
+    "tempo": tuple(TEMPO),
+    "side": ("left", "right"),
+}
+
+
+def _captions(family: str, split: str, count: int, rng: np.random.Generator) -> list[str]:
+    """`count` captions of one `family` action from `split`'s templates, each with fresh slot words."""
+    found: dict[str, None] = {}
+    for _ in range(count * 20):
+        words = {slot: str(options[int(rng.integers(len(options)))]) for slot, options in _WORDS.items()}
+        for caption in captions([(family, words)], split=split, rng=rng, count=1):
+            found[caption.text] = None
+        if len(found) == count:
+            break
+    return list(found)
+
+
+def _embed(encoder: TextEncoder, texts: list[str]) -> np.ndarray:
+    return torch.stack([encoder.encode(text).global_feature for text in texts]).numpy()
+
+
+def _logistic(features: np.ndarray, labels: np.ndarray, classes: int, *, steps: int = 500) -> torch.nn.Linear:
+    """Multinomial logistic regression by full-batch L-BFGS, a little weight decay."""
+    torch.manual_seed(0)
+    x, y = torch.from_numpy(features), torch.from_numpy(labels)
+    head = torch.nn.Linear(x.shape[1], classes)
+    optimiser = torch.optim.LBFGS(head.parameters(), max_iter=steps, line_search_fn="strong_wolfe")
+
+    def closure() -> torch.Tensor:
+        optimiser.zero_grad()
+        loss = torch.nn.functional.cross_entropy(head(x), y) + 1e-4 * head.weight.square().sum()
+        loss.backward()
+        return loss
+
+    optimiser.step(closure)
+    return head
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--captions", type=int, default=40, help="captions per family and pool")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    families = [f for f in FAMILIES if f != "dance"]
+    encoder = TextEncoder(cache_size=0)
+
+    def drawn(split: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        texts, labels = [], []
+        for label, family in enumerate(families):
+            found = _captions(family, split, args.captions, rng)
+            texts += found
+            labels += [label] * len(found)
+        return _embed(encoder, texts), np.array(labels), texts
+
+    train_x, train_y, train_texts = drawn("train")
+    control_x, control_y, _ = drawn("train")
+    held_x, held_y, held_texts = drawn("heldout")
+    centroids = np.stack([train_x[train_y == i].mean(0) for i in range(len(families))])
+    centroids /= np.linalg.norm(centroids, axis=1, keepdims=True)
+    head = _logistic(train_x, train_y, len(families))
+
+    readers = {
+        "nearest training caption": lambda x: train_y[(x @ train_x.T).argmax(1)],
+        "nearest family centroid": lambda x: (x @ centroids.T).argmax(1),
+        "logistic regression": lambda x: head(torch.from_numpy(x)).argmax(1).numpy(),
+    }
+    print(f"encoder {encoder.global_source}; {len(train_y)} training captions, {len(families)} families\n")
+    print("| reader | fresh training-pool captions | held-out captions |")
+    print("|---|---:|---:|")
+    for name, read in readers.items():
+        print(f"| {name} | {np.mean(read(control_x) == control_y):.3f} | {np.mean(read(held_x) == held_y):.3f} |")
+
+    guesses = readers["nearest family centroid"](held_x)
+    print("\n| family | held-out, centroid reader | most common confusion | a caption → its nearest training caption |")
+    print("|---|---:|---|---|")
+    for label, family in enumerate(families):
+        rows = held_y == label
+        confusions = collections.Counter(families[g] for g in guesses[rows] if g != label)
+        worst = ", ".join(f"{f} ({n})" for f, n in confusions.most_common(2))
+        example = int(np.flatnonzero(rows)[0])
+        nearest = train_texts[int((held_x[example] @ train_x.T).argmax())]
+        print(f"| {family} | {np.mean(guesses[rows] == label):.3f} | {worst} | {held_texts[example]!r} → {nearest!r} |")
+
+
+if __name__ == "__main__":
+    main()
