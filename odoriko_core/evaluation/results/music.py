@@ -62,7 +62,8 @@ def music_to_dance(
     real, _ = _dance_values(reader, [s.clip for s in samples], samples, reference)
     rows = (*SHAPE_ROWS, "true shape, shuffled music")
     runs: list[dict[str, Values]] = []
-    hits_with_music, hits_shuffled = [], []
+    hits_with_music: list[np.ndarray] = []  # per repeat, each dance's hit rate with its own music
+    hits_shuffled: list[np.ndarray] = []
     first_true_shape: list[MotionClip] = []
     shuffle = np.random.default_rng(config.corpus_seed)
     musics = [reader.model.encode_music(s.music_path, offset_s=s.music_offset_s) for s in samples]
