@@ -26,8 +26,6 @@ DEMO_AUDIO_DIR = Path(__file__).resolve().parents[1] / "assets" / "audio"
 AUDIO_SUFFIXES = (".wav", ".flac", ".ogg", ".mp3")
 KEYPOINT_SUFFIXES = (".npy", ".npz", ".zip")
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".webm", ".mkv")
-TRAINING_STEPS = NUM_TRAIN_TIMESTEPS
-"""DDIM's step count must divide it; the guidance interval counts in it."""
 MAX_SECONDS = 30.0
 DEFAULT_SECONDS = 6.0
 NO_TRACK = "(no track)"
@@ -97,9 +95,9 @@ class ConditionSpec:
 
 
 def sampler_problem(sampler: str, steps: int) -> str | None:
-    if sampler == "ddim" and TRAINING_STEPS % steps:
-        valid = ", ".join(str(n) for n in range(1, TRAINING_STEPS + 1) if TRAINING_STEPS % n == 0)
-        return f"DDIM needs a step count that divides {TRAINING_STEPS} ({valid}); {steps} does not."
+    if sampler == "ddim" and NUM_TRAIN_TIMESTEPS % steps:
+        valid = ", ".join(str(n) for n in range(1, NUM_TRAIN_TIMESTEPS + 1) if NUM_TRAIN_TIMESTEPS % n == 0)
+        return f"DDIM needs a step count that divides {NUM_TRAIN_TIMESTEPS} ({valid}); {steps} does not."
     return None
 
 
@@ -183,16 +181,16 @@ class ConditionPanel:
             self.guidance_min_timestep = gui.add_slider(
                 "Guide from t",
                 min=0,
-                max=TRAINING_STEPS,
+                max=NUM_TRAIN_TIMESTEPS,
                 step=1,
                 initial_value=GENERATION_GUIDANCE_MIN_TIMESTEP,
-                hint=f"Guidance only at the noisier timesteps t ≥ this (of {TRAINING_STEPS}); below it the "
+                hint=f"Guidance only at the noisier timesteps t ≥ this (of {NUM_TRAIN_TIMESTEPS}); below it the "
                 "conditional prediction alone, one pass instead of two. 0 guides every step, as the paper",
             )
             self.steps = gui.add_slider(
                 "Steps",
                 min=1,
-                max=TRAINING_STEPS,
+                max=NUM_TRAIN_TIMESTEPS,
                 step=1,
                 initial_value=25,
                 hint="Denoising steps; the paper's quality saturates around 25",

@@ -19,6 +19,7 @@ import collections
 
 import numpy as np
 import torch
+from sklearn.linear_model import LogisticRegression
 
 from odoriko_core.conditions.text import TextEncoder
 from odoriko_core.data.corpus.captions import (
@@ -59,23 +60,6 @@ def _embed(encoder: TextEncoder, texts: list[str]) -> np.ndarray:
     return torch.stack([encoder.encode(text).global_feature for text in texts]).numpy()
 
 
-def _logistic(features: np.ndarray, labels: np.ndarray, classes: int, *, steps: int = 500) -> torch.nn.Linear:
-    """Multinomial logistic regression by full-batch L-BFGS, a little weight decay."""
-    torch.manual_seed(0)
-    x, y = torch.from_numpy(features), torch.from_numpy(labels)
-    head = torch.nn.Linear(x.shape[1], classes)
-    optimiser = torch.optim.LBFGS(head.parameters(), max_iter=steps, line_search_fn="strong_wolfe")
-
-    def closure() -> torch.Tensor:
-        optimiser.zero_grad()
-        loss = torch.nn.functional.cross_entropy(head(x), y) + 1e-4 * head.weight.square().sum()
-        loss.backward()
-        return loss
-
-    optimiser.step(closure)
-    return head
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--captions", type=int, default=40, help="captions per family and pool")
@@ -98,12 +82,12 @@ def main() -> None:
     held_x, held_y, held_texts = drawn("heldout")
     centroids = np.stack([train_x[train_y == i].mean(0) for i in range(len(families))])
     centroids /= np.linalg.norm(centroids, axis=1, keepdims=True)
-    head = _logistic(train_x, train_y, len(families))
+    logistic = LogisticRegression(max_iter=2000).fit(train_x, train_y)
 
     readers = {
         "nearest training caption": lambda x: train_y[(x @ train_x.T).argmax(1)],
         "nearest family centroid": lambda x: (x @ centroids.T).argmax(1),
-        "logistic regression": lambda x: head(torch.from_numpy(x)).argmax(1).numpy(),
+        "logistic regression": logistic.predict,
     }
     print(f"encoder {encoder.global_source}; {len(train_y)} training captions, {len(families)} families\n")
     print("| reader | fresh training-pool captions | held-out captions |")

@@ -97,6 +97,18 @@ def music_to_dance(
         "bas": "BAS",
         "hits": "beat hits",
     }
+    document: dict[str, Any] = {"rows": table, "dances": len(samples)}
+    margin_lines: list[str] = []
+    if len(samples) >= 2:
+        margin, error = paired_margin(np.mean(hits_with_music, axis=0), np.mean(hits_shuffled, axis=0))
+        document["beat_margin"] = {"margin": margin, "standard_error": error}
+        ratio = f", {margin / error:.1f} standard errors" if error > 0 else ""
+        margin_lines = [
+            "",
+            f"Beat hits with the real music against the shuffled, true shape, paired per dance (each dance's "
+            f"rate averaged over the repeats): {margin:+.3f}, standard error {error:.3f} over {len(samples)} "
+            f"dances{ratio}.",
+        ]
     lines = [
         f"{len(samples)} held-out dances (set A), {config.repeats} repeat(s); FID_k/FID_g against {len(held.dances_b)} "
         "other held-out real dances (set B), features normalised by B's statistics (Bailando), over the features "
@@ -105,22 +117,12 @@ def music_to_dance(
         "Beat hits: the fraction of kinematic beats within ±2 frames of a music beat; the shuffled row is the "
         "same music with its frames permuted in time. Shape metrics: every row is scored against the held-out "
         "dance's true shape, as in the text table.",
+        *margin_lines,
         "",
         *markdown_table("dance", table, columns),
         "",
         *markdown_table("dance (shape awareness, Table 4)", table, SHAPE_COLUMNS),
     ]
-    document: dict[str, Any] = {"rows": table, "dances": len(samples)}
-    if len(samples) >= 2:
-        margin, error = paired_margin(np.mean(hits_with_music, axis=0), np.mean(hits_shuffled, axis=0))
-        document["beat_margin"] = {"margin": margin, "standard_error": error}
-        ratio = f", {margin / error:.1f} standard errors" if error > 0 else ""
-        lines[1:1] = [
-            "",
-            f"Beat hits with the real music against the shuffled, true shape, paired per dance (each dance's "
-            f"rate averaged over the repeats): {margin:+.3f}, standard error {error:.3f} over {len(samples)} "
-            f"dances{ratio}.",
-        ]
     return lines, document, first_true_shape
 
 
