@@ -25,6 +25,17 @@ class BodyOutput:
     joints: torch.Tensor  # (B, 24, 3)
 
 
+@dataclass(frozen=True)
+class _SupportVertices:
+    """The support vertices' rows of the model's arrays, gathered once, in float32 (`lowest_height` ranks
+    frames on them; gathering the pose blend shapes' columns cost more than posing them)."""
+
+    template: torch.Tensor  # (S, 3)
+    shapedirs: torch.Tensor  # (S, 3, 10)
+    posedirs: torch.Tensor  # (207, 3S)
+    weights: torch.Tensor  # (S, 24)
+
+
 def _as_rotations(value: torch.Tensor | np.ndarray, *, name: str, batch: int | None) -> torch.Tensor:
     """Accept axis-angle (..., 3) or matrices (..., 3, 3); return (B, J, 3, 3)."""
     tensor = torch.as_tensor(value)
@@ -185,19 +196,16 @@ class BodyModel:
         batch = pose.shape[0]
         betas_tensor = self._betas(betas, batch)
         offset = self._translation(transl, batch)
-        ids = torch.as_tensor(self.support_vertex_ids)
+        support = self._support
         one_shape = bool(torch.all(betas_tensor == betas_tensor[:1]))  # a clip's: shape once, not per frame
         shape_rows = betas_tensor[:1] if one_shape else betas_tensor
-        shaped = self._v_template[ids] + blend_shapes(shape_rows, self._shapedirs[ids])
+        shaped = support.template + blend_shapes(shape_rows.float(), support.shapedirs)
         rest = self.rest_joints(shape_rows).expand(batch, -1, -1)
-        pose_feature = (pose[:, 1:] - torch.eye(3, dtype=self.dtype)).reshape(batch, -1)
-        columns = (ids[:, None] * 3 + torch.arange(3)).reshape(-1)
-        posed = shaped + (pose_feature @ self._posedirs[:, columns]).reshape(batch, -1, 3)
+        pose_feature = (pose[:, 1:] - torch.eye(3, dtype=self.dtype)).reshape(batch, -1).float()
+        posed = shaped + (pose_feature @ support.posedirs).reshape(batch, -1, 3)
         _, transforms = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
-        skinning = (self._weights[ids].float() @ transforms.float().reshape(batch, NUM_SMPL_JOINTS, 16)).reshape(
-            batch, -1, 4, 4
-        )
-        heights = (skinning[..., 2, :3] * posed.float()).sum(-1) + skinning[..., 2, 3] + offset[:, None, 2].float()
+        skinning = (support.weights @ transforms.float().reshape(batch, NUM_SMPL_JOINTS, 16)).reshape(batch, -1, 4, 4)
+        heights = (skinning[..., 2, :3] * posed).sum(-1) + skinning[..., 2, 3] + offset[:, None, 2].float()
         frames = torch.argsort(heights.min(dim=1).values)[:_EXACT_FRAMES]
         exact = self.forward(
             global_orient=pose[frames, :1],
@@ -206,6 +214,17 @@ class BodyModel:
             transl=offset[frames],
         )
         return float(exact.vertices[..., 2].min())
+
+    @functools.cached_property
+    def _support(self) -> _SupportVertices:
+        ids = torch.as_tensor(self.support_vertex_ids)
+        columns = (ids[:, None] * 3 + torch.arange(3)).reshape(-1)
+        return _SupportVertices(
+            template=self._v_template[ids].float(),
+            shapedirs=self._shapedirs[ids].float(),
+            posedirs=self._posedirs[:, columns].float().contiguous(),
+            weights=self._weights[ids].float(),
+        )
 
     @functools.cached_property
     def support_vertex_ids(self) -> np.ndarray:
