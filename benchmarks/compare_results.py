@@ -28,6 +28,8 @@ ROWS: list[tuple[str, tuple[str, ...], str]] = [
     ("FID_g (dance)", ("music_to_dance", "rows", "{row}", "fid_g", "mean"), "lower"),
     ("beat hits, real music", ("music_to_dance", "rows", "{row}", "hits", "mean"), "higher"),
     ("beat hits, shuffled music", ("music_to_dance", "rows", "true shape, shuffled music", "hits", "mean"), ""),
+    ("beat margin over shuffled, paired per dance", ("music_to_dance", "beat_margin", "margin"), "higher"),
+    ("its standard error", ("music_to_dance", "beat_margin", "standard_error"), ""),
     ("Gender Acc (dance, true shape)", ("music_to_dance", "rows", "{row}", "gender_acc", "mean"), "higher"),
     ("estimation MPJPE, estimated shape (mm)", ("estimation", "rows", "estimated shape", "mpjpe", "mean"), "lower"),
     ("estimation PA-MPJPE (mm)", ("estimation", "rows", "estimated shape", "pa_mpjpe", "mean"), "lower"),

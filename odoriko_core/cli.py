@@ -95,7 +95,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
-        **_given(args, "smoothing", "guidance_min_timestep"),
+        **_given(args, "smoothing", "guidance_min_timestep", "shape_guidance"),
     )
     _write(clips, args, soundtrack=args.music, soundtrack_offset_s=args.music_offset)
     return 0
@@ -264,7 +264,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         )
     config = ResultsConfig.quick() if args.quick else ResultsConfig()
     config = dataclasses.replace(
-        config, steps=args.steps, corpus_seed=args.seed, **_given(args, "guidance_min_timestep")
+        config, steps=args.steps, corpus_seed=args.seed, **_given(args, "guidance_min_timestep", "shape_guidance")
     )
     text_motion = None
     if args.guo_evaluator:
@@ -409,12 +409,19 @@ def _given(args: argparse.Namespace, *names: str) -> dict[str, Any]:
     return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
 
 
-def _add_guidance_interval_flag(parser: argparse.ArgumentParser) -> None:
+def _add_guidance_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--guidance-min-timestep",
         type=int,
         default=None,
         help="guide only at timesteps t ≥ this of the 50, the conditional pass alone below (default: the pipeline's)",
+    )
+    parser.add_argument(
+        "--shape-guidance",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="guidance sharpens the body's effect on the motion too: the unconditional pass without the shape "
+        "(default: the pipeline's, on)",
     )
 
 
@@ -444,7 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--seconds", type=_finite, default=None, help="duration (default: 6 s, or the music's)")
     generate.add_argument("--guidance", type=_finite, default=2.5, help="classifier-free guidance scale (default 2.5)")
     generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
-    _add_guidance_interval_flag(generate)
+    _add_guidance_flags(generate)
     generate.add_argument(
         "--independent-noise",
         action="store_true",
@@ -548,7 +555,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_flags(evaluate)
     evaluate.add_argument("--out", default="docs/results.md", help="markdown report; the JSON goes beside it")
     evaluate.add_argument("--quick", action="store_true", help="fewer samples and one repeat (minutes, for training)")
-    _add_guidance_interval_flag(evaluate)
+    _add_guidance_flags(evaluate)
     evaluate.add_argument(
         "--evaluators", default=str(_ASSETS / "evaluators"), help="evaluator folder (default: assets/evaluators)"
     )

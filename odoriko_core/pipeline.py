@@ -41,6 +41,7 @@ from odoriko_core.diffusion.guidance import (
     ESTIMATION_GUIDANCE_SCALE,
     GENERATION_GUIDANCE_MIN_TIMESTEP,
     GENERATION_GUIDANCE_SCALE,
+    GENERATION_SHAPE_GUIDANCE,
     GuidedDenoiser,
 )
 from odoriko_core.diffusion.samplers import SamplerName, sample
@@ -282,6 +283,7 @@ class Odoriko:
         steps: int = 25,
         guidance: float = GENERATION_GUIDANCE_SCALE,
         guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP,
+        shape_guidance: bool = GENERATION_SHAPE_GUIDANCE,
         sampler: SamplerName = "unipc",
         seed: int = 0,
         noise: Tensor | None = None,
@@ -292,7 +294,8 @@ class Odoriko:
     ) -> list[MotionClip]:
         """One clip per shape, all under the same condition (text, music or both). `smoothing` is the σ in
         frames of the Gaussian that takes the generator's frame-to-frame jitter out (0: the raw output).
-        `guidance_min_timestep` limits guidance to the noisier timesteps (`GuidedDenoiser`)."""
+        `guidance_min_timestep` limits guidance to the noisier timesteps, and `shape_guidance` makes it
+        sharpen the body's effect on the motion too (`GuidedDenoiser`)."""
         if text is None and music is None:
             raise ValueError("give a text prompt, music, or both")
         shapes = list(shapes)
@@ -305,6 +308,8 @@ class Odoriko:
         if isinstance(guidance, bool) or not isinstance(guidance, int | float) or not 0 <= guidance <= MAX_GUIDANCE:
             raise ValueError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {guidance!r}")
         _check_integer("guidance_min_timestep", guidance_min_timestep, 0, NUM_TRAIN_TIMESTEPS)
+        if not isinstance(shape_guidance, bool):
+            raise ValueError(f"shape_guidance must be True or False, got {shape_guidance!r}")
         check_smoothing(smoothing)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None
@@ -337,6 +342,7 @@ class Odoriko:
                 steps=steps,
                 guidance=guidance,
                 guidance_min_timestep=guidance_min_timestep,
+                shape_guidance=shape_guidance,
                 sampler=sampler,
                 progress=progress,
             )
@@ -349,6 +355,7 @@ class Odoriko:
             "steps": str(steps),
             "guidance": f"{guidance:g}",
             "guidance_min_timestep": str(guidance_min_timestep),
+            "shape_guidance": str(shape_guidance).lower(),
             "smoothing": f"{smoothing:g}",
             "body_model": self.body_model_id,
         }
@@ -364,6 +371,7 @@ class Odoriko:
         steps: int,
         guidance: float,
         guidance_min_timestep: int,
+        shape_guidance: bool,
         sampler: SamplerName,
         progress: ProgressCallback | None,
     ) -> Tensor:
@@ -383,6 +391,7 @@ class Odoriko:
                 frame_mask=torch.ones(batch, frames, dtype=torch.bool),
                 scale=guidance,
                 min_timestep=guidance_min_timestep,
+                guide_shape=shape_guidance,
             )
             if number > 0:
                 known_until = starts[number - 1] + MAX_WINDOW_FRAMES

@@ -14,7 +14,12 @@ from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
 from odoriko_core.conditions.video import video_estimation_available
 from odoriko_core.diffusion.schedule import NUM_TRAIN_TIMESTEPS
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
-from odoriko_core.pipeline import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_GUIDANCE_SCALE, GENERATION_SMOOTHING
+from odoriko_core.pipeline import (
+    GENERATION_GUIDANCE_MIN_TIMESTEP,
+    GENERATION_GUIDANCE_SCALE,
+    GENERATION_SHAPE_GUIDANCE,
+    GENERATION_SMOOTHING,
+)
 from studio.bounds import chosen, within
 from studio.markup import literal
 from studio.project_file import ProjectCondition
@@ -73,6 +78,7 @@ class ConditionSpec:
     steps: int
     guidance: float
     guidance_min_timestep: int
+    shape_guidance: bool
     smoothing: float
     sampler: Sampler
     seed: int
@@ -187,6 +193,12 @@ class ConditionPanel:
                 hint=f"Guidance only at the noisier timesteps t ≥ this (of {NUM_TRAIN_TIMESTEPS}); below it the "
                 "conditional prediction alone, one pass instead of two. 0 guides every step, as the paper",
             )
+            self.shape_guidance = gui.add_checkbox(
+                "Guide the body",
+                initial_value=GENERATION_SHAPE_GUIDANCE,
+                hint="Guidance also sharpens how each body's shape changes the motion (the unconditional pass "
+                "without the shape); same cost",
+            )
             self.steps = gui.add_slider(
                 "Steps",
                 min=1,
@@ -246,6 +258,7 @@ class ConditionPanel:
             steps=int(within(self.steps, "Steps")),
             guidance=within(self.guidance, "Guidance"),
             guidance_min_timestep=int(within(self.guidance_min_timestep, "Guide from t")),
+            shape_guidance=bool(self.shape_guidance.value),
             smoothing=within(self.smoothing, "Smoothing"),
             sampler=chosen(self.sampler, "Sampler"),  # type: ignore[arg-type]
             seed=int(within(self.seed, "Seed")),
@@ -261,6 +274,7 @@ class ConditionPanel:
             steps=int(self.steps.value),
             guidance=float(self.guidance.value),
             guidance_min_timestep=int(self.guidance_min_timestep.value),
+            shape_guidance=bool(self.shape_guidance.value),
             smoothing=float(self.smoothing.value),
             sampler=self.sampler.value,
             seed=int(self.seed.value),
@@ -296,6 +310,7 @@ class ConditionPanel:
             control.value = value
         self.sampler.value = condition.sampler
         self.lock_noise.value = condition.lock_noise
+        self.shape_guidance.value = condition.shape_guidance
         self._show_mode()
 
     def add_track(self, name: str, path: Path) -> None:

@@ -62,6 +62,8 @@ class ProjectCondition:
     lock_noise: bool
     guidance_min_timestep: int = 0
     """Projects saved before this option existed were guided at every step."""
+    shape_guidance: bool = False
+    """And without the body in the unconditional pass."""
     song: str | None = None
 
 
@@ -285,5 +287,6 @@ def _condition(raw: object, songs: dict[str, bytes]) -> ProjectCondition:
         seed=_field(raw, "seed", int, where),
         lock_noise=_field(raw, "lock_noise", bool, where),
         guidance_min_timestep=_optional(raw, "guidance_min_timestep", int, where) or 0,
+        shape_guidance=_optional(raw, "shape_guidance", bool, where) or False,
         song=_song(raw.get("song"), songs, where),
     )

@@ -46,6 +46,7 @@ def sample(
         steps=spec.steps if steps is None else steps,
         guidance=spec.guidance,
         guidance_min_timestep=spec.guidance_min_timestep,
+        shape_guidance=spec.shape_guidance,
         sampler=spec.sampler,
         seed=spec.seed,
         noise=noise,

@@ -14,7 +14,7 @@ import viser
 from viser._messages import ViewerCameraMessage
 from websockets.sync.client import connect
 
-from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_SHAPE_GUIDANCE
 from studio.app import Studio
 from studio.condition_panel import ConditionSpec
 from studio.session import Session
@@ -33,6 +33,7 @@ def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
         steps=steps,
         guidance=2.5,
         guidance_min_timestep=GENERATION_GUIDANCE_MIN_TIMESTEP,
+        shape_guidance=GENERATION_SHAPE_GUIDANCE,
         smoothing=0.0,
         sampler="unipc",
         seed=3,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from training_fixtures import TINY_MODEL
 
-from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
+from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_SHAPE_GUIDANCE
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, generate_for, heldout_samples, run
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
@@ -40,3 +40,8 @@ def test_protocolgenerate_fors_at_its_guidance_scale() -> None:
         GENERATION_GUIDANCE_MIN_TIMESTEP
     )
     assert np.allclose(limited.body_pose, clips[1.0].body_pose)
+    other = ProtocolConfig(steps=2, shape_guidance=not GENERATION_SHAPE_GUIDANCE)
+    shape_guided = generate_for(model, sample, [sample.clip.shape], other)[0]
+    assert shape_guided.metadata["shape_guidance"] == str(other.shape_guidance).lower()
+    assert clips[2.5].metadata["shape_guidance"] == str(GENERATION_SHAPE_GUIDANCE).lower()
+    assert not np.allclose(shape_guided.body_pose, clips[2.5].body_pose)

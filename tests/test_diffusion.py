@@ -163,11 +163,38 @@ def test_cfg_batched_equals_two_separate_passes(model: ShapeAwareMotionTransform
     config = model.config
     x_t, timesteps, frame_mask = motion_inputs(config, BATCH)
     conditions, shape = text_and_music(config, BATCH), known_bodies(BATCH)
-    guided = GuidedDenoiser(model, conditions=conditions, shape=shape, frame_mask=frame_mask, scale=2.5)(x_t, timesteps)
+    guided = GuidedDenoiser(
+        model, conditions=conditions, shape=shape, frame_mask=frame_mask, scale=2.5, guide_shape=False
+    )(x_t, timesteps)
     cond = model(x_t, timesteps, conditions=conditions, shape=shape, frame_mask=frame_mask).x0
     uncond_conditions = conditions.with_drop(torch.ones(BATCH, dtype=torch.bool))
     uncond = model(x_t, timesteps, conditions=uncond_conditions, shape=shape, frame_mask=frame_mask).x0
     torch.testing.assert_close(guided.x0, uncond + 2.5 * (cond - uncond), atol=1e-5, rtol=0)
+
+
+@torch.no_grad()
+def test_shape_guidance_forgets_the_body_in_the_unconditional_pass(model: ShapeAwareMotionTransformer) -> None:
+    config = model.config
+    x_t, timesteps, frame_mask = motion_inputs(config, BATCH)
+    conditions, shape = text_and_music(config, BATCH), known_bodies(BATCH)
+    guided = GuidedDenoiser(model, conditions=conditions, shape=shape, frame_mask=frame_mask, guide_shape=True)
+    cond = model(x_t, timesteps, conditions=conditions, shape=shape, frame_mask=frame_mask).x0
+    uncond_conditions = conditions.with_drop(torch.ones(BATCH, dtype=torch.bool))
+    placeholder = ShapeBatch.placeholder(BATCH)
+    uncond = model(x_t, timesteps, conditions=uncond_conditions, shape=placeholder, frame_mask=frame_mask).x0
+    out = guided(x_t, timesteps).x0
+    torch.testing.assert_close(out, uncond + 2.5 * (cond - uncond), atol=1e-5, rtol=0)
+    body_kept = GuidedDenoiser(model, conditions=conditions, shape=shape, frame_mask=frame_mask, guide_shape=False)
+    assert (out - body_kept(x_t, timesteps).x0).abs().max() > 1e-3
+
+
+def test_only_known_shapes_become_the_placeholder() -> None:
+    modes = torch.tensor([ShapeMode.CONDITION, ShapeMode.ESTIMATE, ShapeMode.PLACEHOLDER])
+    shape = ShapeBatch(mode=modes, gender=torch.tensor([1, 0, 0]), betas=torch.ones(3, 10))
+    forgotten = shape.known_as_placeholder()
+    assert forgotten.mode.tolist() == [ShapeMode.PLACEHOLDER, ShapeMode.ESTIMATE, ShapeMode.PLACEHOLDER]
+    assert forgotten.gender[0] == 0 and not forgotten.betas[0].any()
+    assert torch.equal(forgotten.betas[1:], shape.betas[1:])
 
 
 def test_guidance_scale_one_is_a_single_conditional_pass(model: ShapeAwareMotionTransformer) -> None:

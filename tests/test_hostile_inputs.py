@@ -97,6 +97,7 @@ GENERATE_CASES: list[tuple[str, dict, str]] = [
     ("guidance NaN", {"guidance": float("nan")}, "guidance must be"),
     ("guidance from t 51", {"guidance_min_timestep": 51}, r"guidance_min_timestep must be an integer in \[0, 50\]"),
     ("guidance from t 2.5", {"guidance_min_timestep": 2.5}, "guidance_min_timestep must be an integer"),
+    ("shape guidance 'yes'", {"shape_guidance": "yes"}, "shape_guidance must be True or False"),
     ("smoothing 1e6", {"smoothing": 1e6}, r"smoothing must be a number of frames in \[0, 10\]"),
     ("seed -1", {"seed": -1}, "seed must be an integer"),
     ("seed 2**64", {"seed": 2**64}, "seed must be an integer"),

@@ -49,6 +49,20 @@ def test_same_seed_same_motion_and_locked_noise_differs_only_by_shape(model: Odo
     assert not np.allclose(free[0].body_pose, free[1].body_pose, atol=1e-3)
 
 
+def test_shape_guidance_is_on_by_default_and_the_cli_can_turn_it_off(model: Odoriko) -> None:
+    from odoriko_core.cli import _given, build_parser
+
+    shapes = [Shape("female", [1.5] + [0.0] * 9)]
+    guided = model.generate(text="a person walks", shapes=shapes, num_frames=20, steps=3)[0]
+    plain = model.generate(text="a person walks", shapes=shapes, num_frames=20, steps=3, shape_guidance=False)[0]
+    assert guided.metadata["shape_guidance"] == "true" and plain.metadata["shape_guidance"] == "false"
+    assert not np.allclose(guided.body_pose, plain.body_pose)
+    command = ["generate", "--text", "a person walks", "--out", "walk.npz"]
+    assert _given(build_parser().parse_args(command), "shape_guidance") == {}
+    off = build_parser().parse_args([*command, "--no-shape-guidance"])
+    assert _given(off, "shape_guidance") == {"shape_guidance": False}
+
+
 def test_long_requests_are_windowed_and_report_progress(model: Odoriko) -> None:
     reports: list[float] = []
     frames = MAX_WINDOW_FRAMES + 100

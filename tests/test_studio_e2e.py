@@ -79,6 +79,7 @@ def test_one_body_regenerated_alone_matches_the_batch() -> None:
             steps=2,
             guidance=2.5,
             guidance_min_timestep=0,
+            shape_guidance=False,
             smoothing=0.75,
             sampler="unipc",
             seed=7,

@@ -44,6 +44,7 @@ def _project() -> Project:
         steps=25,
         guidance=2.5,
         guidance_min_timestep=25,
+        shape_guidance=True,
         smoothing=1.0,
         sampler="unipc",
         seed=7,
@@ -130,6 +131,7 @@ def _manifest(data: bytes) -> dict:
         (lambda m: m.update(selected=5), "selected"),
         (lambda m: m["condition"].update(seed="7"), "seed"),
         (lambda m: m["condition"].update(guidance_min_timestep=2.5), "guidance_min_timestep"),
+        (lambda m: m["condition"].update(shape_guidance="yes"), "shape_guidance"),
         (lambda m: m["condition"].update(song="songs/missing.ogg"), "not in the file"),
         (lambda m: m.update(bodies=[]), "1 to 6 bodies"),
         (lambda m: m["bodies"][0].update(input="inputs/7.npy"), "input keypoints .* not in the file"),
@@ -146,9 +148,9 @@ def test_an_ill_formed_manifest_is_refused_with_its_reason(change, message: str)
 def test_a_project_saved_before_the_guidance_interval_opens_guided_at_every_step() -> None:
     data = project_bytes(_project(), body_model_id="bundled")
     manifest = _manifest(data)
-    del manifest["condition"]["guidance_min_timestep"]
+    del manifest["condition"]["guidance_min_timestep"], manifest["condition"]["shape_guidance"]
     condition = read_project(_rewrite(data, manifest=manifest)).condition
-    assert condition is not None and condition.guidance_min_timestep == 0
+    assert condition is not None and condition.guidance_min_timestep == 0 and not condition.shape_guidance
 
 
 def test_hostile_archives_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:

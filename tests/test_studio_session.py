@@ -171,11 +171,13 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
     tab.shape_edits.edit(Shape("male", [0.5] + [0.0] * 9))
     time.sleep(2 * DEBOUNCE_S)  # the edit rests: its full motion is queued
     _settle(studio, tab)
+    tab.conditions.shape_guidance.value = True
     saved_row, saved = _row(tab), tab.projects.snapshot()
     from studio.project_file import project_bytes
 
     data = project_bytes(saved, body_model_id="bundled")
     tab.conditions.prompt.value = "something else"
+    tab.conditions.shape_guidance.value = False
     tab.row_edits.edit("Add")
     _settle(studio, tab)
     changed_row = _row(tab)
@@ -183,7 +185,7 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
     _settle(studio, tab)
     assert _row(tab) == saved_row
     assert tab.conditions.prompt.value == "a person jumps" and tab._requested is not None
-    assert tab._requested.text == "a person jumps"
+    assert tab._requested.text == "a person jumps" and tab.conditions.shape_guidance.value
     tab.row_edits.undo()
     assert _row(tab) == changed_row
 

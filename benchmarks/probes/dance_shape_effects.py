@@ -7,6 +7,11 @@ are Table 5's). If the generated dances' gender term has the real one's sign but
 far larger, the reversal is size leaking into the dance, not a lost gender style.
 
     python -m benchmarks.probes.dance_shape_effects --checkpoint assets/checkpoints/demo
+    python -m benchmarks.probes.dance_shape_effects --dances 192 --real-only   # the corpus's own effect
+
+The held-out conditions are drawn past the training corpus's indices without limit, so `--dances` and
+`--walks` can ask for several times the protocol's 48 (the first 48 are the protocol's): a gender
+effect of one standard error on 48 clips is two on 192.
 """
 
 from __future__ import annotations
@@ -46,18 +51,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: the shipped demo)")
     parser.add_argument("--evaluators", type=Path, default=Path("assets/evaluators"))
+    parser.add_argument("--walks", type=int, default=ResultsConfig.walks, help="held-out walks (the protocol's)")
+    parser.add_argument("--dances", type=int, default=ResultsConfig.dances, help="held-out dances (the protocol's)")
+    parser.add_argument("--real-only", action="store_true", help="fit the corpus's clips only (no generation)")
     args = parser.parse_args()
-    config = ResultsConfig(captions=0, estimations=0)
+    if args.walks < 5 or args.dances < 5:
+        parser.error("--walks and --dances need at least 5 clips for the four-term fit")
+    config = ResultsConfig(captions=0, estimations=0, walks=args.walks, dances=args.dances)
     model = Odoriko.from_pretrained(args.checkpoint)
     reader = Reader(model, EvaluatorSet.load(args.evaluators), ReferenceSkeleton())
     held = collect(config)
 
-    print(f"checkpoint {args.checkpoint or 'shipped demo'}; measures in cm, coefficient ± standard error\n")
+    print(
+        f"checkpoint {args.checkpoint or 'shipped demo'}; {len(held.walks)} walks, {len(held.dances_a)} dances; "
+        "measures in cm, coefficient ± standard error\n"
+    )
     print("| motion | measure | source | " + " | ".join(TERMS) + " |")
     print("|---|---|---|" + "---:|" * len(TERMS))
     for motion, samples in (("walks", held.walks), ("dances", held.dances_a)):
-        generated: list[MotionClip] = [generate_for(model, s, [s.clip.shape], config, seed=s.index)[0] for s in samples]
-        for source, clips in (("real", [s.clip for s in samples]), ("generated", generated)):
+        sources: dict[str, list[MotionClip]] = {"real": [s.clip for s in samples]}
+        if not args.real_only:
+            sources["generated"] = [generate_for(model, s, [s.clip.shape], config, seed=s.index)[0] for s in samples]
+        for source, clips in sources.items():
             measures = [hip_excursion(reader.joints(clip), walking=motion == "walks") for clip in clips]
             for name in TABLE5_MEASURES:
                 coefficients, errors = _fit(100.0 * np.array([m[name] for m in measures]), samples)

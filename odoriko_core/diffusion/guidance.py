@@ -1,8 +1,12 @@
 """Classifier-free guidance (paper appendix C): condition dropout for training, the guided x̂0 for sampling.
 
 x̂0 = f(x_t, t, ∅, s) + w · (f(x_t, t, c, s) − f(x_t, t, ∅, s)), w = 2.5 for generation and w = 1 for
-estimation, where the unconditional pass is skipped. Shape s is never dropped: guidance sharpens the
-condition, not the body.
+estimation, where the unconditional pass is skipped. Shape s is kept in the unconditional pass:
+guidance sharpens the condition, not the body.
+
+With shape guidance the unconditional pass also forgets the body (the placeholder token, which training
+draws for 10 % of samples), x̂0 = f(x_t, t, ∅, ∅) + w · (f(x_t, t, c, s) − f(x_t, t, ∅, ∅)): the body's
+effect on the motion is sharpened by the same w as the condition's, at no extra cost.
 
 Guidance may be limited to the noisier timesteps, t ≥ t_min, with the conditional prediction alone below
 (Kynkäänniemi et al. 2024, "Applying guidance in a limited interval"): at low noise the sample's
@@ -23,6 +27,7 @@ __all__ = [
     "ESTIMATION_GUIDANCE_SCALE",
     "GENERATION_GUIDANCE_MIN_TIMESTEP",
     "GENERATION_GUIDANCE_SCALE",
+    "GENERATION_SHAPE_GUIDANCE",
     "TRAINING_DROP_PROBABILITY",
     "ConditionalDenoiser",
     "GuidedDenoiser",
@@ -35,6 +40,11 @@ GENERATION_GUIDANCE_MIN_TIMESTEP = 25
 at every step. Chosen among 0, 15, 25 and 35 on validation conditions that the reported evaluation does
 not use (corpus seed 1): the dances' FID_g fell by 45 % and their beat margin over shuffled music grew
 fivefold, the text rows moved within one clip (docs/training.md)."""
+GENERATION_SHAPE_GUIDANCE = True
+"""Guidance also sharpens the body's effect (the unconditional pass with the placeholder shape). On the
+full protocol the walks' female/male ratios of Table 5 came within ±0.2 of the corpus's on all three
+measures (two were 0.21 short without), the beat margin doubled, the text and dance FIDs stayed within
+their intervals (docs/training.md)."""
 ESTIMATION_GUIDANCE_SCALE = 1.0
 TRAINING_DROP_PROBABILITY = 0.1
 
@@ -69,7 +79,8 @@ class GuidedDenoiser:
     """Binds one batch of conditions, shapes and frame mask to a model, giving the samplers' ``Denoiser``.
 
     With ``scale != 1`` the conditional and unconditional passes run as ONE forward of a 2B batch
-    (the second half with every condition dropped); the shape estimates come from the conditional half.
+    (the second half with every condition dropped, and with ``guide_shape`` every known shape too); the
+    shape estimates come from the conditional half.
     At timesteps below ``min_timestep`` the conditional pass runs alone, a forward of B.
     """
 
@@ -82,6 +93,7 @@ class GuidedDenoiser:
         frame_mask: Tensor,
         scale: float = GENERATION_GUIDANCE_SCALE,
         min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP,
+        guide_shape: bool = GENERATION_SHAPE_GUIDANCE,
     ) -> None:
         self.model = model
         self.scale = scale
@@ -91,7 +103,7 @@ class GuidedDenoiser:
         if scale != 1.0:
             unconditional = conditions.with_drop(torch.ones_like(conditions.drop))
             self.both_conditions = ConditionBatch.cat([conditions, unconditional])
-            self.both_shapes = ShapeBatch.cat([shape, shape])
+            self.both_shapes = ShapeBatch.cat([shape, shape.known_as_placeholder() if guide_shape else shape])
             self.both_frame_masks = torch.cat([frame_mask, frame_mask])
 
     def __call__(self, x_t: Tensor, timesteps: Tensor) -> DenoiserOutput:

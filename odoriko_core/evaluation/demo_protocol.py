@@ -37,7 +37,11 @@ from odoriko_core.data.corpus.contact_sheet import SheetRow, render
 from odoriko_core.data.corpus.generate import ALL_FAMILIES, HELDOUT_FRACTION, clip_rng, generate_clip
 from odoriko_core.data.corpus.sample import CorpusSample
 from odoriko_core.data.corpus.subject import sample_shape
-from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_GUIDANCE_SCALE
+from odoriko_core.diffusion.guidance import (
+    GENERATION_GUIDANCE_MIN_TIMESTEP,
+    GENERATION_GUIDANCE_SCALE,
+    GENERATION_SHAPE_GUIDANCE,
+)
 from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.kinematics import (
     gait_parameters,
@@ -77,6 +81,7 @@ class ProtocolConfig:
     steps: int = 25
     guidance: float = GENERATION_GUIDANCE_SCALE
     guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP
+    shape_guidance: bool = GENERATION_SHAPE_GUIDANCE
     smoothing: float = GENERATION_SMOOTHING
     """The pipeline's jitter filter; the beat check also reports the raw output (0)."""
 
@@ -151,6 +156,7 @@ def generate_for(
         steps=options.pop("steps", config.steps),
         guidance=config.guidance,
         guidance_min_timestep=config.guidance_min_timestep,
+        shape_guidance=config.shape_guidance,
         smoothing=config.smoothing,
         seed=sample.index if seed is None else seed,
         **options,

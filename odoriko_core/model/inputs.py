@@ -210,6 +210,16 @@ class ShapeBatch:
     def batch_size(self) -> int:
         return self.mode.shape[0]
 
+    def known_as_placeholder(self) -> ShapeBatch:
+        """Every known shape replaced by the placeholder token (estimation rows kept): the shape-free
+        side of shape guidance."""
+        known = self.mode == ShapeMode.CONDITION
+        return ShapeBatch(
+            mode=torch.where(known, int(ShapeMode.PLACEHOLDER), self.mode),
+            gender=torch.where(known, 0, self.gender),
+            betas=torch.where(known[:, None], 0.0, self.betas),
+        )
+
     def to(self, device: torch.device | str) -> ShapeBatch:
         return ShapeBatch(mode=self.mode.to(device), gender=self.gender.to(device), betas=self.betas.to(device))
 

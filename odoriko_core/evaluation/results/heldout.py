@@ -11,7 +11,11 @@ import numpy as np
 
 from odoriko_core.data.corpus.sample import CorpusSample
 from odoriko_core.data.sample import DatasetSample
-from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_GUIDANCE_SCALE
+from odoriko_core.diffusion.guidance import (
+    GENERATION_GUIDANCE_MIN_TIMESTEP,
+    GENERATION_GUIDANCE_SCALE,
+    GENERATION_SHAPE_GUIDANCE,
+)
 from odoriko_core.evaluation.demo_protocol import heldout_samples
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MotionClip
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
@@ -34,6 +38,7 @@ class ResultsConfig:
     steps: int = 25
     guidance: float = GENERATION_GUIDANCE_SCALE
     guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP
+    shape_guidance: bool = GENERATION_SHAPE_GUIDANCE
     smoothing: float = GENERATION_SMOOTHING
     corpus_seed: int = 0
     first_index: int = 100_000
