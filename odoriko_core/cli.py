@@ -421,7 +421,7 @@ def _add_guidance_flags(parser: argparse.ArgumentParser) -> None:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="guidance sharpens the body's effect on the motion too: the unconditional pass without the shape "
-        "(default: the pipeline's, on)",
+        "(default: the pipeline's)",
     )
 
 

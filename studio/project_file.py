@@ -63,7 +63,7 @@ class ProjectCondition:
     guidance_min_timestep: int = 0
     """Projects saved before this option existed were guided at every step."""
     shape_guidance: bool = False
-    """And without the body in the unconditional pass."""
+    """Projects saved before this option existed kept the body in guidance's unconditional pass."""
     song: str | None = None
 
 
