@@ -396,8 +396,14 @@ class BodyRig:
 
 
 def add_stage(scene: viser.SceneApi, *, shadows: bool) -> None:
+    """The ground and the lights. A hemisphere light stands in for viser's default environment map: in the
+    software WebGL of a machine without a GPU, tearing down the map's prefiltered cube textures held every
+    reload and closing tab for 1.5-2.8 s before the page could go (docs/performance.md), and the
+    hemisphere lights a matte body much as the map did."""
     scene.set_up_direction("+z")
     scene.add_grid("/ground", width=20.0, height=20.0, plane="xy", cell_size=0.5, section_size=1.0)
+    scene.configure_environment_map(hdri=None)
+    scene.add_light_hemisphere("/sky", sky_color=(255, 255, 255), ground_color=(138, 131, 120), intensity=1.8)
     set_shadows(scene, shadows)
 
 

@@ -357,6 +357,30 @@ def test_shadows_start_as_the_studio_says_and_follow_the_view_toggle(monkeypatch
         studio.stop()
 
 
+def test_a_tab_is_lit_by_a_hemisphere_not_the_environment_map(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The environment map's textures held every reload in software WebGL (docs/performance.md)."""
+    import viser
+
+    maps: list[object] = []
+    hemispheres: list[str] = []
+    add_hemisphere = viser.SceneApi.add_light_hemisphere
+    monkeypatch.setattr(
+        viser.SceneApi, "configure_environment_map", lambda self, hdri="warehouse", **_: maps.append(hdri)
+    )
+    monkeypatch.setattr(
+        viser.SceneApi,
+        "add_light_hemisphere",
+        lambda self, name, **options: hemispheres.append(name) or add_hemisphere(self, name, **options),
+    )
+    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port())
+    try:
+        with bare_tab(studio):
+            assert maps == [None]
+            assert len(hemispheres) == 1
+    finally:
+        studio.stop()
+
+
 def test_a_tab_opens_without_shadows_by_default(session: tuple[Studio, Session]) -> None:
     _, tab = session
     assert not tab.viewport.panel.shadows.value

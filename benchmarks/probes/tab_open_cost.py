@@ -1,6 +1,8 @@
 """Where a new tab's seconds go: the server's part (a tab's `Session` built for a bare WebSocket client)
 against Chromium's (tabs opened one after another in one headless browser, each left drawing, until its
-Generate button shows), and a reload of the last one. Software WebGL on these machines.
+Generate button shows), a reload of the last one, and then, three seconds on (its scene settled, as a
+page a user has looked at), the time that tab takes to leave for a blank page: the old page's teardown,
+which a reload or a closing tab waits for. Software WebGL on these machines.
 
     OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.tab_open_cost --tabs 3
 """
@@ -45,6 +47,10 @@ def main() -> None:
             page.reload()
             page.get_by_role("button", name="Generate").wait_for(timeout=300_000)
             print(f"the last tab reloaded: {time.perf_counter() - start:.2f} s", flush=True)
+            page.wait_for_timeout(3000)
+            start = time.perf_counter()
+            page.goto("about:blank")
+            print(f"the last tab left for a blank page: {time.perf_counter() - start:.2f} s", flush=True)
             browser.close()
     finally:
         running.stop()
