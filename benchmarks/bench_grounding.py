@@ -1,7 +1,7 @@
 """Grounding a clip: the full mesh's lowest vertex against `BodyModel.lowest_height`, in the same run.
 
 `ground` used to skin all 7,908 vertices of every frame in float64 to find one number; it now ranks the
-frames on the support vertices in float32 and skins the full mesh only at the lowest few. For corpus
+frames on the support vertices and computes every vertex's height only at the lowest few, in float32. For corpus
 clips of 196 frames with random β, this prints both times and the largest difference in height.
 
     OMP_WAIT_POLICY=PASSIVE python benchmarks/bench_grounding.py --clips 8

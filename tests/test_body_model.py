@@ -158,8 +158,9 @@ def test_bundled_body_loads_through_the_same_path(monkeypatch: pytest.MonkeyPatc
 
 
 def test_the_lowest_height_is_the_full_meshs_within_a_millimetre() -> None:
-    """`lowest_height` ranks frames on the support vertices and poses the full mesh only at the lowest;
-    on corpus motion, a clip that turns and tumbles, and a single frame, it is the full mesh's answer."""
+    """`lowest_height` ranks frames on the support vertices and takes every vertex's height only at the
+    lowest; on corpus motion, a clip that turns and tumbles, a single frame and a shape that changes
+    every frame, it is the full mesh's answer."""
     from conftest import smooth_turning_clip
 
     from odoriko_core.body import Shape
@@ -179,3 +180,11 @@ def test_the_lowest_height_is_the_full_meshs_within_a_millimetre() -> None:
         fast = body.lowest_height(global_orient=clip.global_orient, body_pose=clip.body_pose,
                                   betas=np.tile(clip.shape.betas_array(), (clip.num_frames, 1)), transl=clip.transl)
         assert abs(fast - full) < 1e-3, (clip.num_frames, fast, full)
+    # a shape that changes from frame to frame takes the per-frame path
+    clip = clips[1]
+    betas = np.linspace(-2.5, 2.5, clip.num_frames)[:, None] * rng.uniform(-1, 1, 10)
+    full = float(body.forward(global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas,
+                              transl=clip.transl).vertices[..., 2].min())
+    fast = body.lowest_height(global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas,
+                              transl=clip.transl)
+    assert abs(fast - full) < 1e-3, (fast, full)

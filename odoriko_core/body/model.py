@@ -26,14 +26,25 @@ class BodyOutput:
 
 
 @dataclass(frozen=True)
-class _SupportVertices:
-    """The support vertices' rows of the model's arrays, gathered once, in float32 (`lowest_height` ranks
-    frames on them; gathering the pose blend shapes' columns cost more than posing them)."""
+class _VertexRows:
+    """Some vertices' rows of the model's arrays, gathered once, in float32: `lowest_height` poses the
+    support vertices at every frame and every vertex at a few (gathering the pose blend shapes' columns
+    at each call cost more than posing them)."""
 
     template: torch.Tensor  # (S, 3)
     shapedirs: torch.Tensor  # (S, 3, 10)
     posedirs: torch.Tensor  # (207, 3S)
     weights: torch.Tensor  # (S, 24)
+
+    def heights(
+        self, betas: torch.Tensor, pose_feature: torch.Tensor, transforms: torch.Tensor, z_offset: torch.Tensor
+    ) -> torch.Tensor:
+        """(B, S) posed heights: LBS's vertical row alone, for betas (1 or B, 10), pose features (B, 207),
+        the joints' skinning transforms (B, 24, 4, 4) and the translations' heights (B,)."""
+        shaped = self.template + blend_shapes(betas, self.shapedirs)
+        posed = shaped + (pose_feature @ self.posedirs).reshape(len(pose_feature), -1, 3)
+        vertical = self.weights @ transforms[:, :, 2, :]  # (B, S, 4)
+        return (vertical[..., :3] * posed).sum(-1) + vertical[..., 3] + z_offset[:, None]
 
 
 def _as_rotations(value: torch.Tensor | np.ndarray, *, name: str, batch: int | None) -> torch.Tensor:
@@ -184,47 +195,50 @@ class BodyModel:
         betas: torch.Tensor | np.ndarray | None = None,
         transl: torch.Tensor | np.ndarray | None = None,
     ) -> float:
-        """The lowest vertex height over every frame of a posed sequence, ×7.6 faster than `forward` (bench_grounding).
+        """The lowest vertex height over every frame of a posed sequence, without skinning every vertex
+        of every frame as `forward` would (bench_grounding times the two).
 
         Every frame is first posed on the support vertices alone (`support_vertex_ids`: the few that are
-        extreme in some direction for some body part), in float32, to rank the frames; then the full mesh
-        is posed at the `_EXACT_FRAMES` lowest-ranked frames in this model's dtype. The answer is the full
-        mesh's, unless the true lowest frame ranks below those on the support vertices, and even then it is
-        off by no more than the support's error at that frame (tests/test_body_model.py bounds it).
+        extreme in some direction for some body part), in float32, to rank the frames; then every vertex
+        is posed at the `_EXACT_FRAMES` lowest-ranked frames, also in float32 (micrometres from float64),
+        and of LBS only its vertical row. The answer is the full mesh's, unless the true lowest frame ranks
+        below those on the support vertices, and even then it is off by no more than the support's error
+        at that frame (tests/test_body_model.py bounds it).
         """
         pose = self._full_pose(global_orient, body_pose)
         batch = pose.shape[0]
         betas_tensor = self._betas(betas, batch)
-        offset = self._translation(transl, batch)
-        support = self._support
+        z_offset = self._translation(transl, batch)[:, 2].float()
         one_shape = bool(torch.all(betas_tensor == betas_tensor[:1]))  # a clip's: shape once, not per frame
         shape_rows = betas_tensor[:1] if one_shape else betas_tensor
-        shaped = support.template + blend_shapes(shape_rows.float(), support.shapedirs)
         rest = self.rest_joints(shape_rows).expand(batch, -1, -1)
         pose_feature = (pose[:, 1:] - torch.eye(3, dtype=self.dtype)).reshape(batch, -1).float()
-        posed = shaped + (pose_feature @ support.posedirs).reshape(batch, -1, 3)
         _, transforms = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
-        skinning = (support.weights @ transforms.float().reshape(batch, NUM_SMPL_JOINTS, 16)).reshape(batch, -1, 4, 4)
-        heights = (skinning[..., 2, :3] * posed).sum(-1) + skinning[..., 2, 3] + offset[:, None, 2].float()
-        frames = torch.argsort(heights.min(dim=1).values)[:_EXACT_FRAMES]
-        exact = self.forward(
-            global_orient=pose[frames, :1],
-            body_pose=pose[frames, 1:],
-            betas=betas_tensor[frames],
-            transl=offset[frames],
+        transforms = transforms.float()
+        shape_rows = shape_rows.float()
+        ranking = self._support_rows.heights(shape_rows, pose_feature, transforms, z_offset)
+        frames = torch.argsort(ranking.min(dim=1).values)[:_EXACT_FRAMES]
+        exact = self._all_rows.heights(
+            shape_rows if one_shape else shape_rows[frames], pose_feature[frames], transforms[frames], z_offset[frames]
         )
-        return float(exact.vertices[..., 2].min())
+        return float(exact.min())
 
-    @functools.cached_property
-    def _support(self) -> _SupportVertices:
-        ids = torch.as_tensor(self.support_vertex_ids)
+    def _rows(self, ids: torch.Tensor) -> _VertexRows:
         columns = (ids[:, None] * 3 + torch.arange(3)).reshape(-1)
-        return _SupportVertices(
+        return _VertexRows(
             template=self._v_template[ids].float(),
             shapedirs=self._shapedirs[ids].float(),
             posedirs=self._posedirs[:, columns].float().contiguous(),
             weights=self._weights[ids].float(),
         )
+
+    @functools.cached_property
+    def _support_rows(self) -> _VertexRows:
+        return self._rows(torch.as_tensor(self.support_vertex_ids))
+
+    @functools.cached_property
+    def _all_rows(self) -> _VertexRows:
+        return self._rows(torch.arange(self.num_vertices))
 
     @functools.cached_property
     def support_vertex_ids(self) -> np.ndarray:
