@@ -10,12 +10,15 @@ ones: the nearest training caption, the nearest family centroid and a logistic r
 unit sentence embedding, cosine). Fresh training-pool captions are classified alike, as the control.
 
     python benchmarks/probes/text_encoder_ceiling.py --captions 40
+    python benchmarks/probes/text_encoder_ceiling.py --captions 30 --sentence-model path/to/all-mpnet-base-v2
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import functools
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -60,14 +63,40 @@ def _embed(encoder: TextEncoder, texts: list[str]) -> np.ndarray:
     return torch.stack([encoder.encode(text).global_feature for text in texts]).numpy()
 
 
+def _mean_pooling_embedder(directory: str) -> Callable[[list[str]], np.ndarray]:
+    """A local sentence-transformers folder (a BERT-style model whose sentence embedding is the masked
+    mean of its token states), to ask whether another encoder would carry more of a held-out caption."""
+    from transformers import AutoModel, AutoTokenizer
+
+    tokenizer = AutoTokenizer.from_pretrained(directory, local_files_only=True)
+    network = AutoModel.from_pretrained(directory, local_files_only=True).eval()
+
+    def embed(texts: list[str]) -> np.ndarray:
+        with torch.no_grad():
+            batch = tokenizer(texts, padding=True, truncation=True, return_tensors="pt")
+            states = network(**batch).last_hidden_state
+            mask = batch["attention_mask"][..., None].to(states.dtype)
+            return torch.nn.functional.normalize((states * mask).sum(1) / mask.sum(1), dim=-1).numpy()
+
+    return embed
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--captions", type=int, default=40, help="captions per family and pool")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--sentence-model",
+        help="a local sentence-transformers folder (mean pooling) to read in place of the model's encoder",
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     families = [f for f in FAMILIES if f != "dance"]
-    encoder = TextEncoder(cache_size=0)
+    if args.sentence_model:
+        embed, source = _mean_pooling_embedder(args.sentence_model), args.sentence_model
+    else:
+        encoder = TextEncoder(cache_size=0)
+        embed, source = functools.partial(_embed, encoder), encoder.global_source
 
     def drawn(split: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
         texts, labels = [], []
@@ -75,7 +104,7 @@ def main() -> None:
             found = _captions(family, split, args.captions, rng)
             texts += found
             labels += [label] * len(found)
-        return _embed(encoder, texts), np.array(labels), texts
+        return embed(texts), np.array(labels), texts
 
     train_x, train_y, train_texts = drawn("train")
     control_x, control_y, _ = drawn("train")
@@ -89,7 +118,7 @@ def main() -> None:
         "nearest family centroid": lambda x: (x @ centroids.T).argmax(1),
         "logistic regression": logistic.predict,
     }
-    print(f"encoder {encoder.global_source}; {len(train_y)} training captions, {len(families)} families\n")
+    print(f"encoder {source}; {len(train_y)} training captions, {len(families)} families\n")
     print("| reader | fresh training-pool captions | held-out captions |")
     print("|---|---:|---:|")
     for name, read in readers.items():
