@@ -78,7 +78,8 @@ def test_grounding_puts_the_lowest_vertex_on_the_floor(body: BodyModel) -> None:
     for over in ("first_frame", "all_frames"):
         grounded = ground(clip, body, over=over)
         vertices = clip_vertices(grounded if over == "all_frames" else grounded.slice(0, 1), body)
-        assert abs(float(vertices[..., 2].min())) < 1e-9
+        # `lowest_height` poses in float32: the floor is met to well within a micrometre, not to float64's 1e-15
+        assert abs(float(vertices[..., 2].min())) < 1e-6
     with pytest.raises(ValueError, match="over"):
         ground(clip, body, over="sometimes")
 
