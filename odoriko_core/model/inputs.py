@@ -214,10 +214,11 @@ class ShapeBatch:
         """Every known shape replaced by the placeholder token (estimation rows kept): the shape-free
         side of shape guidance."""
         known = self.mode == ShapeMode.CONDITION
+        blank = ShapeBatch.placeholder(self.batch_size, num_betas=self.betas.shape[1], device=self.mode.device)
         return ShapeBatch(
-            mode=torch.where(known, int(ShapeMode.PLACEHOLDER), self.mode),
-            gender=torch.where(known, 0, self.gender),
-            betas=torch.where(known[:, None], 0.0, self.betas),
+            mode=torch.where(known, blank.mode, self.mode),
+            gender=torch.where(known, blank.gender, self.gender),
+            betas=torch.where(known[:, None], blank.betas.to(self.betas.dtype), self.betas),
         )
 
     def to(self, device: torch.device | str) -> ShapeBatch:
