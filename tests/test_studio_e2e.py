@@ -241,7 +241,10 @@ def scene_shot(page, name: str | None) -> np.ndarray:  # noqa: ANN001
 
 
 def changed_fraction(first: np.ndarray, second: np.ndarray) -> float:
-    return float((np.abs(first - second).max(axis=-1) > 24).mean())
+    """Share of the 3D view's pixels that changed by more than 12 levels: the hemisphere light shades a
+    moved limb with less contrast than viser's environment map did (a jump's frames 5 and 45 changed
+    0.0022 of the view by more than 24, against the tests' 0.002), and identical frames change none."""
+    return float((np.abs(first - second).max(axis=-1) > 12).mean())
 
 
 def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
