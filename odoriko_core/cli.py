@@ -174,6 +174,7 @@ def _train(args: argparse.Namespace) -> int:
         batch_size=args.batch_size,
         estimation_batch_size=args.estimation_batch_size,
         learning_rate=args.lr,
+        lr_decay_steps=args.lr_decay_steps,
         ema_decay=args.ema_decay,
         seed=args.seed,
         save_every=args.save_every,
@@ -510,6 +511,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")
     train.add_argument("--estimation-max-frames", type=int, default=64, help="longest estimation window")
     train.add_argument("--lr", type=float, default=1e-4)
+    train.add_argument(
+        "--lr-decay-steps",
+        type=int,
+        default=0,
+        help="lower --lr linearly to zero over the last N of --steps (default 0: constant)",
+    )
     train.add_argument("--ema-decay", type=float, default=0.9999)
     train.add_argument("--seed", type=int, default=0)
     train.add_argument(

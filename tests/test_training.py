@@ -19,7 +19,7 @@ from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.training import Trainer, load_prepared, prepare, save_prepared
 from odoriko_core.training.batching import estimation_batch, generation_batch
-from odoriko_core.training.trainer import LOW_NOISE_TIMESTEPS
+from odoriko_core.training.trainer import LOW_NOISE_TIMESTEPS, TrainConfig, learning_rate_at
 
 TESTS = Path(__file__).resolve().parent
 
@@ -223,6 +223,32 @@ def test_a_time_budget_stops_and_saves(data, tmp_path: Path) -> None:
     trainer.fit(until=1000, max_seconds=0.0, show_progress=False)
     assert trainer.step == 1
     assert Odoriko.from_pretrained(tmp_path / "checkpoint").checkpoint.metadata["step"] == 1
+
+
+def test_the_learning_rate_holds_then_cools_down_linearly_to_zero() -> None:
+    config = TrainConfig(steps=10, learning_rate=1e-3, lr_decay_steps=4)
+    rates = [learning_rate_at(step, config) for step in range(10)]
+    assert rates == pytest.approx([1e-3] * 6 + [1e-3, 7.5e-4, 5e-4, 2.5e-4])
+    assert {learning_rate_at(step, TrainConfig(steps=10, learning_rate=1e-3)) for step in range(10)} == {1e-3}
+    for bad in (-1, 11):
+        with pytest.raises(ValueError, match="lr_decay_steps"):
+            TrainConfig(steps=10, lr_decay_steps=bad)
+
+
+def test_the_optimizer_takes_each_step_at_the_scheduled_rate(data, tmp_path: Path) -> None:
+    """A resumed run takes its rate from the step it resumed at, not from the saved optimizer."""
+    config = dataclasses.replace(TINY_TRAINING, steps=6, lr_decay_steps=4)
+    trainer = Trainer(
+        data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
+    )
+    trainer.fit(until=4, show_progress=False)
+    assert trainer.optimizer.param_groups[0]["lr"] == pytest.approx(config.learning_rate * 3 / 4)
+    resumed = Trainer(
+        data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
+    )
+    assert resumed.resume() and resumed.step == 4
+    resumed.train_step()
+    assert resumed.optimizer.param_groups[0]["lr"] == pytest.approx(config.learning_rate * 2 / 4)
 
 
 def test_resume_continues_exactly(data, tmp_path: Path) -> None:

@@ -51,6 +51,10 @@ class TrainConfig:
     estimation_batch_size: int = 16
     """Keypoints-to-motion samples per step, over all ranks (0 trains the generator only)."""
     learning_rate: float = 1e-4
+    lr_decay_steps: int = 0
+    """The last this many of `steps` lower the learning rate linearly to zero (a warmup-stable-decay
+    schedule without the warmup; 0 keeps it constant). A run that accumulates across sessions stays at
+    the peak rate, so any later session can still continue it, and cools down once, at its end."""
     adam_betas: tuple[float, float] = (0.9, 0.9999)
     weight_decay: float = 0.01
     ema_decay: float = 0.9999
@@ -120,6 +124,8 @@ class TrainConfig:
         for name in probabilities:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 0 <= self.lr_decay_steps <= self.steps:
+            raise ValueError(f"lr_decay_steps must be in [0, steps={self.steps}], got {self.lr_decay_steps}")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
 
@@ -236,6 +242,14 @@ class TrainingObjective(nn.Module):
             total = total + loss["total"] + readout["total"]
         terms["total"] = total
         return terms
+
+
+def learning_rate_at(step: int, config: TrainConfig) -> float:
+    """The rate for the update that takes the model from `step` to `step + 1`."""
+    decay_start = config.steps - config.lr_decay_steps
+    if step < decay_start:
+        return config.learning_rate
+    return config.learning_rate * (config.steps - step) / config.lr_decay_steps
 
 
 def _distributed() -> tuple[int, int]:
@@ -365,6 +379,8 @@ class Trainer:
         self.optimizer.zero_grad(set_to_none=True)
         terms["total"].backward()
         torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.config.grad_clip)
+        for group in self.optimizer.param_groups:
+            group["lr"] = learning_rate_at(self.step, self.config)
         self.optimizer.step()
         self._update_ema()
         self.step += 1
