@@ -23,5 +23,7 @@ studio: $(VENV)/.installed
 test: $(VENV)/.installed
 	OMP_WAIT_POLICY=PASSIVE $(PYTHON) -m pytest $(ARGS); status=$$?; [ $$status -eq 5 ] && status=0; exit $$status
 
+# The formatter's style moves between ruff releases, hence the exact pin in pyproject's test extra.
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check $$(git ls-files '*.py')

@@ -170,21 +170,33 @@ def test_the_lowest_height_is_the_full_meshs_within_a_millimetre() -> None:
     body = BodyModel.load("male")
     rng = np.random.default_rng(1)
     tumbling = smooth_turning_clip(frames=120, seed=4)
-    tumbling = tumbling.__class__(global_orient=rng.normal(size=(120, 3)) * 1.5, body_pose=tumbling.body_pose,
-                                  transl=tumbling.transl, shape=tumbling.shape)
+    tumbling = tumbling.__class__(
+        global_orient=rng.normal(size=(120, 3)) * 1.5,
+        body_pose=tumbling.body_pose,
+        transl=tumbling.transl,
+        shape=tumbling.shape,
+    )
     clips = [generate_clip(index, seed=0).clip for index in (0, 5, 11)] + [tumbling, tumbling.slice(7, 8)]
     assert len(body.support_vertex_ids) < body.num_vertices / 5
     for clip in clips:
         clip = clip.with_shape(Shape("male", rng.uniform(-3, 3, 10)))
         full = float(clip_vertices(clip, body)[..., 2].min())
-        fast = body.lowest_height(global_orient=clip.global_orient, body_pose=clip.body_pose,
-                                  betas=np.tile(clip.shape.betas_array(), (clip.num_frames, 1)), transl=clip.transl)
+        fast = body.lowest_height(
+            global_orient=clip.global_orient,
+            body_pose=clip.body_pose,
+            betas=np.tile(clip.shape.betas_array(), (clip.num_frames, 1)),
+            transl=clip.transl,
+        )
         assert abs(fast - full) < 1e-3, (clip.num_frames, fast, full)
     # a shape that changes from frame to frame takes the per-frame path
     clip = clips[1]
     betas = np.linspace(-2.5, 2.5, clip.num_frames)[:, None] * rng.uniform(-1, 1, 10)
-    full = float(body.forward(global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas,
-                              transl=clip.transl).vertices[..., 2].min())
-    fast = body.lowest_height(global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas,
-                              transl=clip.transl)
+    full = float(
+        body.forward(global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas, transl=clip.transl)
+        .vertices[..., 2]
+        .min()
+    )
+    fast = body.lowest_height(
+        global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas, transl=clip.transl
+    )
     assert abs(fast - full) < 1e-3, (fast, full)

@@ -154,8 +154,9 @@ def _one_clip(tmp_path: Path) -> Path:
     from odoriko_core.export.npz import npz_bytes
     from odoriko_core.motion import MotionClip
 
-    clip = MotionClip(global_orient=np.zeros((5, 3)), body_pose=np.zeros((5, 21, 3)), transl=np.zeros((5, 3)),
-                      shape=Shape("female"))
+    clip = MotionClip(
+        global_orient=np.zeros((5, 3)), body_pose=np.zeros((5, 21, 3)), transl=np.zeros((5, 3)), shape=Shape("female")
+    )
     path = tmp_path / "clip.npz"
     path.write_bytes(npz_bytes(clip, body_model_id="test"))
     return path
@@ -259,9 +260,7 @@ def test_a_zip_bomb_stops_at_the_unpacked_limit(tmp_path: Path, monkeypatch: pyt
     assert list(tmp_path.iterdir()) == []  # neither the archive nor a half-unpacked folder is left
 
 
-def test_too_many_members_and_a_closed_tab_stop_the_unpacking(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_too_many_members_and_a_closed_tab_stop_the_unpacking(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from odoriko_core.conditions import ConditionInputError
     from studio import uploads
 
@@ -318,8 +317,20 @@ def test_assemble_takes_each_half_from_its_checkpoint(tmp_path: Path) -> None:
 
     Odoriko.untrained(seed=1).save_pretrained(tmp_path / "a")
     Odoriko.untrained(seed=2).save_pretrained(tmp_path / "b")
-    assert main(["assemble-checkpoint", "--generator", str(tmp_path / "a"), "--estimator", str(tmp_path / "b"),
-                 "--out", str(tmp_path / "c")]) == 0
+    assert (
+        main(
+            [
+                "assemble-checkpoint",
+                "--generator",
+                str(tmp_path / "a"),
+                "--estimator",
+                str(tmp_path / "b"),
+                "--out",
+                str(tmp_path / "c"),
+            ]
+        )
+        == 0
+    )
     a, b, c = (load_checkpoint(tmp_path / name) for name in "abc")
     for name, tensor in c.state_dict.items():
         source = a if name.startswith("generator.") else b

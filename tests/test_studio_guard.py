@@ -47,8 +47,14 @@ def _handshake(port: int, *, host: str = "127.0.0.1", origin: str | None = None,
     """The HTTP status of a WebSocket handshake to 127.0.0.1 that names `host` (101 when accepted)."""
     sock = socket.create_connection(("127.0.0.1", port), timeout=10)
     try:
-        with connect(f"ws://{host}:{port}", sock=sock, subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
-                     additional_headers=headers, origin=origin, open_timeout=10):  # type: ignore[arg-type]
+        with connect(
+            f"ws://{host}:{port}",
+            sock=sock,
+            subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
+            additional_headers=headers,
+            origin=origin,
+            open_timeout=10,
+        ):  # type: ignore[arg-type]
             return 101
     except InvalidStatus as error:
         return error.response.status_code
@@ -112,7 +118,9 @@ def test_a_body_folder_missing_a_gender_ends_the_launch(toy_smpl_dir, capsys: py
     assert len(error) == 1 and "SMPL_MALE" in error[0], error
 
 
-@pytest.mark.parametrize(("host", "loopback"), [("127.0.0.1", True), ("localhost", True), ("::1", True),
-                                                ("0.0.0.0", False), ("192.168.1.4", False)])
+@pytest.mark.parametrize(
+    ("host", "loopback"),
+    [("127.0.0.1", True), ("localhost", True), ("::1", True), ("0.0.0.0", False), ("192.168.1.4", False)],
+)
 def test_loopback_hosts(host: str, loopback: bool) -> None:
     assert is_loopback(host) is loopback

@@ -11,7 +11,7 @@ import torch
 from odoriko_core.conditions.base import EncodedCondition
 from studio.condition_panel import ConditionPanel, MusicTrack
 
-HOSTILE = '<img src=x onerror=alert(1)>.ogg'
+HOSTILE = "<img src=x onerror=alert(1)>.ogg"
 
 
 def test_an_uploaded_songs_name_is_shown_as_text() -> None:
@@ -46,4 +46,3 @@ def test_literal_leaves_no_tag_link_or_block_to_open() -> None:
         assert "](" not in shown and not shown.lstrip().startswith("#")
         for special in "*_`[]()!#|~":
             assert special not in shown.replace(f"\\{special}", "")
-

@@ -247,9 +247,7 @@ class BodyModel:
         count = _SUPPORT_DIRECTIONS
         index = np.arange(count) + 0.5
         polar, azimuth = np.arccos(1 - 2 * index / count), np.pi * (1 + 5**0.5) * index
-        directions = np.stack(
-            [np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1
-        )
+        directions = np.stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1)
         ids: set[int] = set()
         for joint in range(NUM_SMPL_JOINTS):
             part = np.flatnonzero(self.data.weights[:, joint] > 0.05)

@@ -46,8 +46,7 @@ class EncodedCondition:
             raise ValueError(f"tokens must be (length, dim), got shape {tuple(self.tokens.shape)}")
         if self.mask.dtype != torch.bool or self.mask.shape != self.tokens.shape[:1]:
             raise ValueError(
-                f"mask must be bool of shape ({self.tokens.shape[0]},), "
-                f"got {self.mask.dtype} {tuple(self.mask.shape)}"
+                f"mask must be bool of shape ({self.tokens.shape[0]},), got {self.mask.dtype} {tuple(self.mask.shape)}"
             )
         if self.global_feature is not None and self.global_feature.ndim != 1:
             raise ValueError(f"global_feature must be 1-D, got shape {tuple(self.global_feature.shape)}")
@@ -82,9 +81,7 @@ def stack_conditions(conditions: Sequence[EncodedCondition]) -> PaddedConditions
     first = conditions[0]
     for condition in conditions[1:]:
         if condition.modality != first.modality or condition.dim != first.dim:
-            raise ValueError(
-                f"cannot batch {condition.modality}/{condition.dim}-d with {first.modality}/{first.dim}-d"
-            )
+            raise ValueError(f"cannot batch {condition.modality}/{condition.dim}-d with {first.modality}/{first.dim}-d")
         if (condition.global_feature is None) != (first.global_feature is None):
             raise ValueError("cannot batch conditions with and without a global feature")
     length = max(condition.length for condition in conditions)

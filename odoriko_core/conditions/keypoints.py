@@ -120,9 +120,7 @@ def read_keypoint_array(path: str | os.PathLike[str]) -> tuple[np.ndarray, float
     if fps is not None and (fps.size != 1 or not np.issubdtype(fps.dtype, np.number)):
         raise ConditionInputError(f"{path.name} has an 'fps' entry that is not a number.")
     if "keypoints" not in arrays and len(arrays) != 1:
-        raise ConditionInputError(
-            f"{path.name} holds arrays {sorted(arrays)}; name the keypoints 'keypoints'."
-        )
+        raise ConditionInputError(f"{path.name} holds arrays {sorted(arrays)}; name the keypoints 'keypoints'.")
     keypoints = arrays["keypoints"] if "keypoints" in arrays else next(iter(arrays.values()))
     return keypoints, None if fps is None else float(fps.reshape(()))
 
@@ -158,26 +156,20 @@ def resample_keypoints(
     return np.where(both, blended, np.where(valid[nearer][..., None], clean[nearer], 0.0))
 
 
-def normalize_keypoints(
-    keypoints: np.ndarray, *, min_confidence: float = 0.1
-) -> tuple[np.ndarray, np.ndarray]:
+def normalize_keypoints(keypoints: np.ndarray, *, min_confidence: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
     """(T, J, 3) pixels → (T, J, 3) clip-box-normalised with invalid joints zeroed, and the (T,) mask of
     frames that have a confident joint."""
     keypoints = np.asarray(keypoints, dtype=np.float64)
     valid = _valid(keypoints, min_confidence)
     frames = np.any(valid, axis=1)
     if not np.any(frames):
-        raise ConditionInputError(
-            f"No person found in the keypoints: no joint reaches confidence {min_confidence}."
-        )
+        raise ConditionInputError(f"No person found in the keypoints: no joint reaches confidence {min_confidence}.")
     points = keypoints[..., :2][valid]
     low, high = points.min(axis=0), points.max(axis=0)
     scale = float(np.max(high - low))
     if not scale > 0:
         raise ConditionInputError("The keypoints collapse to a single point; they carry no pose.")
-    normalized = np.concatenate(
-        [(keypoints[..., :2] - (low + high) / 2) / scale, keypoints[..., 2:3]], axis=-1
-    )
+    normalized = np.concatenate([(keypoints[..., :2] - (low + high) / 2) / scale, keypoints[..., 2:3]], axis=-1)
     normalized[..., 2] = np.clip(normalized[..., 2], 0.0, 1.0)
     return np.where(valid[..., None], normalized, 0.0), frames
 

@@ -62,13 +62,9 @@ def _checked_dir(directory: str | os.PathLike[str], *, what: str) -> Path:
     mistaken for a hub repository id."""
     path = Path(directory).expanduser()
     if not path.is_dir():
-        raise FileNotFoundError(
-            f"{what} directory {path} does not exist; point it at a local copy of the model"
-        )
+        raise FileNotFoundError(f"{what} directory {path} does not exist; point it at a local copy of the model")
     if not (path / "config.json").is_file():
-        raise FileNotFoundError(
-            f"{what} directory {path} has no config.json; it is not a saved model directory"
-        )
+        raise FileNotFoundError(f"{what} directory {path} has no config.json; it is not a saved model directory")
     return path.resolve()
 
 

@@ -131,9 +131,7 @@ class _TaskFileBlazePose:
         try:
             self._landmarker = vision.PoseLandmarker.create_from_options(options)
         except (RuntimeError, ValueError) as error:
-            raise ConditionInputError(
-                f"{model_path.name} is not a MediaPipe pose landmarker model: {error}"
-            ) from error
+            raise ConditionInputError(f"{model_path.name} is not a MediaPipe pose landmarker model: {error}") from error
         self._mediapipe = mediapipe
 
     def detect(self, frame_rgb: np.ndarray, timestamp_ms: int) -> np.ndarray | None:
