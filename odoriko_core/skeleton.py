@@ -38,11 +38,6 @@ SMPL_PARENTS: tuple[int, ...] = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 1
 
 NUM_SMPL_JOINTS = 24
 
-# HumanML3D's skeleton is SMPL's first 22 joints (no left_hand/right_hand), so indices coincide.
-HML22_JOINT_NAMES: tuple[str, ...] = SMPL_JOINT_NAMES[:22]
-HML22_PARENTS: tuple[int, ...] = SMPL_PARENTS[:22]
-NUM_HML_JOINTS = 22
-
 # Joints whose local rotations the representation stores: SMPL body joints 1..21 (root handled apart).
 NUM_BODY_JOINTS = 21
 

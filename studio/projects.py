@@ -7,7 +7,6 @@ A tab that closes leaves its project with the studio (`ClosedTab`), so a reloade
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,11 +33,10 @@ from studio.tab import Tab
 
 @dataclass(frozen=True)
 class ClosedTab:
-    """The project of the tab that closed last, as file bytes, and when it closed."""
+    """The project of the tab that closed last, as file bytes."""
 
     data: bytes
     bodies: int
-    closed_at: float
 
 
 class Projects:
@@ -102,7 +100,7 @@ class Projects:
         if all(body.clip is None for body in self._lineup.bodies):
             return None
         data = project_bytes(self.snapshot(), body_model_id=self._body_model_id)
-        return ClosedTab(data=data, bodies=len(self._lineup), closed_at=time.time())
+        return ClosedTab(data=data, bodies=len(self._lineup))
 
     def offer(self, closed: ClosedTab | None) -> None:
         """Show the Restore button for the tab that closed last (a reload of this one, most likely)."""

@@ -60,10 +60,6 @@ class EncodedCondition:
     def dim(self) -> int:
         return int(self.tokens.shape[1])
 
-    @property
-    def is_frame_aligned(self) -> bool:
-        return self.frame_rate is not None
-
 
 @dataclass(frozen=True)
 class PaddedConditions:
