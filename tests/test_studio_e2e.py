@@ -437,9 +437,18 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     scene_shot(page, "09_sweep_plot")
     for control in (page.get_by_role("button", name=re.compile(r"^(Play|Pause)$")), page.get_by_text("frame 20")):
         assert on_top(page, control), "the timeline scrolled out of view with the panel"
-    drawn = page.evaluate(UPLOT_STATE)
-    x_min, x_max = drawn[0]["x"]
-    assert x_min <= -2.0 and x_max >= 2.0, drawn  # a NaN scale (the chart drawn blank) fails both
+
+    def x_scale_covers_the_points() -> bool:
+        """uPlot ranges its x scale after taking the data (a loaded machine showed [0, 2] for a while); a
+        NaN scale (the chart drawn blank) never covers them."""
+        x_min, x_max = page.evaluate(UPLOT_STATE)[0]["x"]
+        return x_min is not None and x_max is not None and x_min <= -2.0 and x_max >= 2.0
+
+    wait_until(
+        x_scale_covers_the_points,
+        what="the chart's x scale to cover the three points",
+        state=lambda: str(page.evaluate(UPLOT_STATE)),
+    )
 
     before_sweep = 2
     click_when_settled(page.get_by_role("button", name="Undo", exact=True))

@@ -229,7 +229,8 @@ def test_the_learning_rate_holds_then_cools_down_linearly_to_zero() -> None:
     config = TrainConfig(steps=10, learning_rate=1e-3, lr_decay_steps=4)
     rates = [learning_rate_at(step, config) for step in range(10)]
     assert rates == pytest.approx([1e-3] * 6 + [1e-3, 7.5e-4, 5e-4, 2.5e-4])
-    assert {learning_rate_at(step, TrainConfig(steps=10, learning_rate=1e-3)) for step in range(10)} == {1e-3}
+    assert learning_rate_at(12, config) == 0.0
+    assert {learning_rate_at(step, TrainConfig(steps=10, learning_rate=1e-3)) for step in range(12)} == {1e-3}
     for bad in (-1, 11):
         with pytest.raises(ValueError, match="lr_decay_steps"):
             TrainConfig(steps=10, lr_decay_steps=bad)

@@ -245,11 +245,11 @@ class TrainingObjective(nn.Module):
 
 
 def learning_rate_at(step: int, config: TrainConfig) -> float:
-    """The rate for the update that takes the model from `step` to `step + 1`."""
-    decay_start = config.steps - config.lr_decay_steps
-    if step < decay_start:
+    """The rate for the update that takes the model from `step` to `step + 1`; zero once a decay has run
+    its course (`fit(until=...)` may go past `steps`)."""
+    if not config.lr_decay_steps or step < config.steps - config.lr_decay_steps:
         return config.learning_rate
-    return config.learning_rate * (config.steps - step) / config.lr_decay_steps
+    return config.learning_rate * max(config.steps - step, 0) / config.lr_decay_steps
 
 
 def _distributed() -> tuple[int, int]:
