@@ -317,20 +317,8 @@ def test_assemble_takes_each_half_from_its_checkpoint(tmp_path: Path) -> None:
 
     Odoriko.untrained(seed=1).save_pretrained(tmp_path / "a")
     Odoriko.untrained(seed=2).save_pretrained(tmp_path / "b")
-    assert (
-        main(
-            [
-                "assemble-checkpoint",
-                "--generator",
-                str(tmp_path / "a"),
-                "--estimator",
-                str(tmp_path / "b"),
-                "--out",
-                str(tmp_path / "c"),
-            ]
-        )
-        == 0
-    )
+    halves = ["--generator", str(tmp_path / "a"), "--estimator", str(tmp_path / "b"), "--out", str(tmp_path / "c")]
+    assert main(["assemble-checkpoint", *halves]) == 0
     a, b, c = (load_checkpoint(tmp_path / name) for name in "abc")
     for name, tensor in c.state_dict.items():
         source = a if name.startswith("generator.") else b

@@ -51,10 +51,10 @@ def _handshake(port: int, *, host: str = "127.0.0.1", origin: str | None = None,
             f"ws://{host}:{port}",
             sock=sock,
             subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
-            additional_headers=headers,
-            origin=origin,
+            additional_headers=headers,  # type: ignore[arg-type]
+            origin=origin,  # type: ignore[arg-type]
             open_timeout=10,
-        ):  # type: ignore[arg-type]
+        ):
             return 101
     except InvalidStatus as error:
         return error.response.status_code

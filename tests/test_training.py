@@ -29,11 +29,11 @@ def data():
     return prepare(tiny_samples(), text_encoder=TextEncoder(), show_progress=False)
 
 
-def make_trainer(data, out_dir: Path) -> Trainer:
+def make_trainer(data, out_dir: Path, train_config: TrainConfig = TINY_TRAINING) -> Trainer:
     return Trainer(
         data,
         model_config=TINY_MODEL,
-        train_config=TINY_TRAINING,
+        train_config=train_config,
         out_dir=out_dir,
         body_model_id="odoriko-procedural-v1",
     )
@@ -239,14 +239,10 @@ def test_the_learning_rate_holds_then_cools_down_linearly_to_zero() -> None:
 def test_the_optimizer_takes_each_step_at_the_scheduled_rate(data, tmp_path: Path) -> None:
     """A resumed run takes its rate from the step it resumed at, not from the saved optimizer."""
     config = dataclasses.replace(TINY_TRAINING, steps=6, lr_decay_steps=4)
-    trainer = Trainer(
-        data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
-    )
+    trainer = make_trainer(data, tmp_path, config)
     trainer.fit(until=4, show_progress=False)
     assert trainer.optimizer.param_groups[0]["lr"] == pytest.approx(config.learning_rate * 3 / 4)
-    resumed = Trainer(
-        data, model_config=TINY_MODEL, train_config=config, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
-    )
+    resumed = make_trainer(data, tmp_path, config)
     assert resumed.resume() and resumed.step == 4
     resumed.train_step()
     assert resumed.optimizer.param_groups[0]["lr"] == pytest.approx(config.learning_rate * 2 / 4)
