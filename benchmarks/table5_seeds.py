@@ -40,6 +40,7 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0, help="the first of them (to add seeds to a run)")
     parser.add_argument("--walks", type=int, default=ResultsConfig.walks, help="held-out walks (the protocol's)")
     parser.add_argument("--dances", type=int, default=ResultsConfig.dances, help="held-out dances (the protocol's)")
+    parser.add_argument("--guidance", type=float, default=ResultsConfig.guidance, help="classifier-free guidance scale")
     parser.add_argument("--guidance-min-timestep", type=int, default=ResultsConfig.guidance_min_timestep)
     parser.add_argument(
         "--shape-guidance",
@@ -58,6 +59,7 @@ def main() -> None:
         dances=args.dances,
         captions=0,
         estimations=0,
+        guidance=args.guidance,
         guidance_min_timestep=args.guidance_min_timestep,
         shape_guidance=args.shape_guidance,
     )

@@ -90,12 +90,11 @@ def _generate(args: argparse.Namespace) -> int:
         shapes=args.shape or [Shape()],
         num_frames=None if args.seconds is None else round(args.seconds * 20),
         steps=args.steps,
-        guidance=args.guidance,
         sampler=args.sampler,
         seed=args.seed,
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
-        **_given(args, "smoothing", "guidance_min_timestep", "shape_guidance"),
+        **_given(args, "smoothing", "guidance", "guidance_min_timestep", "shape_guidance"),
     )
     _write(clips, args, soundtrack=args.music, soundtrack_offset_s=args.music_offset)
     return 0
@@ -265,7 +264,10 @@ def _evaluate(args: argparse.Namespace) -> int:
         )
     config = ResultsConfig.quick() if args.quick else ResultsConfig()
     config = dataclasses.replace(
-        config, steps=args.steps, corpus_seed=args.seed, **_given(args, "guidance_min_timestep", "shape_guidance")
+        config,
+        steps=args.steps,
+        corpus_seed=args.seed,
+        **_given(args, "guidance", "guidance_min_timestep", "shape_guidance"),
     )
     text_motion = None
     if args.guo_evaluator:
@@ -412,6 +414,9 @@ def _given(args: argparse.Namespace, *names: str) -> dict[str, Any]:
 
 def _add_guidance_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
+        "--guidance", type=_finite, default=None, help="classifier-free guidance scale (default: the pipeline's)"
+    )
+    parser.add_argument(
         "--guidance-min-timestep",
         type=int,
         default=None,
@@ -450,7 +455,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="a body: 'female', 'male:1.5,-0.5' (leading betas); repeat for a comparison",
     )
     generate.add_argument("--seconds", type=_finite, default=None, help="duration (default: 6 s, or the music's)")
-    generate.add_argument("--guidance", type=_finite, default=2.5, help="classifier-free guidance scale (default 2.5)")
     generate.add_argument("--sampler", choices=("unipc", "ddim"), default="unipc")
     _add_guidance_flags(generate)
     generate.add_argument(

@@ -63,6 +63,16 @@ def test_shape_guidance_is_on_by_default_and_the_cli_can_turn_it_off(model: Odor
     assert _given(off, "shape_guidance") == {"shape_guidance": False}
 
 
+def test_guidance_flags_reach_generate_and_evaluate_only_when_given() -> None:
+    from odoriko_core.cli import _given, build_parser
+
+    flags = ("guidance", "guidance_min_timestep", "shape_guidance")
+    for command in (["generate", "--text", "a person walks", "--out", "walk.npz"], ["evaluate", "--quick"]):
+        assert _given(build_parser().parse_args(command), *flags) == {}
+        given = build_parser().parse_args([*command, "--guidance", "3.5", "--guidance-min-timestep", "0"])
+        assert _given(given, *flags) == {"guidance": 3.5, "guidance_min_timestep": 0}
+
+
 def test_long_requests_are_windowed_and_report_progress(model: Odoriko) -> None:
     reports: list[float] = []
     frames = MAX_WINDOW_FRAMES + 100
