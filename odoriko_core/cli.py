@@ -167,7 +167,15 @@ def _train(args: argparse.Namespace) -> int:
     if args.frames_per_token is not None:
         generator = dataclasses.replace(model_config.generator, frames_per_token=args.frames_per_token)
         model_config = dataclasses.replace(model_config, generator=generator)
-    model_config = _config_of_run(Path(args.out), requested=model_config)
+    init_from = None if args.init_from is None else load_checkpoint(Path(args.init_from))
+    if args.proportion_norm is not None:
+        estimator = dataclasses.replace(model_config.estimator, proportion_norm=args.proportion_norm)
+        model_config = dataclasses.replace(model_config, estimator=estimator)
+    model_config = _config_of_run(
+        Path(args.out),
+        requested=model_config,
+        init_from=None if init_from is None or args.proportion_norm is not None else init_from.config,
+    )
     train_config = TrainConfig(
         steps=args.steps,
         batch_size=args.batch_size,
@@ -184,6 +192,7 @@ def _train(args: argparse.Namespace) -> int:
         music_high_noise_probability=args.music_high_noise_probability,
         low_noise_probability=args.low_noise_probability,
         text_token_drop_probability=args.text_token_drop_probability,
+        train_only=tuple(args.train_only or ()),
     )
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -214,21 +223,24 @@ def _train(args: argparse.Namespace) -> int:
     if trainer.resume():
         print(f"resuming {args.out} at step {trainer.step}")
     elif args.init_from is not None:
-        fresh = trainer.warm_start(load_checkpoint(Path(args.init_from)))
+        fresh = trainer.warm_start(init_from)
         print(f"starting from the weights of {args.init_from}; initialised afresh: {', '.join(fresh) or 'none'}")
     trainer.fit(max_seconds=None if args.minutes is None else 60 * args.minutes)
     return 0
 
 
-def _config_of_run(out_dir: Path, *, requested: OdorikoConfig) -> OdorikoConfig:
-    """A resumed run keeps the model it began with, so that a default changed since does not orphan it.
+def _config_of_run(out_dir: Path, *, requested: OdorikoConfig, init_from: OdorikoConfig | None = None) -> OdorikoConfig:
+    """A resumed run keeps the model it began with, so that a default changed since does not orphan it;
+    a new run from `init_from` keeps that checkpoint's estimator, whose weights it starts from.
 
     The flags name the generator (--config, --frames-per-token), which must match the run's; the
-    estimator is the run's own (runs begun before `proportion_norm` existed keep their LayerNorm).
+    estimator is the run's own (runs begun before `proportion_norm` existed keep their LayerNorm). A warm
+    start into another estimator config would load its weights under another scaling of the proportions
+    (the tensors have the same shapes, so nothing would complain).
     """
     meta_path = out_dir / "training_state.json"
     if not meta_path.is_file():
-        return requested
+        return requested if init_from is None else dataclasses.replace(requested, estimator=init_from.estimator)
     import json
 
     from odoriko_core.model.config import OdorikoConfig
@@ -511,6 +523,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--frames-per-token", type=int, default=None, help="the generator's temporal patch size (default: the config's)"
     )
+    train.add_argument(
+        "--proportion-norm",
+        choices=("batch", "layer"),
+        default=None,
+        help="how the estimator scales its proportion features (default: the --init-from checkpoint's, else the config's)",
+    )
     train.add_argument("--batch-size", type=int, default=32, help="generation samples per step, all ranks")
     train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")
     train.add_argument("--estimation-max-frames", type=int, default=64, help="longest estimation window")
@@ -552,6 +570,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         help="how often each caption token but the first is masked out in training (default 0)",
+    )
+    train.add_argument(
+        "--train-only",
+        action="append",
+        metavar="PREFIX",
+        help="train only the parameters whose names start with PREFIX (repeatable), e.g. estimator.shape_head: "
+        "the rest stays frozen (default: all)",
     )
     train.add_argument(
         "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"

@@ -15,6 +15,7 @@ from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 
 from odoriko_core.cli import _config_of_run
 from odoriko_core.conditions import TextEncoder
+from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.training import Trainer, load_prepared, prepare, save_prepared
@@ -29,10 +30,12 @@ def data():
     return prepare(tiny_samples(), text_encoder=TextEncoder(), show_progress=False)
 
 
-def make_trainer(data, out_dir: Path, train_config: TrainConfig = TINY_TRAINING) -> Trainer:
+def make_trainer(
+    data, out_dir: Path, train_config: TrainConfig = TINY_TRAINING, model_config: OdorikoConfig = TINY_MODEL
+) -> Trainer:
     return Trainer(
         data,
-        model_config=TINY_MODEL,
+        model_config=model_config,
         train_config=train_config,
         out_dir=out_dir,
         body_model_id="odoriko-procedural-v1",
@@ -196,6 +199,21 @@ def test_training_lowers_the_loss_and_saves_a_loadable_checkpoint(data, tmp_path
     assert any(not torch.equal(trainer.ema[name], raw[name]) for name in trainer.ema)
 
 
+def test_train_only_moves_the_named_parameters_and_nothing_else(data, tmp_path: Path) -> None:
+    heads_only = dataclasses.replace(TINY_TRAINING, batch_size=0, train_only=("estimator.shape_head",))
+    estimator = dataclasses.replace(TINY_MODEL.estimator, proportion_norm="batch")
+    trainer = make_trainer(data, tmp_path, heads_only, dataclasses.replace(TINY_MODEL, estimator=estimator))
+    before = {name: value.clone() for name, value in trainer.model.state_dict().items()}
+    trainer.fit(until=4, show_progress=False)
+    after = trainer.model.state_dict()
+    moved = {name for name in before if not torch.equal(before[name], after[name])}
+    assert moved and all(name.startswith("estimator.shape_head") for name in moved)
+    # Buffers too: the frozen BatchNorm of the proportions keeps its statistics, so the motion cannot move.
+    assert any("running_mean" in name for name in before) and not any("running" in name for name in moved)
+    with pytest.raises(ValueError, match="matches no parameter"):
+        make_trainer(data, tmp_path / "none", dataclasses.replace(heads_only, train_only=("estimator.absent",)))
+
+
 def test_prepared_data_round_trips_and_refuses_other_data(data, tmp_path: Path) -> None:
     path = tmp_path / "prepared.safetensors"
     save_prepared(data, path, key="corpus-a")
@@ -283,6 +301,8 @@ def test_a_run_saved_before_a_config_field_existed_resumes_as_it_began(data, tmp
     with pytest.raises(ValueError, match="another generator config"):
         _config_of_run(tmp_path, requested=wider)
     assert _config_of_run(tmp_path / "new", requested=today) == today
+    # A new run warm-started from a checkpoint keeps that checkpoint's estimator (its weights' scaling).
+    assert _config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL) == TINY_MODEL
 
 
 def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) -> None:

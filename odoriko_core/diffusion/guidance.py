@@ -35,6 +35,9 @@ __all__ = [
 ]
 
 GENERATION_GUIDANCE_SCALE = 2.5
+"""The paper's scale. Re-checked on the shipped checkpoint against 3.5 and 5: 3.5 read ahead on validation
+conditions, but on the reported protocol the dances' FIDs were worse and the walks' female/male ratios
+overshot the corpus's (docs/training.md, "Sampling: the guidance scale")."""
 GENERATION_GUIDANCE_MIN_TIMESTEP = 25
 """Guidance at the upper half of the 50 timesteps (13 of 25 UniPC steps); 0 is the paper's sampler, guided
 at every step. Chosen among 0, 15, 25 and 35 on validation conditions that the reported evaluation does

@@ -94,6 +94,10 @@ class TrainConfig:
     estimation_min_frames: int = 16
     estimation_max_frames: int = 64
     """The paper trains estimation on 16-frame windows; longer ones let β be read off more of the motion."""
+    train_only: tuple[str, ...] = ()
+    """Parameter-name prefixes to train (empty: all), e.g. ("estimator.shape_head",): the shape heads learn
+    on their readout while every other weight, and so the motion, stays as it was. The frozen layers run as
+    at inference (no dropout, BatchNorm statistics kept)."""
     seed: int = 0
     log_every: int = 10
     save_every: int = 500
@@ -128,6 +132,10 @@ class TrainConfig:
             raise ValueError(f"lr_decay_steps must be in [0, steps={self.steps}], got {self.lr_decay_steps}")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+        if not isinstance(self.train_only, tuple) or not all(
+            isinstance(prefix, str) and prefix for prefix in self.train_only
+        ):
+            raise ValueError(f"train_only must hold non-empty parameter-name prefixes, got {self.train_only!r}")
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -298,7 +306,7 @@ class Trainer:
                 find_unused_parameters=True,
             )
         self.optimizer = torch.optim.AdamW(
-            self.model.parameters(),
+            self._trainable_parameters(),
             lr=train_config.learning_rate,
             betas=train_config.adam_betas,
             weight_decay=train_config.weight_decay,
@@ -374,7 +382,7 @@ class Trainer:
             estimation = estimation_batch(
                 self.data, indices, generator=generator, min_frames=self.config.estimation_min_frames
             ).to(self.device)
-        self.model.train()
+        self._set_train_mode()
         terms = self.objective(generation, estimation, generator)
         self.optimizer.zero_grad(set_to_none=True)
         terms["total"].backward()
@@ -385,6 +393,29 @@ class Trainer:
         self._update_ema()
         self.step += 1
         return {name: float(value.detach()) for name, value in terms.items()}
+
+    def _trainable_parameters(self) -> list[nn.Parameter]:
+        """Every parameter, or those under `train_only`'s prefixes with the rest frozen."""
+        prefixes = self.config.train_only
+        if not prefixes:
+            return list(self.model.parameters())
+        trainable = []
+        for name, parameter in self.model.named_parameters():
+            parameter.requires_grad_(name.startswith(prefixes))
+            if parameter.requires_grad:
+                trainable.append(parameter)
+        if not trainable:
+            raise ValueError(f"train_only {prefixes!r} matches no parameter of the model")
+        return trainable
+
+    def _set_train_mode(self) -> None:
+        """Train mode, except that with `train_only` each layer with nothing to train runs as at inference."""
+        self.model.train()
+        if self.config.train_only:
+            for module in self.model.modules():
+                own = list(module.parameters(recurse=False))
+                if not any(True for _ in module.children()) and not any(p.requires_grad for p in own):
+                    module.eval()
 
     @torch.no_grad()
     def _update_ema(self) -> None:
