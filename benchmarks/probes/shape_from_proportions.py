@@ -4,7 +4,10 @@ regressors fitted on the training clips' features, scored on the evaluation's he
 The estimator reads each window's 2D body proportions (`odoriko_core/model/proportions.py`) beside the
 keypoint tokens. If a plain fit on those features alone scores no better than the estimator, a better
 shape estimate needs more than those ratios: keypoints are box-normalised, so the body's overall size
-(β0) is not in them. The held-out clips are the protocol's (`heldout_samples`), encoded as the pipeline
+(β0) is not in them. Time is: the corpus's cadence follows leg length (ℓ^−½), so the fits are also run
+with each clip's gait rhythm added (`gait_features`: the dominant frequency, its share of the spectrum and
+the amplitude of the ankles' and wrists' separation and of the hips' height, and the hips' speed, all over
+the torso's length). The held-out clips are the protocol's (`heldout_samples`), encoded as the pipeline
 encodes keypoints, so the scores sit beside the estimation rows of docs/results.md.
 
     python benchmarks/probes/shape_from_proportions.py --prepared runs/corpus/prepared.safetensors
@@ -20,8 +23,11 @@ from pathlib import Path
 import numpy as np
 import torch
 from safetensors import safe_open
+from sklearn.base import clone
+from sklearn.ensemble import HistGradientBoostingClassifier, HistGradientBoostingRegressor
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.linear_model import LogisticRegression, Ridge
+from sklearn.multioutput import MultiOutputRegressor
 from sklearn.neighbors import KNeighborsClassifier, KNeighborsRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
@@ -29,12 +35,43 @@ from sklearn.preprocessing import StandardScaler
 from odoriko_core.body.build import BETA_NAMES
 from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
-from odoriko_core.model.proportions import keypoint_proportions
+from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
+from odoriko_core.motion import MOTION_FPS
+from odoriko_core.skeleton import OPENPOSE18_NAMES
+
+JOINT = {name: index for index, name in enumerate(OPENPOSE18_NAMES)}
 
 
 def features(tokens: torch.Tensor) -> np.ndarray:
     """The estimator's proportion features of a whole clip's (T, 54) keypoint tokens."""
     return keypoint_proportions(tokens[None].float(), torch.ones(1, len(tokens), dtype=torch.bool))[0].numpy()
+
+
+def gait_features(tokens: torch.Tensor) -> np.ndarray:
+    """A clip's rhythm and reach from its (T, 54) keypoint tokens: per signal the dominant frequency (Hz),
+    its share of the spectrum and its standard deviation over the torso; then the hips' mean speed."""
+    joints = tokens.float().unflatten(-1, (len(OPENPOSE18_NAMES), 3))[..., :2].numpy()
+    hips = (joints[:, JOINT["left_hip"]] + joints[:, JOINT["right_hip"]]) / 2
+    torso = float(np.linalg.norm(joints[:, JOINT["neck"]] - hips, axis=1).mean()) + 1e-6
+    ankles = joints[:, JOINT["left_ankle"]] - joints[:, JOINT["right_ankle"]]
+    wrists = joints[:, JOINT["left_wrist"]] - joints[:, JOINT["right_wrist"]]
+    window = np.hanning(len(joints))
+    padded = max(256, len(joints))
+    frequencies = np.fft.rfftfreq(padded, d=1.0 / MOTION_FPS)
+    cells = []
+    for signal in (ankles[:, 0], ankles[:, 1], wrists[:, 0], hips[:, 1]):
+        centred = signal - signal.mean()
+        spectrum = np.abs(np.fft.rfft(centred * window, n=padded))
+        spectrum[0] = 0.0
+        peak = int(spectrum.argmax())
+        cells += [frequencies[peak], spectrum[peak] / (spectrum.sum() + 1e-9), centred.std() / torso]
+    cells.append(float(np.linalg.norm(np.diff(hips, axis=0), axis=1).mean()) * MOTION_FPS / torso)
+    return np.array(cells)
+
+
+def clip_features(tokens: torch.Tensor) -> np.ndarray:
+    """The proportions, then the gait rhythm (`gait_features`)."""
+    return np.concatenate([features(tokens), gait_features(tokens)])
 
 
 def across_features(features: np.ndarray) -> np.ndarray:
@@ -50,7 +87,7 @@ def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         for index, entry in enumerate(json.loads((handle.metadata() or {})["samples"])):
             if f"s{index}.keypoints" not in names:
                 continue
-            rows.append(features(handle.get_tensor(f"s{index}.keypoints")))
+            rows.append(clip_features(handle.get_tensor(f"s{index}.keypoints")))
             genders.append(entry["gender"])
             betas.append(handle.get_tensor(f"s{index}.betas").numpy())
     return np.stack(rows), np.array(genders), np.stack(betas)
@@ -66,31 +103,39 @@ def main() -> None:
     train_x, train_gender, train_betas = training_set(args.prepared)
     encoder = KeypointEncoder()
     samples = [sample for _, sample in zip(range(args.clips), heldout_samples(ProtocolConfig()), strict=False)]
-    test_x = np.stack([features(encoder.encode_array(sample.keypoints_2d).tokens) for sample in samples])
+    test_x = np.stack([clip_features(encoder.encode_array(sample.keypoints_2d).tokens) for sample in samples])
     test_gender = np.array([int(sample.clip.shape.gender == "male") for sample in samples])
     test_betas = np.stack([sample.clip.shape.betas_array() for sample in samples])
 
     print(f"{len(train_x)} training clips, {len(samples)} held-out clips ({test_gender.mean():.3f} male)\n")
     components = " | ".join(f"β{i} {name}" for i, name in enumerate(BETA_NAMES))
-    print(f"| fit on the proportions | gender accuracy | β MAE | {components} |")
+    print(f"| fit | gender accuracy | β MAE | {components} |")
     print("|---|---:|---:|" + "---:|" * len(BETA_NAMES))
     majority = int(train_gender.mean() >= 0.5)
     linear = (LogisticRegression(max_iter=2000), Ridge(alpha=1.0))
+    boosted = (HistGradientBoostingClassifier(), MultiOutputRegressor(HistGradientBoostingRegressor()))
+    proportions_only = slice(0, NUM_PROPORTIONS)
     fits = {
-        "training mean (majority gender, mean β)": (None, None),
-        "logistic / ridge regression": (linear, None),
+        "training mean (majority gender, mean β)": (None, None, proportions_only),
+        "logistic / ridge regression": (linear, None, proportions_only),
         "the same, each clip's features first LayerNorm-ed across them (the estimator's older scaling)": (
             linear,
             across_features,
+            proportions_only,
         ),
-        "25 nearest neighbours": ((KNeighborsClassifier(25), KNeighborsRegressor(25)), None),
+        "25 nearest neighbours": ((KNeighborsClassifier(25), KNeighborsRegressor(25)), None, proportions_only),
+        "gradient-boosted trees": (boosted, None, proportions_only),
+        "logistic / ridge regression, with the gait rhythm": (linear, None, slice(None)),
+        "gradient-boosted trees, with the gait rhythm": (boosted, None, slice(None)),
     }
-    for name, (fit, rescale) in fits.items():
+    for name, (fit, rescale, columns) in fits.items():
         if fit is None:
             gender, betas = np.full(len(samples), majority), np.broadcast_to(train_betas.mean(axis=0), test_betas.shape)
         else:
-            fit_x, score_x = (train_x, test_x) if rescale is None else (rescale(train_x), rescale(test_x))
-            classifier, regressor = (make_pipeline(StandardScaler(), model) for model in fit)
+            fit_x, score_x = train_x[:, columns], test_x[:, columns]
+            if rescale is not None:
+                fit_x, score_x = rescale(fit_x), rescale(score_x)
+            classifier, regressor = (make_pipeline(StandardScaler(), clone(model)) for model in fit)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 gender = classifier.fit(fit_x, train_gender).predict(score_x)
