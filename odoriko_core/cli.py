@@ -527,7 +527,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--proportion-norm",
         choices=("batch", "layer"),
         default=None,
-        help="how the estimator scales its proportion features (default: the --init-from checkpoint's, else the config's)",
+        help="how the estimator scales its proportion features (default: the --init-from checkpoint's, "
+        "else the config's)",
     )
     train.add_argument("--batch-size", type=int, default=32, help="generation samples per step, all ranks")
     train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")
