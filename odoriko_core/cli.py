@@ -168,13 +168,11 @@ def _train(args: argparse.Namespace) -> int:
         generator = dataclasses.replace(model_config.generator, frames_per_token=args.frames_per_token)
         model_config = dataclasses.replace(model_config, generator=generator)
     init_from = None if args.init_from is None else load_checkpoint(Path(args.init_from))
-    if args.proportion_norm is not None:
-        estimator = dataclasses.replace(model_config.estimator, proportion_norm=args.proportion_norm)
-        model_config = dataclasses.replace(model_config, estimator=estimator)
     model_config = _config_of_run(
         Path(args.out),
         requested=model_config,
-        init_from=None if init_from is None or args.proportion_norm is not None else init_from.config,
+        init_from=None if init_from is None else init_from.config,
+        proportion_norm=args.proportion_norm,
     )
     train_config = TrainConfig(
         steps=args.steps,
@@ -229,9 +227,16 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _config_of_run(out_dir: Path, *, requested: OdorikoConfig, init_from: OdorikoConfig | None = None) -> OdorikoConfig:
+def _config_of_run(
+    out_dir: Path,
+    *,
+    requested: OdorikoConfig,
+    init_from: OdorikoConfig | None = None,
+    proportion_norm: str | None = None,
+) -> OdorikoConfig:
     """A resumed run keeps the model it began with, so that a default changed since does not orphan it;
-    a new run from `init_from` keeps that checkpoint's estimator, whose weights it starts from.
+    a new run from `init_from` keeps that checkpoint's estimator, whose weights it starts from, with
+    `proportion_norm` (when given) replacing its scaling of the proportions.
 
     The flags name the generator (--config, --frames-per-token), which must match the run's; the
     estimator is the run's own (runs begun before `proportion_norm` existed keep their LayerNorm). A warm
@@ -240,7 +245,10 @@ def _config_of_run(out_dir: Path, *, requested: OdorikoConfig, init_from: Odorik
     """
     meta_path = out_dir / "training_state.json"
     if not meta_path.is_file():
-        return requested if init_from is None else dataclasses.replace(requested, estimator=init_from.estimator)
+        estimator = requested.estimator if init_from is None else init_from.estimator
+        if proportion_norm is not None:
+            estimator = dataclasses.replace(estimator, proportion_norm=proportion_norm)
+        return dataclasses.replace(requested, estimator=estimator)
     import json
 
     from odoriko_core.model.config import OdorikoConfig
@@ -248,6 +256,11 @@ def _config_of_run(out_dir: Path, *, requested: OdorikoConfig, init_from: Odorik
     saved = OdorikoConfig.from_dict(json.loads(meta_path.read_text())["model_config"])
     if saved.generator != requested.generator:
         raise ValueError(f"{out_dir} holds a run of another generator config; use a new --out")
+    if proportion_norm not in (None, saved.estimator.proportion_norm):
+        raise ValueError(
+            f"{out_dir} holds a run whose estimator scales its proportions by {saved.estimator.proportion_norm!r}; "
+            "use a new --out"
+        )
     return saved
 
 

@@ -303,6 +303,11 @@ def test_a_run_saved_before_a_config_field_existed_resumes_as_it_began(data, tmp
     assert _config_of_run(tmp_path / "new", requested=today) == today
     # A new run warm-started from a checkpoint keeps that checkpoint's estimator (its weights' scaling).
     assert _config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL) == TINY_MODEL
+    # --proportion-norm replaces that scaling on the checkpoint's estimator, and cannot change a resumed run's.
+    chosen = _config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL, proportion_norm="batch")
+    assert chosen == dataclasses.replace(TINY_MODEL, estimator=today.estimator)
+    with pytest.raises(ValueError, match="scales its proportions"):
+        _config_of_run(tmp_path, requested=TINY_MODEL, proportion_norm="batch")
 
 
 def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) -> None:

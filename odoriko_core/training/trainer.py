@@ -413,8 +413,8 @@ class Trainer:
         self.model.train()
         if self.config.train_only:
             for module in self.model.modules():
-                own = list(module.parameters(recurse=False))
-                if not any(True for _ in module.children()) and not any(p.requires_grad for p in own):
+                is_leaf = next(module.children(), None) is None
+                if is_leaf and not any(parameter.requires_grad for parameter in module.parameters()):
                     module.eval()
 
     @torch.no_grad()
