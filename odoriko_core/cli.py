@@ -10,7 +10,7 @@ import dataclasses
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -172,7 +172,14 @@ def _train(args: argparse.Namespace) -> int:
         Path(args.out),
         requested=model_config,
         init_from=None if init_from is None else init_from.config,
-        proportion_norm=args.proportion_norm,
+        estimator_changes={
+            name: value
+            for name, value in (
+                ("proportion_norm", args.proportion_norm),
+                ("proportion_shape_head", args.proportion_shape_head),
+            )
+            if value is not None
+        },
     )
     train_config = TrainConfig(
         steps=args.steps,
@@ -232,23 +239,22 @@ def _config_of_run(
     *,
     requested: OdorikoConfig,
     init_from: OdorikoConfig | None = None,
-    proportion_norm: str | None = None,
+    estimator_changes: Mapping[str, object] | None = None,
 ) -> OdorikoConfig:
     """A resumed run keeps the model it began with, so that a default changed since does not orphan it;
     a new run from `init_from` keeps that checkpoint's estimator, whose weights it starts from, with
-    `proportion_norm` (when given) replacing its scaling of the proportions.
+    `estimator_changes` (--proportion-norm, --proportion-shape-head) replacing those fields of it.
 
     The flags name the generator (--config, --frames-per-token), which must match the run's; the
     estimator is the run's own (runs begun before `proportion_norm` existed keep their LayerNorm). A warm
     start into another estimator config would load its weights under another scaling of the proportions
     (the tensors have the same shapes, so nothing would complain).
     """
+    changes = dict(estimator_changes or {})
     meta_path = out_dir / "training_state.json"
     if not meta_path.is_file():
         estimator = requested.estimator if init_from is None else init_from.estimator
-        if proportion_norm is not None:
-            estimator = dataclasses.replace(estimator, proportion_norm=proportion_norm)
-        return dataclasses.replace(requested, estimator=estimator)
+        return dataclasses.replace(requested, estimator=dataclasses.replace(estimator, **changes))
     import json
 
     from odoriko_core.model.config import OdorikoConfig
@@ -256,11 +262,13 @@ def _config_of_run(
     saved = OdorikoConfig.from_dict(json.loads(meta_path.read_text())["model_config"])
     if saved.generator != requested.generator:
         raise ValueError(f"{out_dir} holds a run of another generator config; use a new --out")
-    if proportion_norm not in (None, saved.estimator.proportion_norm):
-        raise ValueError(
-            f"{out_dir} holds a run whose estimator scales its proportions by {saved.estimator.proportion_norm!r}; "
-            "use a new --out"
-        )
+    differing = {
+        name: getattr(saved.estimator, name)
+        for name, value in changes.items()
+        if getattr(saved.estimator, name) != value
+    }
+    if differing:
+        raise ValueError(f"{out_dir} holds a run whose estimator has {differing}; use a new --out")
     return saved
 
 
@@ -542,6 +550,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="how the estimator scales its proportion features (default: the --init-from checkpoint's, "
         "else the config's)",
+    )
+    train.add_argument(
+        "--proportion-shape-head",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="whether the proportions also reach the estimator's gender and β directly (default: the "
+        "--init-from checkpoint's, else the config's)",
     )
     train.add_argument("--batch-size", type=int, default=32, help="generation samples per step, all ranks")
     train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")

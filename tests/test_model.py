@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -327,6 +328,34 @@ def test_estimator_forward_and_padding() -> None:
         )
 
 
+@torch.no_grad()
+def test_the_proportion_shape_head_starts_at_the_estimate_it_is_added_to() -> None:
+    """A warm start from an estimator without the direct path reads the same shape until the path has
+    trained (its last layer starts at zero); once trained it moves gender and β̂ by the proportions alone."""
+    torch.manual_seed(0)
+    plain = EstimationModule(tiny_estimator_config()).eval()
+    config = dataclasses.replace(tiny_estimator_config(), proportion_shape_head=True)
+    direct = EstimationModule(config).eval()
+    missing, unexpected = direct.load_state_dict(plain.state_dict(), strict=False)
+    assert not unexpected and missing and all(name.startswith("proportion_shape.") for name in missing)
+    g = torch.Generator().manual_seed(5)
+    x_t = torch.randn(BATCH, 16, config.motion_dim, generator=g)
+    timesteps = torch.randint(0, 50, (BATCH,), generator=g)
+    inputs = {
+        "conditions": ConditionBatch.create(keypoints=torch.rand(BATCH, 16, config.keypoint_dim, generator=g)),
+        "shape": ShapeBatch.estimate(BATCH),
+        "frame_mask": torch.ones(BATCH, 16, dtype=torch.bool),
+    }
+    before, started = plain(x_t, timesteps, **inputs), direct(x_t, timesteps, **inputs)
+    for name in ("x0", "gender_logits", "betas"):
+        assert torch.equal(getattr(started, name), getattr(before, name)), name
+    direct.proportion_shape.net[-1].weight.normal_()
+    trained = direct(x_t, timesteps, **inputs)
+    assert torch.equal(trained.x0, before.x0)
+    assert (trained.gender_logits - before.gender_logits).abs().min() > 0
+    assert (trained.betas - before.betas).abs().min() > 0
+
+
 def test_every_parameter_gets_a_gradient() -> None:
     """Static graph: one mixed batch reaches every parameter (DDP without find_unused_parameters)."""
     torch.manual_seed(0)
@@ -381,6 +410,8 @@ def test_config_round_trip() -> None:
     assert EstimatorConfig.from_dict(older).proportion_norm == "layer"
     with pytest.raises(ValueError, match="proportion_norm"):
         EstimatorConfig(proportion_norm="instance")
+    # ... and one written before proportion_shape_head existed has no direct path to load into.
+    assert not EstimatorConfig.from_dict(older).proportion_shape_head
 
 
 def _expected_samt_parameters(c: SAMTConfig) -> int:

@@ -214,6 +214,22 @@ def test_train_only_moves_the_named_parameters_and_nothing_else(data, tmp_path: 
         make_trainer(data, tmp_path / "none", dataclasses.replace(heads_only, train_only=("estimator.absent",)))
 
 
+def test_train_only_gathers_the_statistics_of_a_trained_path(data, tmp_path: Path) -> None:
+    """The direct path's BatchNorm has no parameters, yet it is under the trained prefix: it must learn the
+    proportions' scaling (the frozen token path's layers must not)."""
+    direct_only = dataclasses.replace(TINY_TRAINING, batch_size=0, train_only=("estimator.proportion_shape",))
+    estimator = dataclasses.replace(TINY_MODEL.estimator, proportion_shape_head=True, dropout=0.1)
+    trainer = make_trainer(data, tmp_path, direct_only, dataclasses.replace(TINY_MODEL, estimator=estimator))
+    before = {name: value.clone() for name, value in trainer.model.state_dict().items()}
+    trainer.fit(until=3, show_progress=False)
+    after = trainer.model.state_dict()
+    moved = {name for name in before if not torch.equal(before[name], after[name])}
+    assert "estimator.proportion_shape.net.0.running_mean" in moved
+    assert all(name.startswith("estimator.proportion_shape.") for name in moved)
+    dropouts = [module for module in trainer.model.estimator.modules() if isinstance(module, torch.nn.Dropout)]
+    assert dropouts and not any(module.training for module in dropouts)
+
+
 def test_prepared_data_round_trips_and_refuses_other_data(data, tmp_path: Path) -> None:
     path = tmp_path / "prepared.safetensors"
     save_prepared(data, path, key="corpus-a")
@@ -303,11 +319,20 @@ def test_a_run_saved_before_a_config_field_existed_resumes_as_it_began(data, tmp
     assert _config_of_run(tmp_path / "new", requested=today) == today
     # A new run warm-started from a checkpoint keeps that checkpoint's estimator (its weights' scaling).
     assert _config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL) == TINY_MODEL
-    # --proportion-norm replaces that scaling on the checkpoint's estimator, and cannot change a resumed run's.
-    chosen = _config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL, proportion_norm="batch")
+    # --proportion-norm and --proportion-shape-head replace those fields of the checkpoint's estimator, and
+    # cannot change a resumed run's.
+    chosen = _config_of_run(
+        tmp_path / "new", requested=today, init_from=TINY_MODEL, estimator_changes={"proportion_norm": "batch"}
+    )
     assert chosen == dataclasses.replace(TINY_MODEL, estimator=today.estimator)
-    with pytest.raises(ValueError, match="scales its proportions"):
-        _config_of_run(tmp_path, requested=TINY_MODEL, proportion_norm="batch")
+    direct = _config_of_run(
+        tmp_path / "new", requested=today, init_from=TINY_MODEL, estimator_changes={"proportion_shape_head": True}
+    )
+    assert direct.estimator == dataclasses.replace(TINY_MODEL.estimator, proportion_shape_head=True)
+    for changes in ({"proportion_norm": "batch"}, {"proportion_shape_head": True}):
+        with pytest.raises(ValueError, match="holds a run whose estimator has"):
+            _config_of_run(tmp_path, requested=TINY_MODEL, estimator_changes=changes)
+    assert _config_of_run(tmp_path, requested=TINY_MODEL, estimator_changes={"proportion_norm": "layer"}) == TINY_MODEL
 
 
 def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) -> None:
@@ -319,13 +344,7 @@ def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) 
     wider = dataclasses.replace(
         TINY_MODEL, generator=dataclasses.replace(TINY_MODEL.generator, music_dim=TINY_MODEL.generator.music_dim + 3)
     )
-    started = Trainer(
-        data,
-        model_config=wider,
-        train_config=TINY_TRAINING,
-        out_dir=tmp_path / "new",
-        body_model_id="odoriko-procedural-v1",
-    )
+    started = make_trainer(data, tmp_path / "new", model_config=wider)
     fresh = started.warm_start(source)
     assert fresh == ["generator.conditions.music.adapter.0.weight", "generator.conditions.music.pooled.weight"]
     for name, value in started.model.state_dict().items():
@@ -335,6 +354,12 @@ def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) 
     started.fit(until=1, show_progress=False)
     with pytest.raises(ValueError, match="before training"):
         started.warm_start(source)
+    # The run's checkpoints keep the lineage of the one it started from, across a resume too.
+    assert started.inference_checkpoint().metadata["started_from"] == source.metadata
+    resumed = make_trainer(data, tmp_path / "new", model_config=wider)
+    assert resumed.resume()
+    assert resumed.inference_checkpoint().metadata["started_from"] == json.loads(json.dumps(source.metadata))
+    assert "started_from" not in source.metadata
 
 
 RUN_SCRIPT = textwrap.dedent(

@@ -8,7 +8,10 @@ shape estimate needs more than those ratios: keypoints are box-normalised, so th
 with each clip's gait rhythm added (`gait_features`: the dominant frequency, its share of the spectrum and
 the amplitude of the ankles' and wrists' separation and of the hips' height, and the hips' speed, all over
 the torso's length). The held-out clips are the protocol's (`heldout_samples`), encoded as the pipeline
-encodes keypoints, so the scores sit beside the estimation rows of docs/results.md.
+encodes keypoints, so the scores sit beside the estimation rows of docs/results.md. The estimator sees
+windows, not clips, so the last fits are trained on the training windows' proportions (16–64 frames, as
+`odoriko train` cuts them) and read each held-out clip window by window as `Odoriko.estimate` does: the
+male probability averaged over its 64-frame windows, weighted by length.
 
     python benchmarks/probes/shape_from_proportions.py --prepared runs/corpus/prepared.safetensors
 """
@@ -37,6 +40,7 @@ from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
 from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
 from odoriko_core.motion import MOTION_FPS
+from odoriko_core.pipeline import _window_starts
 from odoriko_core.skeleton import OPENPOSE18_NAMES
 
 JOINT = {name: index for index, name in enumerate(OPENPOSE18_NAMES)}
@@ -79,18 +83,40 @@ def across_features(features: np.ndarray) -> np.ndarray:
     return (features - features.mean(axis=1, keepdims=True)) / np.sqrt(features.var(axis=1, keepdims=True) + 1e-5)
 
 
-def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Features, gender (1 = male) and β of every prepared training clip with keypoints."""
-    rows, genders, betas = [], [], []
+TRAINING_WINDOWS_PER_CLIP = 4
+ESTIMATION_WINDOW = 64
+
+
+def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Features, gender (1 = male) and β of every prepared training clip with keypoints; then the
+    proportions and gender of `TRAINING_WINDOWS_PER_CLIP` random 16–64-frame windows of each."""
+    rows, genders, betas, windows, window_genders = [], [], [], [], []
+    rng = np.random.default_rng(0)
     with safe_open(str(path), framework="pt") as handle:
         names = set(handle.keys())  # noqa: SIM118 - safe_open API
         for index, entry in enumerate(json.loads((handle.metadata() or {})["samples"])):
             if f"s{index}.keypoints" not in names:
                 continue
-            rows.append(clip_features(handle.get_tensor(f"s{index}.keypoints")))
+            tokens = handle.get_tensor(f"s{index}.keypoints")
+            rows.append(clip_features(tokens))
             genders.append(entry["gender"])
             betas.append(handle.get_tensor(f"s{index}.betas").numpy())
-    return np.stack(rows), np.array(genders), np.stack(betas)
+            for _ in range(TRAINING_WINDOWS_PER_CLIP):
+                length = min(int(rng.integers(16, ESTIMATION_WINDOW + 1)), len(tokens))
+                start = int(rng.integers(0, len(tokens) - length + 1))
+                windows.append(features(tokens[start : start + length]))
+                window_genders.append(entry["gender"])
+    return np.stack(rows), np.array(genders), np.stack(betas), np.stack(windows), np.array(window_genders)
+
+
+def windowed_male_probability(classifier: object, tokens: torch.Tensor) -> float:
+    """A clip read as `Odoriko.estimate` reads it: the length-weighted mean over its estimation windows."""
+    total = weight = 0.0
+    for start in _window_starts(len(tokens), window=ESTIMATION_WINDOW, overlap=ESTIMATION_WINDOW // 4):
+        window = tokens[start : start + ESTIMATION_WINDOW]
+        total += float(classifier.predict_proba(features(window)[None])[0, 1]) * len(window)  # type: ignore[attr-defined]
+        weight += len(window)
+    return total / weight
 
 
 def main() -> None:
@@ -100,10 +126,11 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
 
-    train_x, train_gender, train_betas = training_set(args.prepared)
+    train_x, train_gender, train_betas, window_x, window_gender = training_set(args.prepared)
     encoder = KeypointEncoder()
     samples = [sample for _, sample in zip(range(args.clips), heldout_samples(ProtocolConfig()), strict=False)]
-    test_x = np.stack([clip_features(encoder.encode_array(sample.keypoints_2d).tokens) for sample in samples])
+    test_tokens = [encoder.encode_array(sample.keypoints_2d).tokens for sample in samples]
+    test_x = np.stack([clip_features(tokens) for tokens in test_tokens])
     test_gender = np.array([int(sample.clip.shape.gender == "male") for sample in samples])
     test_betas = np.stack([sample.clip.shape.betas_array() for sample in samples])
 
@@ -143,6 +170,15 @@ def main() -> None:
         per_beta = np.abs(betas - test_betas).mean(axis=0)
         cells = " | ".join(f"{value:.2f}" for value in per_beta)
         print(f"| {name} | {(gender == test_gender).mean():.3f} | {per_beta.mean():.3f} | {cells} |")
+    windowed = {"logistic regression": linear[0], "gradient-boosted trees": boosted[0]}
+    for name, model in windowed.items():
+        classifier = make_pipeline(StandardScaler(), clone(model)).fit(window_x, window_gender)
+        male = np.array([windowed_male_probability(classifier, tokens) for tokens in test_tokens])
+        accuracy = ((male >= 0.5) == test_gender).mean()
+        print(
+            f"| {name} on the training windows, each clip read window by window | {accuracy:.3f} |"
+            + " |" * (1 + len(BETA_NAMES))
+        )
 
 
 if __name__ == "__main__":

@@ -161,6 +161,9 @@ class EstimatorConfig:
     features, as the checkpoints trained before it; "batch" per feature over the training windows, which
     keeps what the features share (a linear fit on the held-out clips tells gender 0.917 / 0.760 of the
     time from the two: benchmarks/probes/shape_from_proportions.py)."""
+    proportion_shape_head: bool = False
+    """Whether the proportions also reach gender and β̂ directly, beside the estimation token
+    (`shape_tokens.ProportionShapeHead`); the checkpoints trained before it have none."""
 
     def __post_init__(self) -> None:
         _check_patch(self.frames_per_token)
@@ -193,7 +196,9 @@ class OdorikoConfig:
         """The demo halves the estimator's width too (latent 128): at the paper's 256 it cost more CPU time
         per training step than the whole demo generator. Without dropout, as the generator (docs/training-notebook.md,
         run 11, has what it cost)."""
-        estimator = EstimatorConfig(latent_dim=128, ff_dim=256, dropout=0.0, proportion_norm="batch")
+        estimator = EstimatorConfig(
+            latent_dim=128, ff_dim=256, dropout=0.0, proportion_norm="batch", proportion_shape_head=True
+        )
         return cls(generator=SAMTConfig.demo(), estimator=estimator)
 
     def to_dict(self) -> dict[str, Any]:

@@ -4,7 +4,8 @@ It is a smaller refinement-only SAMT: no text, so no multimodal half; the keypoi
 the motion tokens, the pooled keypoints form the global condition, and an estimation token is decoded
 to gender logits and β̂. It reuses the generator's blocks, adapters and heads. The estimation token
 starts from the window's 2D body proportions (`proportions.py`), a departure from the paper explained
-there.
+there; with `proportion_shape_head` the proportions also reach the shape estimate directly
+(`ProportionShapeHead`).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from odoriko_core.model.layers import AdaLNSingle, MLPAdapter, MotionEmbedding, 
 from odoriko_core.model.outputs import DenoiserOutput
 from odoriko_core.model.patches import token_mask
 from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
-from odoriko_core.model.shape_tokens import ShapeHead
+from odoriko_core.model.shape_tokens import ProportionShapeHead, ShapeHead
 
 __all__ = ["EstimationModule"]
 
@@ -59,6 +60,9 @@ class EstimationModule(nn.Module):
         )
         self.motion_out = MotionHead(dim, config.motion_dim, frames_per_token=config.frames_per_token)
         self.shape_head = ShapeHead(dim, num_betas=config.num_betas)
+        self.proportion_shape = (
+            ProportionShapeHead(NUM_PROPORTIONS, num_betas=config.num_betas) if config.proportion_shape_head else None
+        )
 
     def forward(
         self,
@@ -79,7 +83,8 @@ class EstimationModule(nn.Module):
         cond = self.timestep(timesteps) + pooled
         mod = self.modulation(cond)
         motion = self.motion_in(x_t, frame_mask) + frames
-        estimate = self.estimate + self.proportions(keypoint_proportions(conditions.keypoints, frame_mask))
+        proportions = keypoint_proportions(conditions.keypoints, frame_mask)
+        estimate = self.estimate + self.proportions(proportions)
         prefix = torch.stack([cond, estimate], dim=1).to(motion.dtype)
         h = torch.cat([prefix, motion], dim=1)
         motion_mask = token_mask(frame_mask, self.config.frames_per_token)
@@ -87,4 +92,7 @@ class EstimationModule(nn.Module):
         for block in self.blocks:
             h = block(h, key_mask=key_mask, mod=mod)
         gender_logits, betas = self.shape_head(h[:, 1], shape.mode)
+        if self.proportion_shape is not None:
+            gender_shift, betas_shift = self.proportion_shape(proportions)
+            gender_logits, betas = gender_logits + gender_shift, betas + betas_shift
         return DenoiserOutput(x0=self.motion_out(h[:, 2:], frame_mask), gender_logits=gender_logits, betas=betas)

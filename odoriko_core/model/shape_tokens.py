@@ -15,7 +15,7 @@ from torch import Tensor, nn
 
 from odoriko_core.model.inputs import ShapeBatch, ShapeMode
 
-__all__ = ["ShapeHead", "ShapeTokens"]
+__all__ = ["ProportionShapeHead", "ShapeHead", "ShapeTokens"]
 
 
 class ShapeTokens(nn.Module):
@@ -66,3 +66,35 @@ class ShapeHead(nn.Module):
         estimate = (mode == ShapeMode.ESTIMATE)[:, None]
         token = self.norm(token)
         return torch.where(estimate, self.gender(token), 0.0), torch.where(estimate, self.betas(token), 0.0)
+
+
+class ProportionShapeHead(nn.Module):
+    """Gender logits and β̂ read off the 2D proportions directly, added to the token's (`ShapeHead`).
+
+    The estimation token starts from the proportions but loses much of what they hold on its way through
+    the blocks: a logistic regression on the training windows' proportions, reading each held-out clip
+    window by window, tells gender for 0.896 of 48 clips where the token's heads get 0.812
+    (benchmarks/probes/shape_from_proportions.py). This path keeps it. Its scaling is
+    per feature over the training windows whatever the token path's (a LayerNorm across one window's
+    features loses what a body's ratios share), and its last layer starts at zero, so a warm start from a
+    checkpoint without it begins at exactly that checkpoint's estimate.
+    """
+
+    hidden_dim = 64
+
+    def __init__(self, num_proportions: int, *, num_betas: int) -> None:
+        super().__init__()
+        self.num_betas = num_betas
+        self.net = nn.Sequential(
+            nn.BatchNorm1d(num_proportions, affine=False),
+            nn.Linear(num_proportions, self.hidden_dim),
+            nn.SiLU(),
+            nn.Linear(self.hidden_dim, 2 + num_betas),
+        )
+        nn.init.zeros_(self.net[-1].weight)
+        nn.init.zeros_(self.net[-1].bias)
+
+    def forward(self, proportions: Tensor) -> tuple[Tensor, Tensor]:
+        """(B, num_proportions) -> (gender logits (B, 2), β̂ (B, num_betas)), both additions."""
+        out = self.net(proportions)
+        return out[:, :2], out[:, 2:]

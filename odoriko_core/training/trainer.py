@@ -18,6 +18,7 @@ import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import torch
 import torch.distributed as dist
@@ -287,6 +288,9 @@ class Trainer:
         self.device = torch.device(device)
         self.model = OdorikoModel(model_config).to(self.device)
         self.ema = {name: p.detach().clone() for name, p in self.model.named_parameters()}
+        self.started_from: dict[str, Any] | None = None
+        """The metadata of the checkpoint a warm start loaded, carried into every checkpoint of the run so
+        that a shipped checkpoint keeps its whole lineage."""
         self.objective: nn.Module = TrainingObjective(
             self.model,
             CosineSchedule(),
@@ -409,12 +413,14 @@ class Trainer:
         return trainable
 
     def _set_train_mode(self) -> None:
-        """Train mode, except that with `train_only` each layer with nothing to train runs as at inference."""
+        """Train mode, except that with `train_only` each layer outside its prefixes with nothing to train runs
+        as at inference (a parameter-free BatchNorm inside them still gathers its statistics)."""
         self.model.train()
         if self.config.train_only:
-            for module in self.model.modules():
+            for name, module in self.model.named_modules():
                 is_leaf = next(module.children(), None) is None
-                if is_leaf and not any(parameter.requires_grad for parameter in module.parameters()):
+                trained = name.startswith(self.config.train_only) or any(p.requires_grad for p in module.parameters())
+                if is_leaf and not trained:
                     module.eval()
 
     @torch.no_grad()
@@ -469,7 +475,11 @@ class Trainer:
             estimation_stats=self.data.estimation_stats,
             music_stats=self.data.music_stats,
             body_model_id=self.body_model_id,
-            metadata={"step": self.step, "train_config": self.config.to_dict()},
+            metadata={
+                "step": self.step,
+                "train_config": self.config.to_dict(),
+                **({} if self.started_from is None else {"started_from": self.started_from}),
+            },
         )
 
     def save(self) -> None:
@@ -491,6 +501,7 @@ class Trainer:
             "model_config": self.model_config.to_dict(),
             "history": asdict(self.history),
             "world_size": self.world_size,
+            "started_from": self.started_from,
         }
         with atomic_path(self.out_dir / "training_state.json") as temporary:
             temporary.write_text(json.dumps(meta) + "\n")
@@ -506,6 +517,7 @@ class Trainer:
         self.model.load_state_dict({**own, **{k: v.to(self.device) for k, v in loaded.items()}}, strict=True)
         self.ema = {name: p.detach().clone() for name, p in self.model.named_parameters()}
         fresh = sorted(set(own) - set(loaded))
+        self.started_from = dict(checkpoint.metadata)
         logger.info("warm start: %d tensors loaded, %d initialised afresh %s", len(loaded), len(fresh), fresh)
         return fresh
 
@@ -529,6 +541,7 @@ class Trainer:
                 optimizer["state"][group_param] = {k.split(".", 2)[2]: tensors[k] for k in keys}
         self.optimizer.load_state_dict(optimizer)
         self.step = int(meta["step"])
+        self.started_from = meta.get("started_from")
         history = meta.get("history", {})
         self.history = History(
             steps=history.get("steps", []), losses=history.get("losses", {}), seconds=history.get("seconds", [])
