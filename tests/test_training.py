@@ -228,6 +228,14 @@ def test_train_only_gathers_the_statistics_of_a_trained_path(data, tmp_path: Pat
     assert all(name.startswith("estimator.proportion_shape.") for name in moved)
     dropouts = [module for module in trainer.model.estimator.modules() if isinstance(module, torch.nn.Dropout)]
     assert dropouts and not any(module.training for module in dropouts)
+    # Batch statistics need a batch: one window a step is refused up front, not deep inside BatchNorm.
+    with pytest.raises(ValueError, match="at least 2 estimation windows"):
+        make_trainer(
+            data,
+            tmp_path / "one",
+            dataclasses.replace(direct_only, estimation_batch_size=1),
+            dataclasses.replace(TINY_MODEL, estimator=estimator),
+        )
 
 
 def test_prepared_data_round_trips_and_refuses_other_data(data, tmp_path: Path) -> None:

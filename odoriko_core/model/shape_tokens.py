@@ -8,7 +8,7 @@ so in ESTIMATE mode one token sees the whole network before it is decoded.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import torch
 from torch import Tensor, nn
@@ -80,11 +80,10 @@ class ProportionShapeHead(nn.Module):
     checkpoint without it begins at exactly that checkpoint's estimate.
     """
 
-    hidden_dim = 64
+    hidden_dim: ClassVar[int] = 64
 
     def __init__(self, num_proportions: int, *, num_betas: int) -> None:
         super().__init__()
-        self.num_betas = num_betas
         self.net = nn.Sequential(
             nn.BatchNorm1d(num_proportions, affine=False),
             nn.Linear(num_proportions, self.hidden_dim),

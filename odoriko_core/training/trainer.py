@@ -335,6 +335,17 @@ class Trainer:
         ):
             if size % self.world_size:
                 raise ValueError(f"{name} {size} does not split over {self.world_size} ranks")
+        estimator = model_config.estimator
+        per_rank = train_config.estimation_batch_size // self.world_size
+        if (
+            self.estimation_pool
+            and per_rank < 2
+            and (estimator.proportion_norm == "batch" or estimator.proportion_shape_head)
+        ):
+            raise ValueError(
+                "this estimator standardises its proportions by the batch's statistics (BatchNorm), so it needs at "
+                f"least 2 estimation windows per rank and step, got {per_rank}"
+            )
 
     # --------------------------------------------------------------------------------------- one step
     def _share(self, pool: list[int], size: int, generator: torch.Generator) -> list[int]:
