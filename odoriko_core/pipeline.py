@@ -108,6 +108,12 @@ def _window_starts(num_frames: int, *, window: int = MAX_WINDOW_FRAMES, overlap:
     return [*starts, num_frames - window] if starts[-1] != num_frames - window else starts
 
 
+def estimation_window_starts(num_frames: int, *, window: int) -> list[int]:
+    """Where `Odoriko.estimate` starts its `window`-frame windows: each shares a quarter of a window with the
+    one before, which it is inpainted from."""
+    return _window_starts(num_frames, window=window, overlap=window // 4)
+
+
 def _window_progress(progress: ProgressCallback | None, window: int, windows: int) -> Callable[[int, int], None] | None:
     """Turn a sampler's per-step report within one window into the fraction of the whole request done."""
     if progress is None:
@@ -443,7 +449,7 @@ class Odoriko:
         output = torch.zeros(1, num_frames, ESTIMATION_MOTION_DIM)
         male_probability, betas, weight = 0.0, torch.zeros(10), 0
         window = self.estimation_window
-        starts = _window_starts(num_frames, window=window, overlap=window // 4)
+        starts = estimation_window_starts(num_frames, window=window)
         with self._lock:
             for number, start in enumerate(starts):
                 stop = min(start + window, num_frames)

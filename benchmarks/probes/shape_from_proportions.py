@@ -40,8 +40,9 @@ from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
 from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
 from odoriko_core.motion import MOTION_FPS
-from odoriko_core.pipeline import _window_starts
+from odoriko_core.pipeline import estimation_window_starts
 from odoriko_core.skeleton import OPENPOSE18_NAMES
+from odoriko_core.training import TrainConfig
 
 JOINT = {name: index for index, name in enumerate(OPENPOSE18_NAMES)}
 
@@ -84,12 +85,13 @@ def across_features(features: np.ndarray) -> np.ndarray:
 
 
 TRAINING_WINDOWS_PER_CLIP = 4
-ESTIMATION_WINDOW = 64
+WINDOW_FRAMES = (TrainConfig().estimation_min_frames, TrainConfig().estimation_max_frames)
 
 
 def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Features, gender (1 = male) and β of every prepared training clip with keypoints; then the
-    proportions and gender of `TRAINING_WINDOWS_PER_CLIP` random 16–64-frame windows of each."""
+    proportions and gender of `TRAINING_WINDOWS_PER_CLIP` random windows of each, as long as `odoriko train`
+    cuts them (`WINDOW_FRAMES`)."""
     rows, genders, betas, windows, window_genders = [], [], [], [], []
     rng = np.random.default_rng(0)
     with safe_open(str(path), framework="pt") as handle:
@@ -102,7 +104,7 @@ def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
             genders.append(entry["gender"])
             betas.append(handle.get_tensor(f"s{index}.betas").numpy())
             for _ in range(TRAINING_WINDOWS_PER_CLIP):
-                length = min(int(rng.integers(16, ESTIMATION_WINDOW + 1)), len(tokens))
+                length = min(int(rng.integers(WINDOW_FRAMES[0], WINDOW_FRAMES[1] + 1)), len(tokens))
                 start = int(rng.integers(0, len(tokens) - length + 1))
                 windows.append(features(tokens[start : start + length]))
                 window_genders.append(entry["gender"])
@@ -112,8 +114,9 @@ def training_set(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 def windowed_male_probability(classifier: object, tokens: torch.Tensor) -> float:
     """A clip read as `Odoriko.estimate` reads it: the length-weighted mean over its estimation windows."""
     total = weight = 0.0
-    for start in _window_starts(len(tokens), window=ESTIMATION_WINDOW, overlap=ESTIMATION_WINDOW // 4):
-        window = tokens[start : start + ESTIMATION_WINDOW]
+    longest = WINDOW_FRAMES[1]
+    for start in estimation_window_starts(len(tokens), window=longest):
+        window = tokens[start : start + longest]
         total += float(classifier.predict_proba(features(window)[None])[0, 1]) * len(window)  # type: ignore[attr-defined]
         weight += len(window)
     return total / weight

@@ -309,8 +309,10 @@ class Trainer:
                 device_ids=[self.device.index] if self.device.type == "cuda" else None,
                 find_unused_parameters=True,
             )
+        trainable = self._trainable_parameters()
+        self.frozen_layers = self._frozen_layers()
         self.optimizer = torch.optim.AdamW(
-            self._trainable_parameters(),
+            trainable,
             lr=train_config.learning_rate,
             betas=train_config.adam_betas,
             weight_decay=train_config.weight_decay,
@@ -335,13 +337,9 @@ class Trainer:
         ):
             if size % self.world_size:
                 raise ValueError(f"{name} {size} does not split over {self.world_size} ranks")
-        estimator = model_config.estimator
         per_rank = train_config.estimation_batch_size // self.world_size
-        if (
-            self.estimation_pool
-            and per_rank < 2
-            and (estimator.proportion_norm == "batch" or estimator.proportion_shape_head)
-        ):
+        batch_statistics = any(isinstance(module, nn.BatchNorm1d) for module in self.model.estimator.modules())
+        if self.estimation_pool and per_rank < 2 and batch_statistics:
             raise ValueError(
                 "this estimator standardises its proportions by the batch's statistics (BatchNorm), so it needs at "
                 f"least 2 estimation windows per rank and step, got {per_rank}"
@@ -423,16 +421,23 @@ class Trainer:
             raise ValueError(f"train_only {prefixes!r} matches no parameter of the model")
         return trainable
 
+    def _frozen_layers(self) -> list[nn.Module]:
+        """With `train_only`, the leaf layers outside its prefixes with nothing to train: they run as at
+        inference (a parameter-free BatchNorm under a prefix still gathers its statistics)."""
+        if not self.config.train_only:
+            return []
+        return [
+            module
+            for name, module in self.model.named_modules()
+            if next(module.children(), None) is None
+            and not name.startswith(self.config.train_only)
+            and not any(parameter.requires_grad for parameter in module.parameters())
+        ]
+
     def _set_train_mode(self) -> None:
-        """Train mode, except that with `train_only` each layer outside its prefixes with nothing to train runs
-        as at inference (a parameter-free BatchNorm inside them still gathers its statistics)."""
         self.model.train()
-        if self.config.train_only:
-            for name, module in self.model.named_modules():
-                is_leaf = next(module.children(), None) is None
-                trained = name.startswith(self.config.train_only) or any(p.requires_grad for p in module.parameters())
-                if is_leaf and not trained:
-                    module.eval()
+        for module in self.frozen_layers:
+            module.eval()
 
     @torch.no_grad()
     def _update_ema(self) -> None:
