@@ -18,6 +18,7 @@ from studio.measures import PLOTTED, BodyMeasures, measures_table, plotted
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"
 PLOT_STROKE = "#5694dc"
+PLOT_MARGIN = 0.08  # of the points' extent, on each side of the sweep plot's scales
 NO_TAKES = "no motion yet"
 TAKE_ACTIONS = ("Bring back", "Beside")
 
@@ -72,6 +73,25 @@ def _plot_series(x_label: str, y_label: str) -> tuple[uplot.Series, uplot.Series
     )
 
 
+def _padded_range(values: np.ndarray) -> tuple[float, float]:
+    """A scale's range: the values' extent with a margin, so the end points are not cut by the frame."""
+    low, high = float(values.min()), float(values.max())
+    margin = PLOT_MARGIN * (high - low) if high > low else max(PLOT_MARGIN * abs(low), 1e-3)
+    return low - margin, high + margin
+
+
+def _plot_scales(xs: np.ndarray, ys: np.ndarray) -> dict[str, uplot.Scale]:
+    """Both scales fixed to the points, set from here on every new set of points.
+
+    viser's client keeps an auto x scale's zoom as bounds relative to the data, read back from the chart
+    after a redraw: when a series change rebuilds the chart right after new data (uPlot commits scales in a
+    microtask), it read the old chart's scale and left the chart zoomed on part of the points for good (a
+    loaded machine showed x in [0, 2] for points at -2, 0, 2). A fixed range takes the chart out of that
+    path, and a new range object rebuilds the chart on exactly these bounds.
+    """
+    return {"x": {"time": False, "range": _padded_range(xs)}, "y": {"range": _padded_range(ys)}}
+
+
 class BodiesPanel:
     """Controls for the comparison. Values the code sets (on selection) are told apart from user edits by
     `event.client`, which viser leaves None for programmatic updates."""
@@ -122,7 +142,7 @@ class BodiesPanel:
             self.plot = gui.add_uplot(
                 data=(np.zeros(2), np.zeros(2)),
                 series=_plot_series("β", "measure"),
-                scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},  # uPlot's x is time by default
+                scales=_plot_scales(np.array([-BETA_RANGE, BETA_RANGE]), np.zeros(1)),  # set with each sweep's points
                 title="After a sweep: a measure against the swept β",
                 aspect=1.6,
                 visible=False,
@@ -233,7 +253,11 @@ class BodiesPanel:
         self.plot.visible = drawable
         if not drawable:
             return
-        self.plot.data = (np.array([beta for beta, _ in points]), np.array([value for _, value in points]))
+        xs, ys = np.array([beta for beta, _ in points]), np.array([value for _, value in points])
+        scales = _plot_scales(xs, ys)
+        if self.plot.scales != scales:  # a new range rebuilds the browser's chart: only when the points move
+            self.plot.scales = scales
+        self.plot.data = (xs, ys)
         series = _plot_series(self._swept_label, label)
         if self.plot.series != series:  # new series rebuild the browser's chart: only when the labels change
             self.plot.series = series

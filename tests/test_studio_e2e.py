@@ -225,7 +225,8 @@ def on_top(page, locator) -> bool:  # noqa: ANN001
 
 
 UPLOT_STATE = """() => Object.values(window.__viserTestpoints?.uplots ?? {}).map((entry) => ({
-    x: [entry.chart.scales.x.min, entry.chart.scales.x.max], data: entry.chart.data.map((a) => Array.from(a)),
+    x: [entry.chart.scales.x.min, entry.chart.scales.x.max], y: [entry.chart.scales.y.min, entry.chart.scales.y.max],
+    data: entry.chart.data.map((a) => Array.from(a)),
 }))"""
 """What each chart in the page holds and the x range it draws, from viser's uPlot testpoint."""
 
@@ -438,17 +439,19 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     for control in (page.get_by_role("button", name=re.compile(r"^(Play|Pause)$")), page.get_by_text("frame 20")):
         assert on_top(page, control), "the timeline scrolled out of view with the panel"
 
-    def x_scale_covers_the_points() -> bool:
-        """uPlot ranges its x scale after taking the data (a loaded machine showed [0, 2] for a while); a
-        NaN scale (the chart drawn blank) never covers them."""
-        x_min, x_max = page.evaluate(UPLOT_STATE)[0]["x"]
-        return x_min is not None and x_max is not None and x_min <= -2.0 and x_max >= 2.0
+    def scales_are_the_servers() -> bool:
+        """The chart draws the range the server set for these points on both axes (viser's own auto x
+        scale once kept a stale zoom, [0, 2] for points at -2, 0, 2; a NaN scale draws the chart blank)."""
+        chart = page.evaluate(UPLOT_STATE)[0]
+        return all(chart[axis] == pytest.approx(list(session.bodies_panel.plot.scales[axis]["range"])) for axis in "xy")
 
     wait_until(
-        x_scale_covers_the_points,
-        what="the chart's x scale to cover the three points",
-        state=lambda: str(page.evaluate(UPLOT_STATE)),
+        scales_are_the_servers,
+        what="the chart's scales to be the server's range for the three points",
+        state=lambda: f"{page.evaluate(UPLOT_STATE)} vs {session.bodies_panel.plot.scales}",
     )
+    x_min, x_max = page.evaluate(UPLOT_STATE)[0]["x"]
+    assert x_min < -2.0 and x_max > 2.0
 
     before_sweep = 2
     click_when_settled(page.get_by_role("button", name="Undo", exact=True))

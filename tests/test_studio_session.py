@@ -226,6 +226,9 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
     xs, heights = panel.plot.data
     np.testing.assert_allclose(xs, [-1.0, 0.0, 1.0])
     assert np.all(np.diff(heights) != 0)  # β0 changes the body's height: each body measured on its own body
+    for axis, values in (("x", xs), ("y", heights)):  # the scales frame the points, with a margin
+        low, high = panel.plot.scales[axis]["range"]
+        assert low < values.min() and values.max() < high and high - low < 2 * np.ptp(values)
     panel.plot_measure.value = "beat hits"  # no body of a text motion has beat hits
     assert not panel.plot.visible and panel.plot_note.visible and "0 of these 3" in panel.plot_note.content
     assert len(panel.plot.data[0]) == 3  # never an empty series: it breaks the browser's chart for good
