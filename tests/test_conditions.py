@@ -324,7 +324,7 @@ def test_music_rejects_bad_audio(music_encoder: MusicEncoder, tmp_path: Path) ->
     soundfile.write(silent, np.zeros(44100 * 2, dtype=np.float32), 44100)
     cases = {
         tmp_path / "missing.wav": "does not exist",
-        garbage: "Cannot read the audio file garbage.wav",
+        garbage: r"Cannot read the audio file garbage.wav: [^.]+\. Use wav",  # libsndfile's own stop not doubled
         empty: "empty.wav has no audio samples",
         short: "short.flac is 0.11 s long",
         silent: "silent.wav is silent",

@@ -104,7 +104,7 @@ def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = N
             return mono[:filled], audio.samplerate
     except soundfile.LibsndfileError as error:
         raise ConditionInputError(
-            f"Cannot read the audio file {name}: {error.error_string}. Use wav, flac, ogg or mp3."
+            f"Cannot read the audio file {name}: {error.error_string.rstrip('.')}. Use wav, flac, ogg or mp3."
         ) from error
 
 
