@@ -8,6 +8,9 @@ Captions of one action per family are drawn from each pool's templates (slot wor
 by the model's `TextEncoder`, and the held-out ones classified by three readers fitted on the training
 ones: the nearest training caption, the nearest family centroid and a logistic regression (all on the
 unit sentence embedding, cosine). Fresh training-pool captions are classified alike, as the control.
+With the model's own encoder, two readers of the token states the generator attends to come beside
+them: logistic regressions on each caption's max over its tokens (any one token can carry the family)
+and on the mean and the max side by side.
 
     python benchmarks/probes/text_encoder_ceiling.py --captions 40
     python benchmarks/probes/text_encoder_ceiling.py --captions 30 --sentence-model path/to/all-mpnet-base-v2
@@ -63,6 +66,15 @@ def _embed(encoder: TextEncoder, texts: list[str]) -> np.ndarray:
     return torch.stack([encoder.encode(text).global_feature for text in texts]).numpy()
 
 
+def _pooled_tokens(encoder: TextEncoder, texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Each caption's (max, mean) over its token states, the sequence the generator's text half reads."""
+    tokens = [encoder.encode(text).tokens for text in texts]
+    return (
+        torch.stack([states.max(0).values for states in tokens]).numpy(),
+        torch.stack([states.mean(0) for states in tokens]).numpy(),
+    )
+
+
 def _mean_pooling_embedder(directory: str) -> Callable[[list[str]], np.ndarray]:
     """A local sentence-transformers folder (a BERT-style model whose sentence embedding is the masked
     mean of its token states), to ask whether another encoder would carry more of a held-out caption."""
@@ -107,7 +119,7 @@ def main() -> None:
         return embed(texts), np.array(labels), texts
 
     train_x, train_y, train_texts = drawn("train")
-    control_x, control_y, _ = drawn("train")
+    control_x, control_y, control_texts = drawn("train")
     held_x, held_y, held_texts = drawn("heldout")
     centroids = np.stack([train_x[train_y == i].mean(0) for i in range(len(families))])
     centroids /= np.linalg.norm(centroids, axis=1, keepdims=True)
@@ -123,6 +135,20 @@ def main() -> None:
     print("|---|---:|---:|")
     for name, read in readers.items():
         print(f"| {name} | {np.mean(read(control_x) == control_y):.3f} | {np.mean(read(held_x) == held_y):.3f} |")
+    if not args.sentence_model:
+        pooled = {
+            name: _pooled_tokens(encoder, texts)
+            for name, texts in (("train", train_texts), ("control", control_texts), ("held", held_texts))
+        }
+        for name, features in (
+            ("logistic regression, token max", lambda split: pooled[split][0]),
+            ("logistic regression, token mean and max", lambda split: np.concatenate(pooled[split], axis=1)),
+        ):
+            fitted = LogisticRegression(max_iter=5000).fit(features("train"), train_y)
+            fresh, held = (
+                np.mean(fitted.predict(features(split)) == y) for split, y in (("control", control_y), ("held", held_y))
+            )
+            print(f"| {name} | {fresh:.3f} | {held:.3f} |")
 
     guesses = readers["nearest family centroid"](held_x)
     print("\n| family | held-out, centroid reader | most common confusion | a caption → its nearest training caption |")
