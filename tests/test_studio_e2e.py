@@ -228,7 +228,7 @@ UPLOT_STATE = """() => Object.values(window.__viserTestpoints?.uplots ?? {}).map
     x: [entry.chart.scales.x.min, entry.chart.scales.x.max], y: [entry.chart.scales.y.min, entry.chart.scales.y.max],
     data: entry.chart.data.map((a) => Array.from(a)),
 }))"""
-"""What each chart in the page holds and the x range it draws, from viser's uPlot testpoint."""
+"""What each chart in the page holds and the x and y ranges it draws, from viser's uPlot testpoint."""
 
 
 def scene_shot(page, name: str | None) -> np.ndarray:  # noqa: ANN001

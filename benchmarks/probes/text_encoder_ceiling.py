@@ -67,7 +67,8 @@ def _embed(encoder: TextEncoder, texts: list[str]) -> np.ndarray:
 
 
 def _pooled_tokens(encoder: TextEncoder, texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Each caption's (max, mean) over its token states, the sequence the generator's text half reads."""
+    """Each caption's (max, mean) over its token states, the sequence the generator's text half reads (from
+    the encoder's cache, filled by `_embed`)."""
     tokens = [encoder.encode(text).tokens for text in texts]
     return (
         torch.stack([states.max(0).values for states in tokens]).numpy(),
@@ -107,7 +108,8 @@ def main() -> None:
     if args.sentence_model:
         embed, source = _mean_pooling_embedder(args.sentence_model), args.sentence_model
     else:
-        encoder = TextEncoder(cache_size=0)
+        # Room for every drawn caption: the token readers below read the encodings the sentence readers made.
+        encoder = TextEncoder(cache_size=3 * len(families) * args.captions)
         embed, source = functools.partial(_embed, encoder), encoder.global_source
 
     def drawn(split: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
