@@ -197,6 +197,7 @@ def _train(args: argparse.Namespace) -> int:
         music_high_noise_probability=args.music_high_noise_probability,
         low_noise_probability=args.low_noise_probability,
         text_token_drop_probability=args.text_token_drop_probability,
+        paired_shape_weight=args.paired_shape_weight,
         train_only=tuple(args.train_only or ()),
     )
     if args.threads:
@@ -214,6 +215,8 @@ def _train(args: argparse.Namespace) -> int:
         data = prepare(samples, text_encoder=text_encoder, smpl_dir=args.smpl_dir)
         if cache is not None and int(os.environ.get("RANK", "0")) == 0:
             save_prepared(data, cache, key=key)
+    if args.partner_corpus:
+        _attach_partner_corpus(data, samples, args, body_model_id=body_model_id)
     device = "cuda" if torch.cuda.is_available() and not args.cpu else "cpu"
     if device == "cuda" and "LOCAL_RANK" in os.environ:
         device = f"cuda:{int(os.environ['LOCAL_RANK'])}"
@@ -232,6 +235,30 @@ def _train(args: argparse.Namespace) -> int:
         print(f"starting from the weights of {args.init_from}; initialised afresh: {', '.join(fresh) or 'none'}")
     trainer.fit(max_seconds=None if args.minutes is None else 60 * args.minutes)
     return 0
+
+
+def _attach_partner_corpus(data: object, samples: list, args: argparse.Namespace, *, body_model_id: str) -> None:
+    """Every training clip's partner from --partner-corpus, encoded once and kept beside that corpus."""
+    from odoriko_core.data.corpus import load_corpus
+    from odoriko_core.training.partners import (
+        CACHE_NAME,
+        attach_partners,
+        cache_key,
+        encode_partners,
+        load_partners,
+        save_partners,
+    )
+
+    if not args.corpus or len(samples) != len(data.samples):
+        raise ValueError("--partner-corpus pairs the clips of --corpus, and works on a corpus-only run")
+    partner_dir = Path(args.partner_corpus)
+    key = cache_key(Path(args.corpus), partner_dir, body_model_id)
+    partners = load_partners(partner_dir / CACHE_NAME, key=key)
+    if partners is None:
+        partners = encode_partners(samples, load_corpus(partner_dir, split="train"), smpl_dir=args.smpl_dir)
+        if int(os.environ.get("RANK", "0")) == 0:
+            save_partners(partners, partner_dir / CACHE_NAME, key=key)
+    attach_partners(data, partners)
 
 
 def _config_of_run(
@@ -375,7 +402,13 @@ def _build_corpus(args: argparse.Namespace) -> int:
 
     size = DEFAULT_SIZE if args.size is None else args.size
     started = time.perf_counter()
-    build_corpus(Path(args.out), size=size, seed=DEFAULT_SEED if args.seed is None else args.seed, workers=args.workers)
+    build_corpus(
+        Path(args.out),
+        size=size,
+        seed=DEFAULT_SEED if args.seed is None else args.seed,
+        workers=args.workers,
+        body_stream=args.body_stream,
+    )
     seconds = time.perf_counter() - started
     print(f"{size} clips in {seconds:.1f} s ({size / seconds:.1f} clips/s) -> {args.out}")
     return 0
@@ -537,6 +570,17 @@ def build_parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train a model (t2m, m2d and v2m mixed); resumes from --out")
     train.add_argument("--out", required=True, help="run folder: checkpoint/ and the resumable state go here")
     train.add_argument("--corpus", default=None, help="a corpus folder made by `odoriko build-corpus`")
+    train.add_argument(
+        "--partner-corpus",
+        default=None,
+        help="the same corpus on other bodies (`build-corpus --body-stream N`), for --paired-shape-weight",
+    )
+    train.add_argument(
+        "--paired-shape-weight",
+        type=float,
+        default=0.0,
+        help="weight of the paired-shape term: half of each batch is the other half's clips on other bodies",
+    )
     _add_dataset_flags(train)
     train.add_argument("--config", choices=("demo", "paper"), default="demo", help="model size (default: demo)")
     train.add_argument("--steps", type=int, default=10_000)
@@ -654,6 +698,12 @@ def build_parser() -> argparse.ArgumentParser:
     corpus.add_argument("--size", type=int, default=None, help="number of clips (default: the corpus's 4000)")
     corpus.add_argument("--seed", type=int, default=None, help="corpus seed (default: 0)")
     corpus.add_argument("--workers", type=int, default=1, help="processes")
+    corpus.add_argument(
+        "--body-stream",
+        type=int,
+        default=None,
+        help="the partner corpus: every clip's performance on another body drawn from this stream (≥ 4)",
+    )
     corpus.set_defaults(handler=_build_corpus)
 
     body = commands.add_parser("build-body", help="rebuild the bundled procedural body files (deterministic)")

@@ -13,10 +13,11 @@ from scipy.spatial.transform import Rotation
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.data.corpus import ALL_FAMILIES, build_corpus, generate_clip, load_corpus
 from odoriko_core.data.corpus.anatomy import J, compose_pose, decompose, decompose_shoulder
-from odoriko_core.data.corpus.captions import CONNECTORS, FRAMES, PHRASES, _slots
+from odoriko_core.data.corpus.captions import CONNECTORS, FRAMES, IDLE_PHRASES, PHRASES, _slots, captions
 from odoriko_core.data.corpus.checks import foot_skating, leg_clearance, limit_violations
 from odoriko_core.data.corpus.dance import dance
 from odoriko_core.data.corpus.generate import FAMILIES
+from odoriko_core.data.corpus.idle import ACTIVITIES, idle
 from odoriko_core.data.corpus.music import AUDIO_DIR, analyse, catalogue, track
 from odoriko_core.data.corpus.rig import REST_TO_WORLD, Rig
 from odoriko_core.data.corpus.shape_rules import measure
@@ -204,6 +205,60 @@ def test_a_corpus_sample_is_physically_sane() -> None:
     assert np.mean(speeds) < SAMPLE_SKATING and np.mean(ratios) < SAMPLE_SKATING_RATIO
 
 
+def _idle(activity: str, shape: Shape, *, seed: int = 0, seconds: float = 8.0):
+    subject = make_subject(shape)
+    segment = idle(
+        np.random.default_rng(seed), subject, frames=int(seconds * MOTION_FPS), fps=MOTION_FPS, activity=activity
+    )
+    return solve(segment, subject.rig, fps=MOTION_FPS).pose.positions
+
+
+@pytest.mark.parametrize("activity", ACTIVITIES)
+def test_idle_stays_put_on_planted_feet(activity: str) -> None:
+    for shape in (Shape("female", (-2.0,) + (0.0,) * 9), Shape("male", (2.0, 2.0) + (0.0,) * 8)):
+        joints = _idle(activity, shape)
+        feet = joints[:, [7, 8, 10, 11], :2]
+        assert np.abs(feet - feet[:1]).max() < 0.01  # the feet never leave their place
+        pelvis = joints[:, 0]
+        assert np.ptp(pelvis[:, 2]) <= 0.03 and np.linalg.norm(pelvis[-1, :2] - pelvis[0, :2]) <= 0.1
+        assert np.ptp(pelvis[:, :2], axis=0).max() <= 0.15
+
+
+def test_heavier_bodies_sway_less_when_idle() -> None:
+    """R11: the mediolateral pelvis range of quiet standing follows idle_sway_scale; weight shifts shrink
+    further (the heavier body's wider stance takes more hip angle for the same shift)."""
+    for gender in ("female", "male"):
+        slim, heavy = Shape(gender, (0.0, -2.0) + (0.0,) * 8), Shape(gender, (0.0, 2.0) + (0.0,) * 8)
+        expected = make_subject(heavy).style.idle_sway_scale / make_subject(slim).style.idle_sway_scale
+        for activity in ("stand", "shift"):
+            ratios = [
+                np.ptp(_idle(activity, heavy, seed=s)[:, 0, 0]) / np.ptp(_idle(activity, slim, seed=s)[:, 0, 0])
+                for s in range(3)
+            ]
+            assert max(ratios) < 1.0, (gender, activity, ratios)
+            if activity == "stand":
+                assert np.mean(ratios) == pytest.approx(expected, rel=0.15), (gender, ratios)
+
+
+def test_idle_captions_name_the_activity() -> None:
+    for activity in ACTIVITIES:
+        for pool in ("train", "heldout"):
+            for seed in range(6):
+                (caption,) = captions(
+                    [("idle", {"activity": activity})], split=pool, rng=np.random.default_rng(seed), count=1
+                )
+                phrase = (
+                    caption.text.split(" ", 2)[-1] if caption.text.startswith(("a ", "an ", "the ")) else caption.text
+                )
+                assert any(phrase.endswith(p) for p in IDLE_PHRASES[activity][pool]), (activity, caption.text)
+
+
+def test_idle_clips_take_the_place_of_some_action_clips_only() -> None:
+    samples = [generate_clip(i, seed=0) for i in range(60)]
+    idle_clips = [s for s in samples if "idle" in s.families]
+    assert 1 <= len(idle_clips) <= 15 and all(s.task == "t2m" for s in idle_clips)
+
+
 def test_jumps_fly_ballistically() -> None:
     subject = make_subject(Shape("male"))
     segment = FAMILIES["jump_in_place"].generate(np.random.default_rng(3), subject, frames=60, fps=MOTION_FPS)
@@ -268,6 +323,7 @@ TYPICAL_WORDS: dict[str, list[dict[str, str]]] = {
     "stretch": [{"moves": "reach_up,twist", "side": "left"}],
     "sit_stand": [{}],
     "dance": [{"moves": "bounce", "tempo": t} for t in ("slow", "medium", "fast")],
+    "idle": [{"activity": a, "arms": "hanging"} for a in ACTIVITIES],
 }
 # Light verbs open both pools' phrasings ("does a light jog", "does a lunge"), so they are not compared.
 LIGHT_VERBS = {"is", "does", "performs", "gives", "takes", "makes"}

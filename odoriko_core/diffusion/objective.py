@@ -9,7 +9,12 @@ the velocity term charges it again on both sides, which a smooth error barely pa
 
 The speed term is not in the paper either: (‖Δx̂0‖ − ‖Δx0‖)² per frame pair, the norm over the features.
 It charges *when* the motion is fast or slow whatever the move, which x0 L2 weighs only as much as the
-move's exact pose: a model that cannot fit a corpus of dances can still learn to slow into the beat."""
+move's exact pose: a model that cannot fit a corpus of dances can still learn to slow into the beat.
+
+The paired-shape term is not in the paper either (`paired_difference_loss`): for one performance on two
+bodies, denoised from the same noise at the same timestep, the difference of the two predictions
+against the difference of the two targets. x0 L2 sees a body's effect on the motion only beside the far
+larger variance between performances; this term sees nothing else."""
 
 from __future__ import annotations
 
@@ -20,7 +25,7 @@ from torch import Tensor
 from odoriko_core.model.inputs import ShapeBatch, ShapeMode
 from odoriko_core.model.outputs import DenoiserOutput
 
-__all__ = ["diffusion_loss", "shape_loss"]
+__all__ = ["diffusion_loss", "paired_difference_loss", "shape_loss"]
 
 
 def diffusion_loss(
@@ -68,6 +73,18 @@ def diffusion_loss(
         "gender": shape_terms["gender"],
         "total": (per_sample + lambda_velocity * velocity + lambda_speed * speed).mean() + shape_terms["total"],
     }
+
+
+def paired_difference_loss(prediction: Tensor, target: Tensor, frame_mask: Tensor) -> Tensor:
+    """Mean over pairs of the mean over valid (frame, feature) entries of ((x̂0_a − x̂0_b) − (x0_a − x0_b))²,
+    rows a = i and b = i + B/2 of a paired batch; a frame counts where both rows are valid."""
+    if prediction.shape != target.shape or prediction.shape[0] % 2:
+        raise ValueError("a paired batch holds an even number of rows and matching prediction and target")
+    half = prediction.shape[0] // 2
+    error = (prediction[:half].float() - prediction[half:].float()) - (target[:half].float() - target[half:].float())
+    valid = (frame_mask[:half] & frame_mask[half:])[..., None].expand_as(error)
+    per_pair = torch.where(valid, error**2, 0.0).sum(dim=(1, 2)) / valid.sum(dim=(1, 2)).clamp_min(1)
+    return per_pair.mean()
 
 
 def _speed_error(prediction: Tensor, target: Tensor, pair_mask: Tensor) -> Tensor:

@@ -23,6 +23,8 @@ class Batch:
     frame_mask: Tensor  # (B, T)
     conditions: ConditionBatch
     shape: ShapeBatch
+    paired: bool = False
+    """Rows i and i + B/2 are one performance on two bodies (`generation_batch(..., paired=True)`)."""
 
     def to(self, device: torch.device | str) -> Batch:
         return Batch(
@@ -30,6 +32,7 @@ class Batch:
             frame_mask=self.frame_mask.to(device),
             conditions=self.conditions.to(device),
             shape=self.shape.to(device),
+            paired=self.paired,
         )
 
 
@@ -61,8 +64,13 @@ def generation_batch(
     music_only_probability: float = 0.0,
     text_token_drop_probability: float = 0.0,
     max_frames: int = MAX_WINDOW_FRAMES,
+    paired: bool = False,
 ) -> Batch:
     """Text-to-motion and music-to-dance samples, possibly mixed, for the generator.
+
+    With `paired`, the batch holds the samples and then their partners (`training.partners`): row
+    i + n is row i's performance on another body, with row i's crop, caption, masked tokens, music and
+    shape mode, so that the two rows differ by the body alone.
 
     A known shape is replaced by the placeholder token with `placeholder_probability`, so that token
     learns the shape-agnostic prior that neutral bodies and shape-unknown datasets use. A sample with
@@ -72,13 +80,17 @@ def generation_batch(
     out with `text_token_drop_probability`, so that the action cannot rest on one word alone.
     """
     samples = [data.samples[i] for i in indices]
+    if paired and any(s.partner is None for s in samples):
+        raise ValueError("a paired batch needs samples that have partners")
     music_only = torch.rand(len(samples), generator=generator) < music_only_probability
-    motions, music, tokens, globals_, lengths = [], [], [], [], []
+    motions, partner_motions, music, tokens, globals_, lengths = [], [], [], [], [], []
     has_text, has_music = [], []
     for sample, drop_caption in zip(samples, music_only.tolist(), strict=True):
         length = min(sample.motion.shape[0], max_frames)
         start = _crop(sample.motion.shape[0], length, generator)
         motions.append(data.generation_stats.normalize(sample.motion[start : start + length]))
+        if paired:
+            partner_motions.append(data.generation_stats.normalize(sample.partner.motion[start : start + length]))
         lengths.append(length)
         captioned = bool(sample.caption_ids) and not (drop_caption and sample.music_track is not None)
         has_text.append(captioned)
@@ -111,27 +123,42 @@ def generation_batch(
             kept[:, 0] = True
             text_mask &= kept
         text = {
-            "text_tokens": _pad(tokens, token_length),
-            "text_mask": text_mask,
-            "text_global": torch.stack(globals_),
-            "has_text": torch.tensor(has_text),
+            "text_tokens": _twice(_pad(tokens, token_length), paired),
+            "text_mask": _twice(text_mask, paired),
+            "text_global": _twice(torch.stack(globals_), paired),
+            "has_text": _twice(torch.tensor(has_text), paired),
         }
     music_given = any(has_music)
+    rows = len(samples) * (2 if paired else 1)
     conditions = ConditionBatch.create(
-        batch_size=len(samples),
+        batch_size=rows,
         **text,
-        music=_pad(music, length) if music_given else None,
-        has_music=torch.tensor(has_music) if music_given else None,
+        music=_twice(_pad(music, length), paired) if music_given else None,
+        has_music=_twice(torch.tensor(has_music), paired) if music_given else None,
     )
     known = torch.tensor([s.shape_known for s in samples]) & (
         torch.rand(len(samples), generator=generator) >= placeholder_probability
     )
-    shape = ShapeBatch(
-        mode=torch.where(known, int(ShapeMode.CONDITION), int(ShapeMode.PLACEHOLDER)),
-        gender=torch.tensor([s.gender for s in samples]),
-        betas=torch.stack([s.betas for s in samples]),
+    bodies = [(s.gender, s.betas) for s in samples] + (
+        [(s.partner.gender, s.partner.betas) for s in samples] if paired else []
     )
-    return Batch(x0=_pad(motions, length), frame_mask=_frame_mask(lengths, length), conditions=conditions, shape=shape)
+    shape = ShapeBatch(
+        mode=_twice(torch.where(known, int(ShapeMode.CONDITION), int(ShapeMode.PLACEHOLDER)), paired),
+        gender=torch.tensor([gender for gender, _ in bodies]),
+        betas=torch.stack([betas for _, betas in bodies]),
+    )
+    return Batch(
+        x0=_pad(motions + partner_motions, length),
+        frame_mask=_frame_mask(lengths * (2 if paired else 1), length),
+        conditions=conditions,
+        shape=shape,
+        paired=paired,
+    )
+
+
+def _twice(rows: Tensor, paired: bool) -> Tensor:
+    """The rows, and again for the partners when the batch is paired."""
+    return torch.cat((rows, rows)) if paired else rows
 
 
 def estimation_batch(

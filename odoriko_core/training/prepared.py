@@ -12,6 +12,7 @@ import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 from safetensors import safe_open
@@ -25,6 +26,9 @@ from odoriko_core.conditions.text import TextEncoder
 from odoriko_core.data.sample import DatasetSample
 from odoriko_core.model.inputs import Gender
 from odoriko_core.motion import MotionStats, append_camera_root, encode
+
+if TYPE_CHECKING:
+    from odoriko_core.training.partners import Partner
 
 logger = logging.getLogger(__name__)
 
@@ -43,6 +47,7 @@ class PreparedSample:
     music_track: int | None  # index into PreparedData.music
     music_offset: int  # first music frame
     keypoints: Tensor | None  # (T, 54) normalised
+    partner: Partner | None = None  # the same performance on another body (`training.partners`)
 
 
 @dataclass
@@ -54,8 +59,13 @@ class PreparedData:
     estimation_stats: MotionStats
     music_stats: MotionStats
 
-    def indices(self, task: str) -> list[int]:
-        return [i for i, sample in enumerate(self.samples) if sample.task == task]
+    def indices(self, task: str, *, partnered: bool = False) -> list[int]:
+        """The samples of `task`; with `partnered`, only those that have a partner."""
+        return [
+            i
+            for i, sample in enumerate(self.samples)
+            if sample.task == task and (sample.partner is not None or not partnered)
+        ]
 
     def estimation_indices(self) -> list[int]:
         return [i for i, sample in enumerate(self.samples) if sample.estimation_motion is not None]

@@ -27,7 +27,7 @@ from torch import Tensor, nn
 
 from odoriko_core.checkpoint import Checkpoint, save_checkpoint
 from odoriko_core.diffusion.guidance import condition_dropout
-from odoriko_core.diffusion.objective import diffusion_loss, shape_loss
+from odoriko_core.diffusion.objective import diffusion_loss, paired_difference_loss, shape_loss
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.io import atomic_path
 from odoriko_core.model.config import OdorikoConfig
@@ -89,6 +89,10 @@ class TrainConfig:
     than returning its input at t ≤ 1 (`benchmarks/probes/x0_error_floor.py`), and the sampler's last step
     hands that error to every sample. Run 8 of the demo (docs/training-notebook.md) used 0.5. Applied after
     `music_high_noise_probability`."""
+    paired_shape_weight: float = 0.0
+    """λ of the paired-shape term (`paired_difference_loss`); above 0, every generation batch is half
+    clips and half their partners (`training.partners`), each pair denoised from one noise and timestep.
+    0 is the paper's objective and draws batches exactly as before."""
     dance_fraction: float | None = None
     """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
     m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
@@ -106,6 +110,12 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Ranges checked where a bad value would otherwise fail deep in a step (a zero `save_every`
         divides by zero, a zero batch builds an empty tensor) or quietly train nothing."""
+        if not (math.isfinite(self.paired_shape_weight) and self.paired_shape_weight >= 0):
+            raise ValueError(f"paired_shape_weight must be a number >= 0, got {self.paired_shape_weight}")
+        if self.paired_shape_weight > 0 and self.batch_size % 2:
+            raise ValueError(
+                f"a paired batch holds clips and their partners: batch_size must be even, got {self.batch_size}"
+            )
         for name in ("steps", "log_every", "save_every", "estimation_min_frames"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
@@ -168,6 +178,7 @@ class TrainingObjective(nn.Module):
         speed_loss_weight: float = 0.0,
         music_high_noise_probability: float = 0.0,
         low_noise_probability: float = 0.0,
+        paired_shape_weight: float = 0.0,
     ) -> None:
         super().__init__()
         for name, probability in (
@@ -183,6 +194,7 @@ class TrainingObjective(nn.Module):
         self.speed_loss_weight = speed_loss_weight
         self.music_high_noise_probability = music_high_noise_probability
         self.low_noise_probability = low_noise_probability
+        self.paired_shape_weight = paired_shape_weight
 
     def _timesteps(self, batch: Batch, generator: torch.Generator) -> Tensor:
         """Uniform timesteps, except that music samples move to the upper half, and then any sample to the
@@ -205,11 +217,15 @@ class TrainingObjective(nn.Module):
         """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`)."""
         timesteps = self._timesteps(batch, generator)
         noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
+        if batch.paired:  # a clip and its partner share the noise and the timestep
+            half = batch.x0.shape[0] // 2
+            timesteps = torch.cat((timesteps[:half], timesteps[:half]))
+            noise = torch.cat((noise[:half], noise[:half]))
         x_t = self.schedule.q_sample(batch.x0, timesteps, noise=noise)
         prediction = network(
             x_t, timesteps, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
         )
-        return diffusion_loss(
+        terms = diffusion_loss(
             prediction,
             x0=batch.x0,
             frame_mask=batch.frame_mask,
@@ -219,6 +235,10 @@ class TrainingObjective(nn.Module):
             lambda_velocity=self.velocity_loss_weight,
             lambda_speed=self.speed_loss_weight,
         )
+        if batch.paired:
+            terms["paired"] = paired_difference_loss(prediction.x0, batch.x0, batch.frame_mask)
+            terms["total"] = terms["total"] + self.paired_shape_weight * terms["paired"]
+        return terms
 
     def _shape_readout(self, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
         """Shape losses at the sampler's first step: t = T−1 on pure noise, so the estimate can rest on the
@@ -243,6 +263,8 @@ class TrainingObjective(nn.Module):
             terms.update(
                 generation=loss["diffusion"], generation_velocity=loss["velocity"], generation_speed=loss["speed"]
             )
+            if "paired" in loss:
+                terms["generation_paired"] = loss["paired"]
             total = total + loss["total"]
         if estimation is not None:
             loss = self._loss(self.model.estimator, estimation, generator)
@@ -299,6 +321,7 @@ class Trainer:
             speed_loss_weight=train_config.speed_loss_weight,
             music_high_noise_probability=train_config.music_high_noise_probability,
             low_noise_probability=train_config.low_noise_probability,
+            paired_shape_weight=train_config.paired_shape_weight,
         )
         self.rank, self.world_size = _distributed()
         if self.world_size > 1:
@@ -319,8 +342,11 @@ class Trainer:
         )
         self.step = 0
         self.history = History()
-        self.task_pools = (data.indices("t2m"), data.indices("m2d"))
+        self.paired = train_config.paired_shape_weight > 0
+        self.task_pools = (data.indices("t2m", partnered=self.paired), data.indices("m2d", partnered=self.paired))
         self.generation_pool = self.task_pools[0] + self.task_pools[1]
+        if self.paired and train_config.batch_size and not self.generation_pool:
+            raise ValueError("paired_shape_weight > 0 needs partners: train with --partner-corpus")
         fraction = train_config.dance_fraction
         if fraction is not None:
             if not 0.0 <= fraction <= 1.0:
@@ -352,8 +378,9 @@ class Trainer:
         return self._rank_slice([pool[i] for i in drawn])
 
     def _generation_share(self, generator: torch.Generator) -> list[int]:
-        """This rank's share of a global generation batch, each slot a dance with `dance_fraction`."""
-        size, fraction = self.config.batch_size, self.config.dance_fraction
+        """This rank's share of a global generation batch, each slot a dance with `dance_fraction`; a paired
+        batch draws half as many clips, and their partners fill the other half."""
+        size, fraction = self.config.batch_size // (2 if self.paired else 1), self.config.dance_fraction
         if fraction is None:
             return self._share(self.generation_pool, size, generator)
         dances = (torch.rand(size, generator=generator) < fraction).tolist()
@@ -378,17 +405,20 @@ class Trainer:
                 placeholder_probability=self.config.placeholder_probability,
                 music_only_probability=self.config.music_only_probability,
                 text_token_drop_probability=self.config.text_token_drop_probability,
+                paired=self.paired,
             )
+            conditions = condition_dropout(
+                generation.conditions, generation.shape, p=self.config.condition_drop_probability, generator=generator
+            )
+            if self.paired:  # a partner loses its condition exactly when its clip does
+                half = conditions.batch_size // 2
+                conditions = conditions.with_drop(torch.cat((conditions.drop[:half], conditions.drop[:half])))
             generation = Batch(
                 x0=generation.x0,
                 frame_mask=generation.frame_mask,
                 shape=generation.shape,
-                conditions=condition_dropout(
-                    generation.conditions,
-                    generation.shape,
-                    p=self.config.condition_drop_probability,
-                    generator=generator,
-                ),
+                conditions=conditions,
+                paired=generation.paired,
             ).to(self.device)
         if self.estimation_pool:
             indices = self._share(self.estimation_pool, self.config.estimation_batch_size, generator)

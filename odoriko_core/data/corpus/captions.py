@@ -5,7 +5,7 @@ Every template (subject frame, verb phrase, connector) has an id and belongs to 
 never see them, so held-out captions test paraphrase generalisation, not memory. Slots take the
 action's words — direction, speed, manner, count, side — with several surface forms each.
 
-Most of this file's length is those tables, 17 families × 20-odd phrasings: they are data, kept beside
+Most of this file's length is those tables, 18 families × 20-odd phrasings: they are data, kept beside
 the few functions that draw from them so a new phrasing is one line next to its siblings.
 """
 
@@ -67,6 +67,56 @@ _GAIT = (
     "{verb} {direction} {speed} swinging the arms",
     "{verb} {speed} {direction} for a while",
 )
+
+# Idle phrasings per activity (the clip's `activity` word picks among them); no held-out verb occurs in training.
+IDLE_PHRASES: dict[str, dict[str, tuple[str, ...]]] = {
+    "stand": {
+        "train": (
+            "stands still",
+            "stands in place",
+            "is standing still",
+            "stands quietly",
+            "stays standing in place",
+            "stands and breathes calmly",
+        ),
+        "heldout": ("remains motionless", "holds still on the spot"),
+    },
+    "shift": {
+        "train": (
+            "shifts their weight from foot to foot",
+            "shifts weight from one leg to the other",
+            "is shifting their weight",
+            "stands and shifts weight between the feet",
+            "rocks their weight side to side",
+        ),
+        "heldout": ("transfers the weight between the legs", "leans onto one leg and then the other"),
+    },
+    "look": {
+        "train": (
+            "looks around",
+            "stands and looks around",
+            "is looking around",
+            "looks left and right",
+            "glances around",
+            "turns the head to look around",
+        ),
+        "heldout": ("surveys the surroundings", "peers about"),
+    },
+    "fidget": {
+        "train": (
+            "fidgets",
+            "stands and fidgets",
+            "is fidgeting",
+            "fidgets with their hands",
+            "shrugs and fidgets while standing",
+        ),
+        "heldout": ("twiddles restlessly", "squirms a little in place"),
+    },
+    "wait": {
+        "train": ("waits", "stands and waits", "is waiting", "waits patiently", "waits around", "stands waiting"),
+        "heldout": ("idles", "lingers on the spot"),
+    },
+}
 
 # Verb phrases per family and pool. Slots: {speed} {direction} {count} {side} {angle} {turn} {height} {tempo}
 # {manner}; a family's phrases use only the slots its clips' words fill. No held-out main verb occurs in the
@@ -416,6 +466,7 @@ PHRASES: dict[str, dict[str, tuple[str, ...]]] = {
             "busts some moves {manner}",
         ),
     },
+    "idle": {pool: _pool(*(phrases[pool] for phrases in IDLE_PHRASES.values())) for pool in SPLITS},
 }
 # "both" (wave) reads as "the left and right hand", like an alternating punch.
 SIDE_WORDS = {"left": "left", "right": "right", "both": "left and right", "alternate": "left and right"}
@@ -453,7 +504,11 @@ def _slots(words: Mapping[str, str], rng: np.random.Generator) -> dict[str, str]
 
 def _phrase(family: str, words: Mapping[str, str], pool: str, rng: np.random.Generator) -> tuple[str, str]:
     options = PHRASES[family][pool]
-    index = int(rng.integers(len(options)))
+    if family == "idle":  # only the phrasings of the clip's activity describe it
+        fitting = [options.index(p) for p in IDLE_PHRASES[words["activity"]][pool]]
+        index = fitting[int(rng.integers(len(fitting)))]
+    else:
+        index = int(rng.integers(len(options)))
     slots = _slots(words, rng)
     # Turns and side steps name their side in `direction`; `side` would otherwise be a random word.
     if family in ("turn", "side_step") and words.get("direction") in ("left", "right"):

@@ -5,6 +5,12 @@ generated in any order, in parallel, and a corpus of a given seed and size is al
 is a body (gender uniform, β ~ N(0, 1) truncated to ±2.5), a length of 40–196 frames, and either a
 dance to a bundled track (m2d, 20 %) or a chain of one to three actions (t2m) cross-faded over
 0.3–0.5 s; then captions, a camera and its 2D keypoints.
+
+Idle clips (standing, weight shifts, looking around) take the place of 8 % of the text-to-motion clips,
+chosen on a stream of their own, so every other clip is what it was before the family existed.
+
+`body_stream` renders the same performance (actions, timing, music, captions, camera) on another body
+drawn from that stream: the *partner* of a clip, which paired-shape training compares it with.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odoriko_core.data.corpus import exercises, gestures, jumps, locomotion
+from odoriko_core.data.corpus import exercises, gestures, idle, jumps, locomotion
 from odoriko_core.data.corpus.camera import detections, openpose_points, random_camera
 from odoriko_core.data.corpus.captions import captions
 from odoriko_core.data.corpus.dance import dance
@@ -25,10 +31,12 @@ from odoriko_core.data.corpus.solve import solve
 from odoriko_core.data.corpus.subject import Subject, make_subject, sample_shape
 from odoriko_core.motion import MOTION_FPS, MotionClip
 
-GENERATOR_VERSION = "odoriko-corpus-1"
+GENERATOR_VERSION = "odoriko-corpus-2"
 MIN_FRAMES, MAX_FRAMES = 40, 196
 HELDOUT_FRACTION = 0.1
 DANCE_FRACTION = 0.2
+IDLE_FRACTION = 0.08  # of text-to-motion clips
+IDLE_STREAM = 3  # the random stream that picks idle clips and plans them
 
 Generator = Callable[..., Segment]
 
@@ -37,7 +45,7 @@ Generator = Callable[..., Segment]
 class Family:
     generate: Generator
     min_seconds: float
-    weight: float  # relative frequency in text-to-motion plans
+    weight: float  # relative frequency in text-to-motion plans (0: only in plans of its own, as idle)
 
 
 def _gait(family: str) -> Generator:
@@ -67,6 +75,7 @@ FAMILIES: dict[str, Family] = {
     "clap": Family(gestures.clap, 2.0, 1.0),
     "punch": Family(gestures.punch, 2.0, 1.0),
     "kick": Family(gestures.kick, 2.4, 1.0),
+    "idle": Family(idle.idle, 2.0, 0.0),  # last, with weight 0: the draws of the other plans are unchanged
 }
 ALL_FAMILIES: tuple[str, ...] = (*FAMILIES, "dance")
 
@@ -93,9 +102,26 @@ def _plan(rng: np.random.Generator, frames: int, fps: float) -> tuple[list[str],
             lengths = [m + int(s) for m, s in zip(minimum, shares, strict=True)]
             lengths[-1] += frames + sum(overlaps) - sum(lengths)
             return chosen, lengths, overlaps
-    short = [n for n in names if FAMILIES[n].min_seconds * fps <= frames]
+    short = [n for n in names if FAMILIES[n].weight > 0 and FAMILIES[n].min_seconds * fps <= frames]
     name = short[int(rng.integers(len(short)))]
     return [name], [frames], []
+
+
+def _idle_plan(rng: np.random.Generator, frames: int, fps: float) -> tuple[list[str], list[int], list[int]]:
+    """Idle alone (60 %), or idle before or after one other action, when both fit their minimum lengths."""
+    names = [n for n in FAMILIES if FAMILIES[n].weight > 0]
+    weights = np.array([FAMILIES[n].weight for n in names])
+    if rng.random() < 0.6:
+        return ["idle"], [frames], []
+    other = names[int(rng.choice(len(names), p=weights / weights.sum()))]
+    chosen = ["idle", other] if rng.random() < 0.5 else [other, "idle"]
+    overlap = int(round(rng.uniform(0.3, 0.5) * fps))
+    minimum = [int(np.ceil(FAMILIES[n].min_seconds * fps)) for n in chosen]
+    spare = frames + overlap - sum(minimum)
+    if spare < 0:
+        return ["idle"], [frames], []
+    first = minimum[0] + int(rng.uniform(0.0, 1.0) * spare)
+    return chosen, [first, frames + overlap - first], [overlap]
 
 
 def _dance(rng: np.random.Generator, subject: Subject, frames: int, fps: float) -> tuple[Segment, str, int, np.ndarray]:
@@ -114,14 +140,18 @@ def _dance(rng: np.random.Generator, subject: Subject, frames: int, fps: float) 
     return segment, chosen.track_id, offset, clip_beats
 
 
-def generate_clip(index: int, *, seed: int) -> CorpusSample:
-    """Corpus clip `index` of the corpus with `seed`."""
+def generate_clip(index: int, *, seed: int, body_stream: int | None = None) -> CorpusSample:
+    """Corpus clip `index` of the corpus with `seed`; with `body_stream`, its performance on another body."""
     if index < 0:
         raise ValueError(f"index must be non-negative, got {index}")
+    if body_stream is not None and body_stream <= IDLE_STREAM:
+        raise ValueError(f"body_stream must be above {IDLE_STREAM} (the lower streams are the clip's own)")
     fps = MOTION_FPS
     rng = clip_rng(seed, index)
     split = "heldout" if rng.random() < HELDOUT_FRACTION else "train"
-    shape = sample_shape(rng)
+    shape = sample_shape(rng)  # drawn even for a partner, so the rest of the stream stays the clip's own
+    if body_stream is not None:
+        shape = sample_shape(clip_rng(seed, index, stream=body_stream))
     subject = make_subject(shape)
     frames = int(rng.integers(MIN_FRAMES, MAX_FRAMES + 1))
     track_id, offset, beats = None, 0, np.zeros(0, dtype=np.int64)
@@ -132,7 +162,11 @@ def generate_clip(index: int, *, seed: int) -> CorpusSample:
         actions = [("dance", segment.words)]
     else:
         task = "t2m"
-        names, lengths, overlaps = _plan(rng, frames, fps)
+        idle_rng = clip_rng(seed, index, stream=IDLE_STREAM)
+        if idle_rng.random() < IDLE_FRACTION:
+            names, lengths, overlaps = _idle_plan(idle_rng, frames, fps)
+        else:
+            names, lengths, overlaps = _plan(rng, frames, fps)
         parts = [FAMILIES[n].generate(rng, subject, frames=f, fps=fps) for n, f in zip(names, lengths, strict=True)]
         timeline = chain(parts, overlaps, frames=frames)
         segment, spans = timeline.segment, timeline.spans
@@ -145,7 +179,13 @@ def generate_clip(index: int, *, seed: int) -> CorpusSample:
         transl=solved.transl,
         shape=shape,
         fps=fps,
-        metadata={"source": GENERATOR_VERSION, "seed": str(seed), "index": str(index), "families": ",".join(families)},
+        metadata={
+            "source": GENERATOR_VERSION,
+            "seed": str(seed),
+            "index": str(index),
+            "families": ",".join(families),
+            **({} if body_stream is None else {"body_stream": str(body_stream)}),
+        },
     )
     texts = captions(actions, split=split, rng=clip_rng(seed, index, stream=1))
     camera_rng = clip_rng(seed, index, stream=2)

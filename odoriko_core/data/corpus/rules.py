@@ -39,6 +39,7 @@ class BodyStyle:
     jump_scale: float  # R8: × jump height and length: ℓ · (1 − 0.2 H) · (0.8 if female)
     tempo_scale: float  # R9: × speed of non-periodic actions: (1 − 0.06 H)
     dance_hip_scale: float  # R10: × hip sway / bounce amplitude in dance
+    idle_sway_scale: float  # R11: × postural sway and weight-shift amplitude when idle: 1 − 0.2 H
     anthropometry: Anthropometry
 
 
@@ -67,5 +68,6 @@ def body_style(anthropometry: Anthropometry, *, gender: str, reference: Anthropo
         jump_scale=max(leg * (1.0 - 0.2 * heavy) * (0.8 if female else 1.0), 0.3),
         tempo_scale=1.0 - 0.06 * heavy,
         dance_hip_scale=1.5 if female else 1.0,
+        idle_sway_scale=1.0 - 0.2 * heavy,
         anthropometry=a,
     )

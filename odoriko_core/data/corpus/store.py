@@ -131,8 +131,13 @@ def _provenance() -> dict:
     }
 
 
-def build_corpus(out_dir: Path, *, size: int, seed: int, workers: int = 1) -> CorpusManifest:
-    """Generate clips 0..size-1 of corpus `seed` into `out_dir` (shards of 256 clips + manifest.json)."""
+def build_corpus(
+    out_dir: Path, *, size: int, seed: int, workers: int = 1, body_stream: int | None = None
+) -> CorpusManifest:
+    """Generate clips 0..size-1 of corpus `seed` into `out_dir` (shards of 256 clips + manifest.json).
+
+    With `body_stream`, the partner corpus: clip i is corpus `seed`'s clip i performed by another body,
+    the pairs that paired-shape training compares."""
     if size < 1:
         raise ValueError(f"size must be positive, got {size}")
     if workers < 1:
@@ -152,10 +157,10 @@ def build_corpus(out_dir: Path, *, size: int, seed: int, workers: int = 1) -> Co
 
     def samples() -> Iterator[CorpusSample]:
         if workers == 1:
-            yield from (generate_clip(index, seed=seed) for index in range(size))
+            yield from (generate_clip(index, seed=seed, body_stream=body_stream) for index in range(size))
             return
         with multiprocessing.Pool(workers) as pool:
-            yield from pool.imap(_generate, [(index, seed) for index in range(size)], chunksize=4)
+            yield from pool.imap(_generate, [(index, seed, body_stream) for index in range(size)], chunksize=4)
 
     for sample in samples():
         pending.append(sample)
@@ -168,6 +173,7 @@ def build_corpus(out_dir: Path, *, size: int, seed: int, workers: int = 1) -> Co
         "format_version": FORMAT_VERSION,
         "seed": seed,
         "size": size,
+        **({} if body_stream is None else {"body_stream": body_stream}),
         "fps": 20.0,
         "shards": shards,
         "provenance": _provenance(),
@@ -180,9 +186,9 @@ def build_corpus(out_dir: Path, *, size: int, seed: int, workers: int = 1) -> Co
     return CorpusManifest.load(out_dir)
 
 
-def _generate(job: tuple[int, int]) -> CorpusSample:
-    index, seed = job
-    return generate_clip(index, seed=seed)
+def _generate(job: tuple[int, int, int | None]) -> CorpusSample:
+    index, seed, body_stream = job
+    return generate_clip(index, seed=seed, body_stream=body_stream)
 
 
 def _sample(entry: dict, arrays: dict[str, np.ndarray]) -> CorpusSample:

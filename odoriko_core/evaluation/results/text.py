@@ -60,11 +60,15 @@ def _ranks_in_batches_of_32(groups: np.ndarray | None, count: int) -> bool:
 
 
 def _family_accuracy(evaluators: EvaluatorSet, features: list[np.ndarray], samples: Sequence[Condition]) -> float:
-    single = [i for i, s in enumerate(samples) if s.families is not None and len(s.families) == 1]
+    """Over single-action captions of the families the classifier knows: a family added to the corpus
+    after the evaluators were trained (idle) is judged by its per-family measures instead."""
+    names = evaluators.config.families
+    single = [
+        i for i, s in enumerate(samples) if s.families is not None and len(s.families) == 1 and s.families[0] in names
+    ]
     if not single:
         return float("nan")
     predicted = evaluators.family_probabilities([features[i] for i in single]).argmax(-1)
-    names = evaluators.config.families
     return float(np.mean([names[p] == samples[i].families[0] for p, i in zip(predicted, single, strict=True)]))
 
 
