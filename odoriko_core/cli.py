@@ -94,6 +94,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         lock_noise=not args.independent_noise,
         music_offset_s=args.music_offset,
+        raw=args.raw,
         **_given(args, "smoothing", "guidance", "guidance_min_timestep", "shape_guidance"),
     )
     _write(clips, args, soundtrack=args.music, soundtrack_offset_s=args.music_offset)
@@ -108,6 +109,7 @@ def _estimate(args: argparse.Namespace) -> int:
         source_fps=args.fps,
         steps=args.steps,
         seed=args.seed,
+        raw=args.raw,
         **_given(args, "smoothing"),
     )
     print(
@@ -469,6 +471,11 @@ def _add_smoothing_flag(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         help="σ in frames of the Gaussian that filters the motion's jitter (default: the pipeline's, 0.75; 0: raw)",
+    )
+    parser.add_argument(
+        "--raw",
+        action="store_true",
+        help="keep the network's motion on one floor offset: no contact grounding, foot locking or seam blending",
     )
 
 

@@ -60,6 +60,7 @@ from odoriko_core.motion import (
     decode,
     ground,
 )
+from odoriko_core.motion.cleanup import clean_contacts
 from odoriko_core.motion.smoothing import check_smoothing, smooth_features
 
 logger = logging.getLogger(__name__)
@@ -77,6 +78,9 @@ ESTIMATION_SMOOTHING = 0.75
 (16 held-out clips: 2.36 cm/frame² against 1.00; 0.81 with this filter)."""
 WINDOW_OVERLAP = 40
 """Frames a generation window shares with the previous one (inpainted from it)."""
+SEAM_BLEND = 20
+"""The last this many frames of an overlap hand over from the previous window to the new one gradually
+(the pinned x̂0 eased out), so the new window need not jump to meet a pose it did not choose."""
 ProgressCallback = Callable[[float], None]
 
 
@@ -121,16 +125,29 @@ def _window_progress(progress: ProgressCallback | None, window: int, windows: in
     return lambda done, total: progress((window + done / total) / windows)
 
 
-class _Inpainted:
-    """A denoiser whose x̂0 is pinned to known frames at the start of the window."""
+def seam_weights(known: int, *, blend: int) -> Tensor:
+    """(known,) how firmly each known frame of an overlap is pinned: 1, then eased to 0 over the last
+    `blend` frames (smoothstep), so that the seam is a cross-fade instead of a cut."""
+    weight = torch.ones(known)
+    blend = min(blend, known)
+    if blend:
+        x = (torch.arange(blend, dtype=torch.float32) + 1) / (blend + 1)
+        weight[known - blend :] = 1 - x * x * (3 - 2 * x)
+    return weight
 
-    def __init__(self, denoiser: Callable[[Tensor, Tensor], DenoiserOutput], known: Tensor) -> None:
-        self.denoiser, self.known = denoiser, known
+
+class _Inpainted:
+    """A denoiser whose x̂0 is pinned to known frames at the start of the window, each by its weight."""
+
+    def __init__(self, denoiser: Callable[[Tensor, Tensor], DenoiserOutput], known: Tensor, weight: Tensor) -> None:
+        self.denoiser, self.known, self.weight = denoiser, known, weight
 
     def __call__(self, x_t: Tensor, timesteps: Tensor) -> DenoiserOutput:
         out = self.denoiser(x_t, timesteps)
         x0 = out.x0.clone()
-        x0[:, : self.known.shape[1]] = self.known.to(x0)
+        frames = self.known.shape[1]
+        weight = self.weight.to(x0)[None, :, None]
+        x0[:, :frames] = weight * self.known.to(x0) + (1 - weight) * x0[:, :frames]
         return DenoiserOutput(x0=x0, gender_logits=out.gender_logits, betas=out.betas)
 
 
@@ -138,6 +155,11 @@ def _check_integer(name: str, value: object, low: int, high: int) -> None:
     """An integer argument: a float, a bool or a number out of range fails here, naming it, not in torch."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or not low <= value <= high:
         raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+
+
+def _check_flag(name: str, value: object) -> None:
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
 
 
 class Odoriko:
@@ -296,10 +318,13 @@ class Odoriko:
         lock_noise: bool = True,
         music_offset_s: float = 0.0,
         smoothing: float = GENERATION_SMOOTHING,
+        raw: bool = False,
         progress: ProgressCallback | None = None,
     ) -> list[MotionClip]:
         """One clip per shape, all under the same condition (text, music or both). `smoothing` is the σ in
         frames of the Gaussian that takes the generator's frame-to-frame jitter out (0: the raw output).
+        Each clip is then put on its feet (`motion.cleanup.clean_contacts`) and long requests cross-fade
+        their windows; `raw=True` skips both and keeps the network's motion, on one constant floor offset.
         `guidance_min_timestep` limits guidance to the noisier timesteps, and `shape_guidance` makes it
         sharpen the body's effect on the motion too (`GuidedDenoiser`)."""
         if text is None and music is None:
@@ -314,9 +339,9 @@ class Odoriko:
         if isinstance(guidance, bool) or not isinstance(guidance, int | float) or not 0 <= guidance <= MAX_GUIDANCE:
             raise ValueError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {guidance!r}")
         _check_integer("guidance_min_timestep", guidance_min_timestep, 0, NUM_TRAIN_TIMESTEPS)
-        if not isinstance(shape_guidance, bool):
-            raise ValueError(f"shape_guidance must be True or False, got {shape_guidance!r}")
+        _check_flag("shape_guidance", shape_guidance)
         check_smoothing(smoothing)
+        _check_flag("raw", raw)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None
         if num_frames is None:
@@ -350,6 +375,7 @@ class Odoriko:
                 guidance_min_timestep=guidance_min_timestep,
                 shape_guidance=shape_guidance,
                 sampler=sampler,
+                seam_blend=0 if raw else SEAM_BLEND,
                 progress=progress,
             )
         features = smooth_features(features, sigma=smoothing)
@@ -363,9 +389,10 @@ class Odoriko:
             "guidance_min_timestep": str(guidance_min_timestep),
             "shape_guidance": str(shape_guidance).lower(),
             "smoothing": f"{smoothing:g}",
+            "cleanup": "raw" if raw else "contacts",
             "body_model": self.body_model_id,
         }
-        return [self._decode(features[index], shape, metadata) for index, shape in enumerate(shapes)]
+        return [self._decode(features[index], shape, metadata, raw=raw) for index, shape in enumerate(shapes)]
 
     def _generate_windows(
         self,
@@ -379,6 +406,7 @@ class Odoriko:
         guidance_min_timestep: int,
         shape_guidance: bool,
         sampler: SamplerName,
+        seam_blend: int,
         progress: ProgressCallback | None,
     ) -> Tensor:
         batch, num_frames, _ = noise.shape
@@ -400,8 +428,8 @@ class Odoriko:
                 guide_shape=shape_guidance,
             )
             if number > 0:
-                known_until = starts[number - 1] + MAX_WINDOW_FRAMES
-                denoiser = _Inpainted(denoiser, output[:, start:known_until])
+                known = output[:, start : starts[number - 1] + MAX_WINDOW_FRAMES]
+                denoiser = _Inpainted(denoiser, known, seam_weights(known.shape[1], blend=seam_blend))
             result = sample(
                 denoiser,
                 (batch, frames, MOTION_DIM),
@@ -413,10 +441,10 @@ class Odoriko:
             output[:, start:stop] = result.x0
         return self.checkpoint.generation_stats.denormalize(output)
 
-    def _decode(self, features: Tensor, shape: Shape, metadata: dict[str, str]) -> MotionClip:
+    def _decode(self, features: Tensor, shape: Shape, metadata: dict[str, str], *, raw: bool) -> MotionClip:
         body = self.body(shape.gender)
         clip = decode(features.double(), shape=shape, body=body, metadata=metadata)
-        return ground(clip, body, over="all_frames")
+        return ground(clip, body, over="all_frames") if raw else clean_contacts(clip, body)
 
     # -------------------------------------------------------------------------------------- estimation
     def estimate(
@@ -429,10 +457,13 @@ class Odoriko:
         sampler: SamplerName = "unipc",
         seed: int = 0,
         smoothing: float = ESTIMATION_SMOOTHING,
+        raw: bool = False,
         progress: ProgressCallback | None = None,
     ) -> EstimationResult:
-        """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video; `smoothing` as in `generate`."""
+        """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video; `smoothing` and `raw` as in
+        `generate`."""
         check_smoothing(smoothing)
+        _check_flag("raw", raw)
         if (keypoints is None) == (video is None):
             raise ValueError("give exactly one of keypoints or video")
         if video is not None:
@@ -462,7 +493,8 @@ class Odoriko:
                     scale=ESTIMATION_GUIDANCE_SCALE,
                 )
                 if number > 0:
-                    denoiser = _Inpainted(denoiser, output[:, start : starts[number - 1] + window])
+                    known = output[:, start : starts[number - 1] + window]
+                    denoiser = _Inpainted(denoiser, known, torch.ones(known.shape[1]))
                 result = sample(
                     denoiser,
                     (1, stop - start, ESTIMATION_MOTION_DIM),
@@ -483,10 +515,11 @@ class Odoriko:
             "seed": str(seed),
             "smoothing": f"{smoothing:g}",
             "male_probability": f"{male_probability:.3f}",
+            "cleanup": "raw" if raw else "contacts",
             "body_model": self.body_model_id,
         }
         return EstimationResult(
-            clip=self._decode(features, shape, metadata),
+            clip=self._decode(features, shape, metadata, raw=raw),
             shape=shape,
             male_probability=male_probability,
             keypoints=encoded.tokens.numpy().reshape(num_frames, -1, 3).copy(),

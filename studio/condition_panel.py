@@ -80,6 +80,7 @@ class ConditionSpec:
     guidance_min_timestep: int
     shape_guidance: bool
     smoothing: float
+    raw: bool
     sampler: Sampler
     seed: int
     lock_noise: bool
@@ -216,6 +217,12 @@ class ConditionPanel:
                 initial_value=GENERATION_SMOOTHING,
                 hint="σ of the Gaussian that takes out frame-to-frame jitter; 0 shows the raw model output",
             )
+            self.feet_cleanup = gui.add_checkbox(
+                "Feet on the floor",
+                initial_value=True,
+                hint="Ground each frame on its supporting foot, hold planted feet still (leg IK) and blend the "
+                "windows of long clips; off shows the network's motion on one floor offset",
+            )
             self.sampler_note = gui.add_markdown("", visible=False)
         self.generate = gui.add_button(
             "Generate", icon=viser.Icon.SPARKLES, hint="Generate every body's motion under this condition, in one batch"
@@ -260,6 +267,7 @@ class ConditionPanel:
             guidance_min_timestep=int(within(self.guidance_min_timestep, "Guide from t")),
             shape_guidance=bool(self.shape_guidance.value),
             smoothing=within(self.smoothing, "Smoothing"),
+            raw=not bool(self.feet_cleanup.value),
             sampler=chosen(self.sampler, "Sampler"),  # type: ignore[arg-type]
             seed=int(within(self.seed, "Seed")),
             lock_noise=bool(self.lock_noise.value),
@@ -276,6 +284,7 @@ class ConditionPanel:
             guidance_min_timestep=int(self.guidance_min_timestep.value),
             shape_guidance=bool(self.shape_guidance.value),
             smoothing=float(self.smoothing.value),
+            feet_cleanup=bool(self.feet_cleanup.value),
             sampler=self.sampler.value,
             seed=int(self.seed.value),
             lock_noise=bool(self.lock_noise.value),
@@ -311,6 +320,7 @@ class ConditionPanel:
         self.sampler.value = condition.sampler
         self.lock_noise.value = condition.lock_noise
         self.shape_guidance.value = condition.shape_guidance
+        self.feet_cleanup.value = condition.feet_cleanup
         self._show_mode()
 
     def add_track(self, name: str, path: Path) -> None:

@@ -73,9 +73,10 @@ class PoseInput:
             return
         inputs = {"video": source} if source.suffix.lower() in VIDEO_SUFFIXES else {"keypoints": source}
         seed, smoothing = int(self._conditions.seed.value), float(self._conditions.smoothing.value)
+        raw = not bool(self._conditions.feet_cleanup.value)
 
         def work(context: JobContext) -> EstimationResult:
-            return self._model.estimate(**inputs, seed=seed, smoothing=smoothing, progress=context.progress)
+            return self._model.estimate(**inputs, seed=seed, smoothing=smoothing, raw=raw, progress=context.progress)
 
         self._tab.submit(
             ("estimate", self._tab.key),

@@ -64,6 +64,8 @@ class ProjectCondition:
     """Projects saved before this option existed were guided at every step."""
     shape_guidance: bool = False
     """Projects saved before this option existed kept the body in guidance's unconditional pass."""
+    feet_cleanup: bool = False
+    """Projects saved before this option existed showed the network's motion on one floor offset."""
     song: str | None = None
 
 
@@ -288,5 +290,6 @@ def _condition(raw: object, songs: dict[str, bytes]) -> ProjectCondition:
         lock_noise=_field(raw, "lock_noise", bool, where),
         guidance_min_timestep=_optional(raw, "guidance_min_timestep", int, where) or 0,
         shape_guidance=_optional(raw, "shape_guidance", bool, where) or False,
+        feet_cleanup=_optional(raw, "feet_cleanup", bool, where) or False,
         song=_song(raw.get("song"), songs, where),
     )

@@ -52,6 +52,7 @@ def sample(
         noise=noise,
         lock_noise=spec.lock_noise,
         smoothing=spec.smoothing,
+        raw=spec.raw,
         progress=progress,
     )
     if spec.music is None:

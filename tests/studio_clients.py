@@ -24,7 +24,7 @@ WAIT_S = 60.0
 
 def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
     """A text condition as the studio's panel would send it: UniPC, guidance 2.5 from the pipeline's
-    timestep, raw output (no smoothing), seed 3, one noise for all bodies."""
+    timestep, no smoothing, feet on the floor, seed 3, one noise for all bodies."""
     return ConditionSpec(
         mode="text",
         text=text,
@@ -35,6 +35,7 @@ def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
         guidance_min_timestep=GENERATION_GUIDANCE_MIN_TIMESTEP,
         shape_guidance=GENERATION_SHAPE_GUIDANCE,
         smoothing=0.0,
+        raw=False,
         sampler="unipc",
         seed=3,
         lock_noise=True,

@@ -81,6 +81,7 @@ def test_one_body_regenerated_alone_matches_the_batch() -> None:
             guidance_min_timestep=0,
             shape_guidance=False,
             smoothing=0.75,
+            raw=False,
             sampler="unipc",
             seed=7,
             lock_noise=lock,

@@ -46,6 +46,7 @@ def _project() -> Project:
         guidance_min_timestep=25,
         shape_guidance=True,
         smoothing=1.0,
+        feet_cleanup=True,
         sampler="unipc",
         seed=7,
         lock_noise=True,
@@ -132,6 +133,7 @@ def _manifest(data: bytes) -> dict:
         (lambda m: m["condition"].update(seed="7"), "seed"),
         (lambda m: m["condition"].update(guidance_min_timestep=2.5), "guidance_min_timestep"),
         (lambda m: m["condition"].update(shape_guidance="yes"), "shape_guidance"),
+        (lambda m: m["condition"].update(feet_cleanup=1), "feet_cleanup"),
         (lambda m: m["condition"].update(song="songs/missing.ogg"), "not in the file"),
         (lambda m: m.update(bodies=[]), "1 to 6 bodies"),
         (lambda m: m["bodies"][0].update(input="inputs/7.npy"), "input keypoints .* not in the file"),
@@ -149,8 +151,10 @@ def test_a_project_saved_before_the_guidance_interval_opens_guided_at_every_step
     data = project_bytes(_project(), body_model_id="bundled")
     manifest = _manifest(data)
     del manifest["condition"]["guidance_min_timestep"], manifest["condition"]["shape_guidance"]
+    del manifest["condition"]["feet_cleanup"]
     condition = read_project(_rewrite(data, manifest=manifest)).condition
     assert condition is not None and condition.guidance_min_timestep == 0 and not condition.shape_guidance
+    assert not condition.feet_cleanup  # its motion was the network's own, and opens as it was
 
 
 def test_hostile_archives_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -137,6 +137,17 @@ class BodyModel:
         """(B, 24, 3) rest-pose joints: J_regressor applied to the shaped vertices, so bones follow β."""
         return vertices2joints(self._j_regressor, self.shaped_vertices(betas))
 
+    def _posed_rest_joints(self, betas: torch.Tensor) -> torch.Tensor:
+        """(B, 24, 3) rest joints of a batch of shapes, regressed once when every row is one shape (a
+        clip's), not once per frame."""
+        if bool(torch.all(betas == betas[:1])):
+            return self.rest_joints(betas[:1]).expand(betas.shape[0], -1, -1)
+        return self.rest_joints(betas)
+
+    @functools.lru_cache(maxsize=8)  # noqa: B019 - a handful of vertex sets per body, kept for its lifetime
+    def _rows_of(self, vertex_ids: bytes) -> _VertexRows:
+        return self._rows(torch.as_tensor(np.frombuffer(vertex_ids, dtype=np.int64).copy()))
+
     def _full_pose(
         self, global_orient: torch.Tensor | np.ndarray, body_pose: torch.Tensor | np.ndarray
     ) -> torch.Tensor:
@@ -223,6 +234,28 @@ class BodyModel:
         )
         return float(exact.min())
 
+    def vertex_heights(
+        self,
+        *,
+        global_orient: torch.Tensor | np.ndarray,
+        body_pose: torch.Tensor | np.ndarray,
+        betas: torch.Tensor | np.ndarray | None = None,
+        transl: torch.Tensor | np.ndarray | None = None,
+        vertex_ids: np.ndarray,
+    ) -> torch.Tensor:
+        """(B, S) heights of the given vertices in every posed item, by LBS's vertical row alone in float32
+        (micrometres from float64): what a foot's lowest point does frame by frame, without skinning the
+        rest of the mesh."""
+        pose = self._full_pose(global_orient, body_pose)
+        batch = pose.shape[0]
+        betas_tensor = self._betas(betas, batch)
+        rest = self._posed_rest_joints(betas_tensor)
+        pose_feature = (pose[:, 1:] - torch.eye(3, dtype=self.dtype)).reshape(batch, -1).float()
+        _, transforms = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
+        rows = self._rows_of(np.asarray(vertex_ids, dtype=np.int64).tobytes())
+        z_offset = self._translation(transl, batch)[:, 2].float()
+        return rows.heights(betas_tensor.float(), pose_feature, transforms.float(), z_offset)
+
     def _rows(self, ids: torch.Tensor) -> _VertexRows:
         columns = (ids[:, None] * 3 + torch.arange(3)).reshape(-1)
         return _VertexRows(
@@ -266,7 +299,7 @@ class BodyModel:
         """(B, 24, 3) posed joints by forward kinematics alone; the same result as `forward`, without skinning."""
         pose = self._full_pose(global_orient, body_pose)
         batch = pose.shape[0]
-        rest = self.rest_joints(self._betas(betas, batch))
+        rest = self._posed_rest_joints(self._betas(betas, batch))
         posed, _ = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
         return posed + self._translation(transl, batch)[:, None]
 
