@@ -329,7 +329,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         config,
         steps=args.steps,
         corpus_seed=args.seed,
-        **_given(args, "guidance", "guidance_min_timestep", "shape_guidance"),
+        **_given(args, "guidance", "guidance_min_timestep", "shape_guidance", "shape_rule_seeds"),
     )
     text_motion = None
     if args.guo_evaluator:
@@ -674,6 +674,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_guidance_flags(evaluate)
     evaluate.add_argument(
         "--evaluators", default=str(_ASSETS / "evaluators"), help="evaluator folder (default: assets/evaluators)"
+    )
+    evaluate.add_argument(
+        "--shape-rule-seeds",
+        type=int,
+        default=None,
+        help="seeds of the shape-rule table (default 10, 5 with --quick; 0 leaves it out)",
     )
     evaluate.add_argument("--probes", default=None, help="also write the demo probes (docs/evaluation.md) here")
     evaluate.add_argument("--images", default="docs/images/eval", help="folder for the probes' contact sheets")

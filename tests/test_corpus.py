@@ -20,9 +20,9 @@ from odoriko_core.data.corpus.generate import FAMILIES
 from odoriko_core.data.corpus.idle import ACTIVITIES, idle
 from odoriko_core.data.corpus.music import AUDIO_DIR, analyse, catalogue, track
 from odoriko_core.data.corpus.rig import REST_TO_WORLD, Rig
-from odoriko_core.data.corpus.shape_rules import measure
 from odoriko_core.data.corpus.solve import solve
 from odoriko_core.data.corpus.subject import make_subject
+from odoriko_core.evaluation.shape_rules import corpus_rules
 from odoriko_core.motion import MOTION_FPS, append_camera_root, canonicalize, clip_joints, clip_vertices, encode
 
 # Stated thresholds (docs/corpus.md): per clip, the mean stance-foot speed; over a sample, its mean and
@@ -273,12 +273,12 @@ def test_jumps_fly_ballistically() -> None:
 
 
 def test_every_shape_rule_is_measurable_in_the_joints() -> None:
-    for result in measure():
+    for result in corpus_rules():
         if np.isnan(result.expected):
-            assert result.measured > 1.15, result  # female > male, the direction the literature reports
+            assert result.corpus > 1.15, result  # female > male, the direction the literature reports
         else:
-            assert result.measured == pytest.approx(result.expected, rel=0.15), result
-            assert np.sign(result.measured - 1.0) == np.sign(result.expected - 1.0), result
+            assert result.corpus == pytest.approx(result.expected, rel=0.15), result
+            assert np.sign(result.corpus - 1.0) == np.sign(result.expected - 1.0), result
 
 
 # --- captions, splits, music ---------------------------------------------------------------------

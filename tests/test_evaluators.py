@@ -120,6 +120,7 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
     on two cores): it generates and grounds ~300 bodies."""
     from odoriko_core.evaluation.results import ResultsConfig, run_protocol
     from odoriko_core.evaluation.results.reader import SHAPE_ROWS
+    from odoriko_core.evaluation.shape_rules import COMPARISONS
     from odoriko_core.model import EstimatorConfig, OdorikoConfig, SAMTConfig
     from odoriko_core.pipeline import Odoriko
 
@@ -137,12 +138,14 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
         sampler_captions=48,
         sampler_rows=(("unipc", 1), ("ddim", 2)),
         repeats=2,
+        shape_rule_seeds=2,
         steps=2,
     )
     report, document = run_protocol(
         Odoriko.untrained(tiny), evaluators, config=config, skeleton=skeleton, log=lambda _: None
     )
-    for title in ("Evaluators", "Text to motion", "Per family", "Music to dance", "Table 5", "Table 6", "Estimation"):
+    titles = ("Evaluators", "Text to motion", "Per family", "Music to dance", "Table 5", "Shape rules", "Table 6")
+    for title in (*titles, "Estimation"):
         assert title in report
     text = document["text_to_motion"]["rows"]
     assert list(text) == ["real", *SHAPE_ROWS]
@@ -163,6 +166,7 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
         "dances/real",
         "dances/generated",
     }
+    assert [len(row["generated"]) for row in document["shape_rules"]["rows"]] == [2] * len(COMPARISONS)
     estimation = document["estimation"]["rows"]
     assert all(np.isfinite(row[name]["mean"]) for row in estimation.values() for name in ("mpjpe", "pa_mpjpe", "pve"))
     json.dumps(document, default=float)

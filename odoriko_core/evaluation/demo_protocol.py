@@ -132,6 +132,17 @@ def _joints(model: Odoriko, clip: MotionClip) -> np.ndarray:
     return clip_joints(clip, model.body(clip.shape.gender)).numpy()
 
 
+def sampling_options(config: ProtocolConfig | ResultsConfig) -> dict[str, Any]:
+    """`Odoriko.generate`'s sampling arguments as either protocol's config sets them."""
+    return {
+        "steps": config.steps,
+        "guidance": config.guidance,
+        "guidance_min_timestep": config.guidance_min_timestep,
+        "shape_guidance": config.shape_guidance,
+        "smoothing": config.smoothing,
+    }
+
+
 def generate_for(
     model: Odoriko,
     sample: CorpusSample | Condition,
@@ -153,13 +164,8 @@ def generate_for(
         **condition,
         shapes=shapes,
         num_frames=sample.clip.num_frames,
-        steps=options.pop("steps", config.steps),
-        guidance=config.guidance,
-        guidance_min_timestep=config.guidance_min_timestep,
-        shape_guidance=config.shape_guidance,
-        smoothing=config.smoothing,
         seed=sample.index if seed is None else seed,
-        **options,
+        **{**sampling_options(config), **options},
     )
 
 

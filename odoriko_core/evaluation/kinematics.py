@@ -11,6 +11,8 @@ mediolateral, y anteroposterior and z vertical, and the paper's [h_y, h_z] is ou
 - MCD (mediolateral centre-of-mass displacement): peak-to-peak of the linearly detrended mediolateral
   coordinate of the mean of the 22 joints; Hsue & Su 2014.
 - Jitter: the mean joint acceleration, |x(t+1) − 2x(t) + x(t−1)|, a smoothness check on generated motion.
+- Jump apex: the first jump's flight height, its take-off found from the feet, so generated jumps (which
+  carry no flight flag) are read as the corpus's are.
 
 For locomotion the hip's path carries the walk's progression, metres against an ellipse of a few
 centimetres. `treadmill_frame` takes it out first — Troje's walkers are filmed on a treadmill — by
@@ -169,6 +171,14 @@ def foot_plants(joints: np.ndarray, *, fps: float, joint: int, band: float = 0.0
     return np.asarray(kept, dtype=np.int64)
 
 
+def stride_times(joints: np.ndarray, *, fps: float) -> np.ndarray:
+    """Seconds between successive plants of the same foot (`foot_plants` of both ankles), both feet pooled."""
+    joints = _check(joints)
+    return np.concatenate(
+        [np.diff(foot_plants(joints, fps=fps, joint=side)) / fps for side in (LEFT_ANKLE, RIGHT_ANKLE)]
+    )
+
+
 def gait_parameters(joints: np.ndarray, *, fps: float) -> GaitParameters:
     """Cadence, stride length, speed and step width of a steady straight gait, from ankle plants."""
     framed = heading_frame(joints)
@@ -192,6 +202,11 @@ def travel(joints: np.ndarray) -> float:
     return float(np.linalg.norm(joints[-1, 0, :2] - joints[0, 0, :2]))
 
 
+def mediolateral_pelvis_range(joints: np.ndarray) -> float:
+    """Peak-to-peak of the pelvis across the body (x of the heading frame): the sway of a standing body."""
+    return float(np.ptp(heading_frame(joints)[:, 0, 0]))
+
+
 def pelvis_range(joints: np.ndarray) -> float:
     """Peak-to-peak height of the pelvis."""
     return float(np.ptp(joints[:, 0, 2]))
@@ -200,3 +215,33 @@ def pelvis_range(joints: np.ndarray) -> float:
 def jump_height(joints: np.ndarray) -> float:
     """The pelvis's highest point over its standing height (the median of the first five frames)."""
     return float(joints[:, 0, 2].max() - np.median(joints[:5, 0, 2]))
+
+
+FEET = (7, 8, 10, 11)  # ankles and toe bases
+STANDING_MARGIN = 0.02  # m: a rise of the pelvis smaller than this over its standing height is no jump
+FOOT_LIFT = 0.03  # m: the lowest foot joint this far above its standing height is off the floor
+
+
+def jump_apex(joints: np.ndarray) -> float:
+    """Flight height of the first jump: the pelvis apex of its first rise above its standing height (the
+    clip's median), over its height at take-off, the last frame before the apex whose lowest foot joint is
+    within `FOOT_LIFT` of its own standing height; never counted from below the standing height. NaN if
+    the pelvis never rises `STANDING_MARGIN` above standing.
+
+    No flight flag is needed, so generated motion is read as the corpus is: on corpus jumps this finds the
+    frame before the flight the corpus planned, and a generated body whose feet leave the floor while it
+    is still crouched is measured from its standing height instead."""
+    joints = _check(joints)
+    pelvis, feet = joints[:, 0, 2], joints[:, list(FEET), 2].min(axis=1)
+    standing, feet_standing = np.median(pelvis), np.median(feet)
+    rising = np.flatnonzero(pelvis > standing + STANDING_MARGIN)
+    if not len(rising):
+        return float("nan")
+    first = int(rising[0])
+    landed = pelvis[first:] <= standing + STANDING_MARGIN
+    end = first + int(np.argmax(landed)) if landed.any() else len(pelvis)
+    apex = first + int(np.argmax(pelvis[first:end]))
+    takeoff = apex
+    while takeoff > 0 and feet[takeoff] > feet_standing + FOOT_LIFT:
+        takeoff -= 1
+    return float(pelvis[apex] - max(pelvis[takeoff], standing))

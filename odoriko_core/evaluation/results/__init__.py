@@ -10,6 +10,8 @@ Sections (each a markdown table in docs/results.md and a dictionary in results.j
 - music to dance, the same four rows plus shuffled music: FID_k, FID_g, Div_k, Div_g, BAS, beat hits and
   the four shape metrics;
 - Table 5: HEA, HSA and MCD by gender for real and generated walks and dances, with Gender Acc;
+- shape rules: every rule of docs/corpus.md's table, two bodies from the same noise over several seeds,
+  against the corpus's ratio (`evaluation.shape_rules`);
 - Table 6: UniPC at 1–50 steps and DDIM at 25, with the time per sample;
 - estimation, the paper's shape ablation: the estimated motion on the true shape, a neutral body, zero β
   and the estimated shape: MPJPE, PA-MPJPE, PVE and acceleration error (24-joint protocol, root-relative).

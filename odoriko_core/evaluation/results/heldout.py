@@ -35,6 +35,8 @@ class ResultsConfig:
     sampler_captions: int = 48
     sampler_rows: tuple[tuple[str, int], ...] = SAMPLER_ROWS
     repeats: int = 3
+    shape_rule_seeds: int = 10
+    """Seeds of the shape-rule table (each generates every body of every rule once)."""
     steps: int = 25
     guidance: float = GENERATION_GUIDANCE_SCALE
     guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP
@@ -47,8 +49,9 @@ class ResultsConfig:
     @classmethod
     def quick(cls) -> ResultsConfig:
         """For comparing checkpoints during training: a quarter of the text samples, half the dances, one
-        repeat, and no sampler table (Table 6 alone costs 4.6 guided 25-step runs per caption)."""
-        return cls(captions=64, dances=24, walks=32, estimations=24, sampler_rows=(), repeats=1)
+        repeat, five shape-rule seeds, and no sampler table (Table 6 alone costs 4.6 guided 25-step runs per
+        caption)."""
+        return cls(captions=64, dances=24, walks=32, estimations=24, sampler_rows=(), repeats=1, shape_rule_seeds=5)
 
 
 @dataclass(frozen=True)

@@ -9,11 +9,13 @@ from typing import Any
 
 from odoriko_core.evaluation.evaluators import EvaluatorSet, TextMotionEmbedder
 from odoriko_core.evaluation.features import ReferenceSkeleton
-from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig, collect
+from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig, collect
 from odoriko_core.evaluation.results.keypoints import estimation_table
 from odoriko_core.evaluation.results.music import biomechanics, music_to_dance
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader
+from odoriko_core.evaluation.results.rules import SHAPE_RULES_TITLE, shape_rules
 from odoriko_core.evaluation.results.text import per_family, samplers, text_to_motion
+from odoriko_core.evaluation.shape_rules import COMPARISONS
 from odoriko_core.pipeline import Odoriko
 
 
@@ -58,6 +60,7 @@ def run_protocol(
     section whose conditions are absent (no dances, no keypoints) is left out and says so. `text_motion`
     replaces the shipped text–motion evaluator in the text metrics (for example by Guo et al.'s)."""
     started = time.perf_counter()
+    corpus = held is None
     held = collect(config) if held is None else held
     reader = Reader(model, evaluators, skeleton, text_motion=text_motion)
     sections: list[tuple[str, list[str]]] = []
@@ -66,7 +69,7 @@ def run_protocol(
     def timed(
         title: str,
         key: str,
-        needs: Sequence[Condition],
+        needs: Sequence[object],
         build: Callable[[], tuple],
         absent: str = "(no such held-out conditions in this data)",
     ) -> tuple | None:
@@ -98,6 +101,14 @@ def run_protocol(
         "biomechanics",
         [*held.walks, *held.dances_a],
         lambda: biomechanics(reader, held, config, [] if dances is None else dances[2]),
+    )
+    # The rules are the corpus's, on its bundled body's βs: a real benchmark's run leaves them to the corpus's.
+    timed(
+        SHAPE_RULES_TITLE,
+        "shape_rules",
+        COMPARISONS if corpus and config.shape_rule_seeds > 0 else [],
+        lambda: shape_rules(model, config),
+        absent="(the corpus protocol's section: run without dataset flags)" if not corpus else "(no seeds asked for)",
     )
     if config.sampler_rows:
         timed("Samplers and steps (Table 6)", "samplers", held.text_b, lambda: samplers(reader, held, config))
