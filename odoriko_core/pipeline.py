@@ -112,6 +112,13 @@ def _window_starts(num_frames: int, *, window: int = MAX_WINDOW_FRAMES, overlap:
     return [*starts, num_frames - window] if starts[-1] != num_frames - window else starts
 
 
+def window_seams(num_frames: int) -> list[int]:
+    """The frames where each window of a `num_frames` request stops being pinned to the one before: where
+    a seam, if any, shows."""
+    starts = _window_starts(num_frames)
+    return [start + MAX_WINDOW_FRAMES for start in starts[:-1]]
+
+
 def estimation_window_starts(num_frames: int, *, window: int) -> list[int]:
     """Where `Odoriko.estimate` starts its `window`-frame windows: each shares a quarter of a window with the
     one before, which it is inpainted from."""

@@ -16,6 +16,7 @@ import numpy as np
 from odoriko_core.body import BodyModel
 from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.kinematics import gait_parameters, hip_excursion, jump_height
+from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.motion import MotionClip, clip_joints
 from studio.markup import literal
 
@@ -35,6 +36,10 @@ class BodyMeasures:
     com_sway_m: float
     jump_m: float
     beat_hits: float | None
+    float_cm: float
+    """Median height of the lower foot while a foot bears weight (`evaluation.physical`)."""
+    skate: float
+    """Share of flat-foot frames in which the foot slides faster than 2.5 cm/frame; NaN with no flat foot."""
 
 
 def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | None = None) -> BodyMeasures:
@@ -50,6 +55,7 @@ def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | N
     if music_beats is not None and len(music_beats):
         beats = np.asarray(music_beats)
         hits = beat_hit_rate(kinematic_beats(joints), beats[beats < clip.num_frames])
+    physical = physical_measures(clip, body)
     return BodyMeasures(
         height_m=float(rest.max() - rest.min()),
         stride_m=stride,
@@ -60,6 +66,8 @@ def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | N
         com_sway_m=hips["MCD"],
         jump_m=jump_height(joints),
         beat_hits=hits,
+        float_cm=physical.float_cm,
+        skate=physical.skate,
     )
 
 
@@ -73,6 +81,8 @@ PLOTTED: dict[str, tuple[str, float]] = {
     "jump (cm)": ("jump_m", 100.0),
     "height (m)": ("height_m", 1.0),
     "beat hits": ("beat_hits", 1.0),
+    "float (cm)": ("float_cm", 1.0),
+    "skate (%)": ("skate", 100.0),
 }
 """The measures a sweep can plot against its β, by label: the field and its display scale."""
 
@@ -91,8 +101,10 @@ def _cell(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
 def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
     """A markdown table, one row per body (its title shown as text)."""
     dance = any(measures.beat_hits is not None for _, measures in rows)
-    header = "| body | height m | stride m | steps/min | m/s | HEA cm | HSA cm | MCD cm | jump cm |"
-    lines = [header + (" beat hits |" if dance else ""), "|---" * (9 + dance) + "|"]
+    header = (
+        "| body | height m | stride m | steps/min | m/s | HEA cm | HSA cm | MCD cm | jump cm | float cm | skate % |"
+    )
+    lines = [header + (" beat hits |" if dance else ""), "|---" * (11 + dance) + "|"]
     for title, m in rows:
         cells = [
             literal(title),
@@ -104,6 +116,8 @@ def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
             _cell(m.hip_axis_m, 100, 1),
             _cell(m.com_sway_m, 100, 1),
             _cell(m.jump_m, 100, 1),
+            _cell(m.float_cm, 1, 1),
+            _cell(None if np.isnan(m.skate) else m.skate, 100, 0),
         ]
         if dance:
             cells.append(_cell(m.beat_hits))

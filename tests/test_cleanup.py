@@ -181,3 +181,11 @@ def test_raw_output_is_the_network_output_on_one_floor_offset() -> None:
     assert cleaned.metadata["cleanup"] == "contacts" and not np.allclose(cleaned.transl, clip.transl)
     with pytest.raises(ValueError, match="raw"):
         _model().generate(text="a person walks forward", raw="yes")  # type: ignore[arg-type]
+
+
+def test_a_three_frame_clip_poses_as_three_frames() -> None:
+    """A (3, 3) root-orientation array is three axis-angles, not one matrix, for every clip measure."""
+    clip = _corpus("walk")
+    short = clip.slice(0, 3)
+    np.testing.assert_allclose(clip_joints(short, _body()).numpy(), clip_joints(clip, _body()).numpy()[:3])
+    assert clean_contacts(short, _body()).num_frames == 3

@@ -97,7 +97,7 @@ def test_outputs_have_their_documented_forms(evaluators: EvaluatorSet, samples: 
     embeddings = evaluators.motion_embeddings(features)
     np.testing.assert_allclose(np.linalg.norm(embeddings, axis=1), 1.0, atol=1e-5)
     families = evaluators.family_probabilities(features)
-    assert families.shape == (7, 17)
+    assert families.shape == (7, len(evaluators.config.families))
     np.testing.assert_allclose(families.sum(1), 1.0, atol=1e-5)
     assert set(evaluators.predicted_bins(features)) <= set(range(10))
     male = evaluators.male_probability(features)

@@ -27,6 +27,7 @@ from PIL import Image
 
 import odoriko_core.export.front as front
 from odoriko_core.body import BodyModel, Shape
+from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export import export_clips, export_to_bytes, load_npz
 from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle, rotation_about_z
@@ -88,13 +89,19 @@ def assert_identical(loaded: MotionClip, original: MotionClip) -> None:
         assert np.array_equal(getattr(loaded, name), getattr(original, name)), name
     assert loaded.shape == original.shape
     assert loaded.fps == original.fps
-    assert loaded.metadata == original.metadata
+    physical = {key: value for key, value in loaded.metadata.items() if key.startswith("physical.")}
+    assert {key: value for key, value in loaded.metadata.items() if key not in physical} == original.metadata
+    assert set(physical) >= {"physical.float_cm", "physical.skate", "physical.penetration_cm"}  # measured on export
 
 
 def test_npz_round_trip_is_exact_and_amass_shaped(tmp_path: Path, bodies: dict[str, BodyModel]) -> None:
     clip = dance_clip(TALL)
     (path,) = export_clips(clip, format="npz", path=tmp_path / "dance.npz", body_models=[bodies["female"]])
-    assert_identical(load_npz(path), clip)
+    loaded = load_npz(path)
+    assert_identical(loaded, clip)
+    assert float(loaded.metadata["physical.penetration_cm"]) == pytest.approx(
+        physical_measures(clip, bodies["female"]).penetration_cm, rel=1e-3
+    )
     with np.load(path, allow_pickle=False) as archive:
         assert archive["poses"].shape == (clip.num_frames, 156)
         assert not archive["poses"][:, 66:].any()

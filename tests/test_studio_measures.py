@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from odoriko_core.body import BodyModel
 from odoriko_core.data.corpus import generate_clip
 from odoriko_core.evaluation.kinematics import gait_parameters
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.cleanup import clean_contacts
 from studio.measures import measure, measures_table
 
 
@@ -35,3 +37,15 @@ def test_a_walk_has_a_gait_and_a_still_body_has_none() -> None:
     lines = table.splitlines()
     assert len(lines) == 4 and "beat hits" in lines[0] and "<b>" not in table
     assert f"{expected.stride_length:.2f}" in lines[2] and "| – |" in lines[3]
+
+
+def test_the_table_says_how_the_feet_meet_the_floor() -> None:
+    walk, still = _walk_and_still()
+    body = BodyModel.load(walk.shape.gender)
+    lifted = walk.__class__(walk.global_orient, walk.body_pose, walk.transl + [0.0, 0.0, 0.04], walk.shape)
+    walking, floating, standing = measure(walk, body), measure(lifted, body), measure(still, body)
+    assert floating.float_cm == pytest.approx(walking.float_cm + 4.0, abs=0.01)
+    assert abs(measure(clean_contacts(lifted, body), body).float_cm) < 0.5
+    assert 0.0 <= walking.skate < 0.2 and standing.skate == 0.0
+    header = measures_table([("1", walking)]).splitlines()[0]
+    assert "float cm" in header and "skate %" in header

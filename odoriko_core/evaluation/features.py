@@ -41,7 +41,7 @@ class ReferenceSkeleton:
 def reference_joints(clip: MotionClip, skeleton: ReferenceSkeleton) -> np.ndarray:
     """(T, 22, 3) world joints of the clip's rotations and translation on the neutral β = 0 skeleton."""
     joints = skeleton.bodies["neutral"].joints(
-        global_orient=clip.global_orient, body_pose=clip.body_pose, transl=clip.transl
+        global_orient=clip.global_orient[:, None], body_pose=clip.body_pose, transl=clip.transl
     )
     return joints[:, :NUM_JOINTS].numpy()
 

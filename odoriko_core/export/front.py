@@ -13,10 +13,11 @@ import os
 import tempfile
 import zipfile
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from odoriko_core.body.model import BodyModel
+from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export.bvh import bvh_text
 from odoriko_core.export.gltf import glb_bytes
 from odoriko_core.export.npz import npz_bytes
@@ -36,6 +37,7 @@ FORMATS = tuple(MEDIA_TYPES)
 """bvh-m is BVH in metres: Blender's importer reads BVH units as metres, so a centimetre file comes in at
 100 times the GLB's size."""
 _ONE_FILE_PER_BODY = ("npz", "bvh", "bvh-m")  # formats with no place for a second body
+_WITH_METADATA = ("npz", "glb")  # formats that carry the clip's metadata, its physical measures among it
 
 
 def _extension(format: str) -> str:
@@ -106,6 +108,11 @@ def _prepare(
     for clip, body in zip(clips, bodies, strict=True):
         if body.gender != clip.shape.gender:
             raise ValueError(f"a {clip.shape.gender} clip needs a {clip.shape.gender} body model, got {body.gender}")
+    if format in _WITH_METADATA:  # what the file holds is measured as it is written
+        clips = [
+            replace(clip, metadata={**clip.metadata, **physical_measures(clip, body).as_metadata()})
+            for clip, body in zip(clips, bodies, strict=True)
+        ]
     if format not in _ONE_FILE_PER_BODY or len(clips) == 1:
         return [_Job(stem, clips, bodies)]
     return [

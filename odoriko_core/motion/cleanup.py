@@ -61,7 +61,7 @@ def lock_weights(contact: np.ndarray, flight: np.ndarray, *, blend: int = LOCK_B
     0 in flight) and (T,) the stance each frame is locked to (-1 for none)."""
     frames = len(contact)
     weight, owner = np.zeros(frames), np.full(frames, -1)
-    for number, (start, stop) in enumerate(stances(contact)):
+    for number, (start, stop) in enumerate(stances(contact, min_frames=1)):
         for frame in range(max(start - blend, 0), min(stop + blend, frames)):
             distance = start - frame if frame < start else frame - stop + 1 if frame >= stop else 0
             value = 1.0 - distance / (blend + 1)
@@ -129,7 +129,7 @@ def lock_feet(clip: MotionClip, body: BodyModel, contacts: FootContacts, *, blen
         # The foot's middle (between ankle and toe base) is what stays put; its pull moves the ankle, and the
         # foot keeps its world orientation, so the whole foot moves with it.
         middle = ((positions[:, ankle_joint, :2] + positions[:, TOES[side], :2]) / 2).numpy()
-        anchors = np.stack([np.median(middle[a:b], axis=0) for a, b in stances(contacts.flat[:, side])])
+        anchors = np.stack([np.median(middle[a:b], axis=0) for a, b in stances(contacts.flat[:, side], min_frames=1)])
         target = positions[active, ankle_joint].clone()
         pull = torch.as_tensor(weight[active][:, None] * (anchors[owner[active]] - middle[active]))
         target[:, :2] += pull
@@ -163,7 +163,7 @@ def lowest_heights(clip: MotionClip, body: BodyModel) -> np.ndarray:
     """(T,) each frame's lowest vertex, read on the support vertices (`BodyModel.support_vertex_ids`)."""
     return (
         body.vertex_heights(
-            global_orient=clip.global_orient,
+            global_orient=clip.global_orient[:, None],
             body_pose=clip.body_pose,
             betas=clip.shape.betas_array()[None],
             transl=clip.transl,

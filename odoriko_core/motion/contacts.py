@@ -70,7 +70,7 @@ def sole_heights(clip: MotionClip, body: BodyModel) -> np.ndarray:
     _check_body(clip, body)
     left, right = foot_vertex_ids(body)
     heights = body.vertex_heights(
-        global_orient=clip.global_orient,
+        global_orient=clip.global_orient[:, None],
         body_pose=clip.body_pose,
         betas=clip.shape.betas_array()[None],
         transl=clip.transl,

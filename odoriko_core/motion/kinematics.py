@@ -16,10 +16,13 @@ def _check_body(clip: MotionClip, body: BodyModel) -> None:
 
 
 def clip_joints(clip: MotionClip, body: BodyModel) -> torch.Tensor:
-    """(T, 24, 3) world joint positions; the first 22 are HumanML3D's skeleton."""
+    """(T, 24, 3) world joint positions; the first 22 are HumanML3D's skeleton.
+
+    Root orientations go to the body as (T, 1, 3), here and below: the (3, 3) array of a 3-frame clip
+    would otherwise read as one rotation matrix."""
     _check_body(clip, body)
     return body.joints(
-        global_orient=clip.global_orient,
+        global_orient=clip.global_orient[:, None],
         body_pose=clip.body_pose,
         betas=np.tile(clip.shape.betas_array(), (clip.num_frames, 1)),
         transl=clip.transl,
@@ -30,7 +33,7 @@ def clip_vertices(clip: MotionClip, body: BodyModel) -> torch.Tensor:
     """(T, V, 3) skinned vertices."""
     _check_body(clip, body)
     return body.forward(
-        global_orient=clip.global_orient,
+        global_orient=clip.global_orient[:, None],
         body_pose=clip.body_pose,
         betas=np.tile(clip.shape.betas_array(), (clip.num_frames, 1)),
         transl=clip.transl,
@@ -49,7 +52,7 @@ def ground(clip: MotionClip, body: BodyModel, *, over: str = "all_frames") -> Mo
     _check_body(clip, body)
     source = clip.slice(0, 1) if over == "first_frame" else clip
     lowest = body.lowest_height(
-        global_orient=source.global_orient,
+        global_orient=source.global_orient[:, None],
         body_pose=source.body_pose,
         betas=np.tile(source.shape.betas_array(), (source.num_frames, 1)),
         transl=source.transl,
