@@ -29,6 +29,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5, help="sampling seeds 0..n-1")
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     parser.add_argument("--json", default=None, help="also write the section's numbers here")
+    parser.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the protocol's)")
+    parser.add_argument(
+        "--shape-guidance",
+        choices=("on", "off"),
+        default=None,
+        help="keep the body out of guidance's unconditional pass (on) or in it (off); default: the protocol's",
+    )
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
@@ -37,6 +44,10 @@ def main() -> None:
     started = time.perf_counter()
     model = Odoriko.from_pretrained(args.checkpoint)
     config = dataclasses.replace(ResultsConfig(), shape_rule_seeds=args.seeds)
+    if args.guidance is not None:
+        config = dataclasses.replace(config, guidance=args.guidance)
+    if args.shape_guidance is not None:
+        config = dataclasses.replace(config, shape_guidance=args.shape_guidance == "on")
     lines, document = shape_rules(model, config)
     seconds = time.perf_counter() - started
     print(f"### {SHAPE_RULES_TITLE}\n\n" + "\n".join(lines) + f"\n\n({seconds:.0f} s)")

@@ -323,6 +323,13 @@ class RuleRow:
         changes nothing, negative where it reverses it."""
         return (self.mean - 1.0) / (self.corpus - 1.0) if self.corpus != 1.0 else float("nan")
 
+    @property
+    def meets_target(self) -> bool:
+        """Issue 38's bar: the corpus's direction in at least 4 of 5 seeds (80 %), and an effect 0.7–1.3 times
+        the corpus's."""
+        seeds = len(self.generated)
+        return bool(seeds) and self.agreement >= 0.8 * seeds and 0.7 <= self.effect <= 1.3
+
     def as_dict(self) -> dict[str, object]:
         return {
             "rule": self.comparison.rule,
@@ -337,6 +344,7 @@ class RuleRow:
             "agreement": self.agreement,
             "seeds": len(self.generated),
             "effect": self.effect,
+            "meets_target": self.meets_target,
         }
 
 

@@ -19,15 +19,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from safetensors import safe_open
-from safetensors.torch import save_file
 from torch import Tensor
 
 from odoriko_core.body import BodyModel
 from odoriko_core.data.sample import DatasetSample
 from odoriko_core.model.inputs import Gender
 from odoriko_core.motion import encode
-from odoriko_core.training.prepared import PreparedData
+from odoriko_core.training.prepared import PreparedData, read_tensors, write_tensors
 
 logger = logging.getLogger(__name__)
 
@@ -89,23 +87,18 @@ def save_partners(partners: Sequence[Partner | None], path: Path, *, key: str) -
     tensors: dict[str, Tensor] = {}
     for i, partner in enumerate(partners):
         if partner is not None:
-            tensors[f"p{i}.motion"] = partner.motion.contiguous()
+            tensors[f"p{i}.motion"] = partner.motion
             tensors[f"p{i}.betas"] = partner.betas
             tensors[f"p{i}.gender"] = torch.tensor([partner.gender])
-    temporary = path.with_name(f".{path.name}.tmp")
-    save_file(tensors, str(temporary), metadata={"key": key, "count": str(len(partners))})
-    temporary.replace(path)
+    write_tensors(path, tensors, metadata={"key": key, "count": str(len(partners))})
 
 
 def load_partners(path: Path, *, key: str) -> list[Partner | None] | None:
     """What `save_partners` wrote, or None when absent or made from other corpora."""
-    if not path.is_file():
+    stored = read_tensors(path, key=key)
+    if stored is None:
         return None
-    with safe_open(str(path), framework="pt") as handle:
-        metadata = handle.metadata() or {}
-        if metadata.get("key") != key:
-            return None
-        tensors = {name: handle.get_tensor(name) for name in handle.keys()}  # noqa: SIM118 - safe_open API
+    tensors, metadata = stored
     return [
         Partner(motion=tensors[f"p{i}.motion"], gender=int(tensors[f"p{i}.gender"][0]), betas=tensors[f"p{i}.betas"])
         if f"p{i}.motion" in tensors

@@ -200,13 +200,19 @@ def save_prepared(data: PreparedData, path: Path, *, key: str) -> None:
         "captions": str(len(data.captions)),
         "music": str(len(data.music)),
     }
+    write_tensors(path, tensors, metadata=metadata)
+
+
+def write_tensors(path: Path, tensors: dict[str, Tensor], *, metadata: dict[str, str]) -> None:
+    """One safetensors file, written atomically: a cache that a killed run leaves whole or absent."""
     temporary = path.with_name(f".{path.name}.tmp")
     save_file({k: v.contiguous() for k, v in tensors.items()}, str(temporary), metadata=metadata)
     temporary.replace(path)
 
 
-def load_prepared(path: Path, *, key: str) -> PreparedData | None:
-    """The data `save_prepared` wrote, or None when the file is absent or was prepared from other data."""
+def read_tensors(path: Path, *, key: str) -> tuple[dict[str, Tensor], dict[str, str]] | None:
+    """The tensors and metadata `write_tensors` wrote, or None when the file is absent or its metadata's
+    `key` (what it was made from) is another."""
     if not path.is_file():
         return None
     with safe_open(str(path), framework="pt") as handle:
@@ -214,6 +220,15 @@ def load_prepared(path: Path, *, key: str) -> PreparedData | None:
         if metadata.get("key") != key:
             return None
         tensors = {name: handle.get_tensor(name) for name in handle.keys()}  # noqa: SIM118 - safe_open API
+    return tensors, metadata
+
+
+def load_prepared(path: Path, *, key: str) -> PreparedData | None:
+    """The data `save_prepared` wrote, or None when the file is absent or was prepared from other data."""
+    stored = read_tensors(path, key=key)
+    if stored is None:
+        return None
+    tensors, metadata = stored
     samples = [
         PreparedSample(
             task=entry["task"],

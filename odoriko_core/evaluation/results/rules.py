@@ -53,6 +53,13 @@ def report_lines(report: ShapeRuleReport) -> list[str]:
             f"{_span(row.summary)} | {_number(row.sd)} | {row.agreement}/{len(row.generated)} | "
             f"{_number(row.effect, 2)} |"
         )
+    met = [row for row in report.rows if row.meets_target]
+    lines += [
+        "",
+        f"Rows with the corpus's direction in ≥ 80 % of the seeds and an effect of 0.7–1.3: {len(met)} of "
+        f"{len(report.rows)}"
+        + (f" ({', '.join(f'{r.comparison.rule}, {r.comparison.bodies}' for r in met)})." if met else "."),
+    ]
     lines += [
         "",
         "Joint-rotation distance: the mean geodesic angle (degrees) between two walks' rotations, over the root "
