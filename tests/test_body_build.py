@@ -509,32 +509,80 @@ def test_npz_writer_is_byte_stable(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         assert loaded["name"].shape == ()
 
 
+ROUNDING_EPS = 4096
+"""How far a rebuild on other CPU kernels may stray, in float64 epsilons of each array's largest
+magnitude, plus one epsilon of the array's own dtype (a float32 entry may round to its neighbour). The
+build computes in float64; numpy's AVX-512 loops against its AVX2 ones moved the shipped arrays by at
+most 122 such epsilons (J_regressor, a least-squares solve; shapedirs 96, the vertices 2.5)."""
+
+
+def assert_same_to_rounding(new: np.ndarray, old: np.ndarray, where: str) -> None:
+    scale = float(np.abs(old).max(initial=0.0))
+    bound = (ROUNDING_EPS * np.finfo(np.float64).eps + np.finfo(old.dtype).eps) * scale
+    error = float(np.abs(new.astype(np.float64) - old).max(initial=0.0))
+    assert error <= bound, f"{where}: off by {error:.3g}, more than rounding ({bound:.3g})"
+
+
 def test_rebuild_reproduces_the_shipped_files(tmp_path: Path) -> None:
-    """On the numerical libraries that built the shipped files (assets/body/build_environment.json), the
-    rebuild is the same bytes. Elsewhere every entry, dtype and shape is the shipped one and every number
-    agrees to 1e-9, and a warning says why bytes were not compared: another BLAS kernel or release
-    differs in the last bits."""
+    """Everywhere, a rebuild has every entry, dtype and shape of the shipped files and every number to
+    float rounding. The bytes are the shipped ones in the environment that built them
+    (assets/body/build_environment.json: machine, C library, packages, numpy's SIMD targets, BLAS
+    kernels); a CPU with more SIMD than that one rebuilds in a process told to skip the extra targets
+    (`kernel_pin`). Where neither is possible, a warning says why bytes were not compared."""
     import json
+    import os
+    import subprocess
+    import sys
     import warnings
 
-    from odoriko_core.body.build.writer import ENVIRONMENT_FILE, build_environment
+    from odoriko_core.body.build.writer import ENVIRONMENT_FILE, build_environment, kernel_pin
 
-    paths = build.build_body_files(tmp_path)
+    paths = build.build_body_files(tmp_path / "here")
     assert [p.name for p in paths] == [build.GENDER_FILES[g] for g in GENDERS]
-    recorded = json.loads((ASSETS / ENVIRONMENT_FILE).read_text())
-    assert json.loads((tmp_path / ENVIRONMENT_FILE).read_text()) == build_environment()
-    same_libraries = build_environment() == recorded
-    if not same_libraries:
-        warnings.warn(f"bytes not compared: built with {recorded}, running {build_environment()}", stacklevel=1)
+    assert json.loads((tmp_path / "here" / ENVIRONMENT_FILE).read_text()) == build_environment()
     for path in paths:
-        if same_libraries:
-            assert path.read_bytes() == (ASSETS / path.name).read_bytes(), path.name
         with np.load(path, allow_pickle=False) as rebuilt, np.load(ASSETS / path.name, allow_pickle=False) as shipped:
             assert rebuilt.files == shipped.files, path.name
             for key in shipped.files:
                 new, old = rebuilt[key], shipped[key]
                 assert (new.dtype, new.shape) == (old.dtype, old.shape), f"{path.name}:{key}"
                 if old.dtype.kind == "f":
-                    np.testing.assert_allclose(new, old, rtol=0, atol=1e-9, err_msg=f"{path.name}:{key}")
+                    assert_same_to_rounding(new, old, f"{path.name}:{key}")
                 else:
                     assert np.array_equal(new, old), f"{path.name}:{key}"
+
+    recorded = json.loads((ASSETS / ENVIRONMENT_FILE).read_text())
+    pin = kernel_pin(recorded)
+    if pin is None:
+        warnings.warn(f"bytes not compared: built with {recorded}, running {build_environment()}", stacklevel=1)
+        return
+    if pin:  # numpy only reads NPY_DISABLE_CPU_FEATURES when it starts: a process of its own
+        out = tmp_path / "pinned"
+        command = [sys.executable, "-m", "odoriko_core.body.build", "--out", str(out)]
+        result = subprocess.run(command, env={**os.environ, **pin}, capture_output=True, text=True, check=False)
+        assert result.returncode == 0, result.stderr[-2000:]
+        assert json.loads((out / ENVIRONMENT_FILE).read_text()) == recorded, f"{pin} gave another environment"
+        paths = [out / path.name for path in paths]
+    for path in paths:
+        assert path.read_bytes() == (ASSETS / path.name).read_bytes(), f"{path.name} (with {pin or 'no pin'})"
+
+
+def test_kernel_pin_skips_only_simd_targets_this_cpu_has_beyond_the_record(monkeypatch: pytest.MonkeyPatch) -> None:
+    """numpy can only be told to skip dispatch targets: a pin never asks for one the CPU lacks or for the
+    baseline to go, and anything else that differs (release, BLAS kernel, C library) means no pin."""
+    from odoriko_core.body.build import writer
+
+    monkeypatch.setattr(writer, "numpy_simd", lambda: (["X86_V2"], ["X86_V3", "X86_V4", "AVX512_ICL"]))
+    monkeypatch.delenv("NPY_DISABLE_CPU_FEATURES", raising=False)
+    here = writer.build_environment()
+    assert here["numpy_kernels"] == ["X86_V2", "X86_V3", "X86_V4", "AVX512_ICL"]
+    assert writer.kernel_pin(here) == {}
+    avx2 = {**here, "numpy_kernels": ["X86_V2", "X86_V3"]}
+    assert writer.kernel_pin(avx2) == {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL"}
+    monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "AVX512_SPR")  # what the user skipped stays skipped
+    assert writer.kernel_pin(avx2) == {"NPY_DISABLE_CPU_FEATURES": "AVX512_SPR X86_V4 AVX512_ICL"}
+    assert writer.kernel_pin({**here, "numpy_kernels": ["X86_V2", "X86_V3", "AVX512_SPR"]}) is None  # lacking
+    assert writer.kernel_pin({**here, "numpy_kernels": ["X86_V3"]}) is None  # the baseline cannot be skipped
+    assert writer.kernel_pin({**here, "packages": {**here["packages"], "numpy": "0.0"}}) is None
+    assert writer.kernel_pin({**here, "blas": ["openblas 0.3.30 SkylakeX"]}) is None
+    assert writer.kernel_pin({key: value for key, value in here.items() if key != "libc"}) is None

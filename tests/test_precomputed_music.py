@@ -15,9 +15,21 @@ from odoriko_core.conditions.precomputed_music import BUNDLED, PrecomputedMusic,
 from odoriko_core.data.corpus.music import catalogue
 from odoriko_core.pipeline import Odoriko
 
+FEATURE_RTOL = 1e-5
+"""A fresh analysis on other CPU kernels (FFT, BLAS, numpy's SIMD loops) against the stored features,
+relative to each feature's largest magnitude in the song: librosa computes the features in float32 and
+an MFCC carries the rounding of its frame's largest terms, so a coefficient near zero can be thousands of
+its own ulps off while no feature moved by more than 6.1e-7 of its range (5 float32 epsilons; measured
+against the shipped store with numpy's AVX-512 and with its AVX2 loops, on AMD EPYC). 1e-5 is 84
+epsilons."""
+
 
 def _assert_same(stored: object, fresh: object) -> None:
-    assert torch.allclose(stored.tokens, fresh.tokens, atol=1e-5), (stored.tokens - fresh.tokens).abs().max()
+    assert stored.tokens.shape == fresh.tokens.shape and stored.tokens.dtype == fresh.tokens.dtype
+    scale = torch.maximum(stored.tokens.abs().amax(dim=0), fresh.tokens.abs().amax(dim=0))
+    error = (stored.tokens - fresh.tokens).abs().amax(dim=0)
+    worst = int(torch.argmax(error / scale.clamp_min(torch.finfo(scale.dtype).tiny)))
+    assert torch.all(error <= FEATURE_RTOL * scale), f"feature {worst}: {error[worst]:.3g} of {scale[worst]:.3g}"
     for name in ("beat_frames", "onset_frames"):
         assert stored.extras[name].tolist() == fresh.extras[name].tolist(), name
     np.testing.assert_allclose(stored.extras["beat_times_s"], fresh.extras["beat_times_s"], atol=1e-9)

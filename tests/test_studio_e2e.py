@@ -40,6 +40,7 @@ VIEWPORT = {"width": 1280, "height": 800}
 SCENE_CLIP = {"x": 0, "y": 0, "width": 870, "height": 800}  # the 3D view left of the control panel
 TIMEOUT_S = 90.0
 SHOW_WAIT_S = 40.0
+SEEK_WAIT_S = 30.0  # a typed frame reaches the clock in seconds under load; longer is a lost update
 
 
 # ---------------------------------------------------------------------------------------- no browser
@@ -258,37 +259,63 @@ def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
     return int((saturated & (np.abs(chroma).max(axis=-1) < 0.05)).sum())
 
 
-def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
-    """Pause and type a frame, then wait until the browser shows it: only then is a screenshot the state
-    the server reports (under load the page trails the server by seconds).
+def sent_frame(session: Session) -> int | None:
+    """The frame in the last time label the server sent the page (None before there is motion)."""
+    match = re.search(r"· frame (\d+)$", session.viewport.panel.time.content)
+    return None if match is None else int(match.group(1))
 
-    If the box already showed that number (it trails the clock by a message or two), typing it changes
-    nothing and sends nothing, so another number is typed first. If the page has not shown the frame
-    after `SHOW_WAIT_S`, the frame is typed again (after pausing again: a result delivered meanwhile,
-    an estimate say, restarts playback), with a warning that says what the page showed instead, so that
-    a lost update is seen in the log rather than hidden or fatal."""
+
+def pause_at(page, session: Session, frame: int) -> None:  # noqa: ANN001
+    """Pause and type a frame, then wait until the server's clock stands at it and the browser shows it:
+    only then is a screenshot the state the server reports.
+
+    Typing the number the box already holds sends nothing, and under load the page trails the server by
+    seconds. So after pausing, the page first catches up with the last frame the server sent (no playing
+    frame is still on its way to the box); if that is the frame already, a number two away is typed first
+    (two: a paused seek makes the server re-send the scrubber one frame off and back,
+    `PlaybackPanel.resync`). Each wait is for its event: the clock paused at the frame (a result delivered
+    meanwhile restarts playback from 0), then the page's label. Under load a typed frame has been seen
+    never to reach the server (no update arrived while the page and the clock stood at the frame before),
+    so an attempt that misses an event in time is made again, with a warning that says where the clock
+    and the page stood: a lost update shows in the log rather than being hidden or fatal. Three missed
+    attempts are a hang."""
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    clock = session.viewport.clock
+
+    def shown(number: int) -> None:
+        page.get_by_text(re.compile(rf"· frame {number}$")).wait_for(timeout=SHOW_WAIT_S * 1000)
+
+    def typed(number: int) -> None:
+        set_number(page, "Frame", number)
+        wait_until(lambda: clock.frame == number and not clock.playing, what=f"frame {number}", timeout=SEEK_WAIT_S)
+        shown(number)
 
     seen: list[str] = []
     for attempt in range(3):
-        if session.viewport.clock.playing:  # again on a retry: a result that lands meanwhile plays from 0
-            page.get_by_role("button", name="Pause").click()
-            wait_until(lambda: not session.viewport.clock.playing, what="pause")
-        set_number(page, "Frame", frame - 1 if frame > 0 else frame + 1)
-        set_number(page, "Frame", frame)
-        wait_until(lambda: session.viewport.clock.frame == frame, what=f"frame {frame}", timeout=30.0)
         try:
-            page.get_by_text(re.compile(rf"· frame {frame}$")).wait_for(timeout=SHOW_WAIT_S * 1000)
+            if clock.playing:
+                page.get_by_role("button", name="Pause").click()
+                wait_until(lambda: not clock.playing, what="pause", timeout=SEEK_WAIT_S)
+            last = sent_frame(session)
+            if last is not None:
+                shown(last)
+            if last == frame and clock.frame == frame:
+                break
+            if last == frame:
+                typed(frame - 2 if frame >= 2 else frame + 2)
+            typed(frame)
             break
-        except PlaywrightTimeout:
-            shown = page.get_by_text(re.compile(r"· frame \d+$")).all_inner_texts()
+        except (AssertionError, PlaywrightTimeout) as error:
+            state = "playing" if clock.playing else "paused"
+            page_shows = page.get_by_text(re.compile(r"· frame \d+$")).all_inner_texts()
             seen.append(
-                f"attempt {attempt + 1}: the page showed {shown}, the server sent "
-                f"{session.viewport.panel.time.content!r}"
+                f"attempt {attempt + 1}: {str(error).splitlines()[0]}; the clock was at frame {clock.frame} "
+                f"({state}), the page showed {page_shows}, the server sent {session.viewport.panel.time.content!r}"
             )
-            warnings.warn(f"frame {frame} not shown after {SHOW_WAIT_S:.0f} s; {seen[-1]}", stacklevel=2)
+            warnings.warn(f"frame {frame} not reached; {seen[-1]}", stacklevel=2)
     else:
-        raise AssertionError(f"the page never showed frame {frame}: " + "; ".join(seen))
+        raise AssertionError(f"never paused at frame {frame}: " + "; ".join(seen))
     page.wait_for_timeout(500)
 
 
@@ -397,8 +424,12 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     page.get_by_role("tab", name="Bodies").click()
     page.get_by_text("Sweep", exact=True).click()
     click_when_settled(page.get_by_role("button", name="Generate sweep"))
-    wait_until(
-        lambda: len(session.lineup.bodies) == 3 and all(body.clip is not None for body in session.lineup.bodies),
+    wait_until(  # and delivered whole: the clips are set before playback restarts from frame 0
+        lambda: (
+            len(session.lineup.bodies) == 3
+            and all(body.clip is not None for body in session.lineup.bodies)
+            and session.tab.cancel_button.disabled
+        ),
         what="the sweep's three bodies",
         state=lambda: (
             f"bodies with motion {[body.clip is not None for body in session.lineup.bodies]}, generate "

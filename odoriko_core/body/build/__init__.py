@@ -2,8 +2,8 @@
 
 SMPL's licence forbids redistributing its files, so the project ships its own body in exactly SMPL's
 layout and the same smplx LBS code path poses both. Everything here is deterministic (no randomness):
-rebuilding gives byte-identical files with the same libraries and BLAS kernels, and on another machine
-the same numbers up to their last bits.
+rebuilding gives byte-identical files with the same libraries and CPU kernels (numpy's SIMD targets,
+the BLAS kernel: `writer.build_environment`), and elsewhere the same numbers up to their rounding.
 
 Pipeline, one module each (this file is the recipe that runs them):
 

@@ -1,9 +1,11 @@
 """Byte-identical .npz files (np.savez stamps the current time), and the record of what built them.
 
-The same code gives the same bytes only on the same numerical libraries: another numpy, SciPy or
-scikit-image release, or another BLAS kernel (OpenBLAS picks one for the CPU at run time), changes the
-last bits of some floats. `build_environment.json` beside the files names the libraries that built
-them, so the rebuild test can demand identical bytes wherever they are the same.
+The same code gives the same bytes only on the same numerical libraries and the same CPU kernels:
+another numpy, SciPy or scikit-image release, another BLAS kernel (OpenBLAS picks one for the CPU at run
+time) or another numpy SIMD target (numpy's loops dispatch to AVX-512 where the CPU has it, and sum and
+round in another order than the AVX2 ones) changes the last bits of some floats. `build_environment.json`
+beside the files names all of these, so the rebuild test can demand identical bytes wherever they are the
+same, and `kernel_pin` says how a CPU with more SIMD than the recorded one can pick the recorded kernels.
 """
 
 from __future__ import annotations
@@ -11,7 +13,10 @@ from __future__ import annotations
 import importlib.metadata
 import io
 import json
+import os
+import platform
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -38,8 +43,20 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
         staging.write_bytes(buffer.getvalue())
 
 
+def numpy_simd() -> tuple[list[str], list[str]]:
+    """numpy's SIMD targets on this CPU: its compiled-in baseline, and the dispatch targets its loops may
+    pick here (those the CPU has and NPY_DISABLE_CPU_FEATURES leaves on). The release alone fixes neither."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:  # numpy 1.x
+        from numpy.core import _multiarray_umath as umath  # type: ignore[no-redef]
+    enabled = umath.__cpu_features__
+    return list(umath.__cpu_baseline__), [target for target in umath.__cpu_dispatch__ if enabled.get(target)]
+
+
 def build_environment() -> dict[str, object]:
-    """The numerical libraries of this process: package versions, and each BLAS with its kernel."""
+    """What picks the numbers' last bits in this process: the machine and its C library, the package
+    versions, numpy's SIMD targets and each BLAS with the kernel it chose."""
     import scipy.linalg  # noqa: F401  (loads SciPy's own BLAS, which the builder uses)
     import threadpoolctl
 
@@ -49,7 +66,30 @@ def build_environment() -> dict[str, object]:
         for info in threadpoolctl.threadpool_info()
         if info["user_api"] == "blas"
     )
-    return {"packages": packages, "blas": blas}
+    return {
+        "machine": platform.machine(),
+        "libc": " ".join(platform.libc_ver()),
+        "packages": packages,
+        "numpy_kernels": [target for targets in numpy_simd() for target in targets],
+        "blas": blas,
+    }
+
+
+def kernel_pin(recorded: Mapping[str, object]) -> dict[str, str] | None:
+    """Environment variables under which a new process here builds with the `recorded` environment, or
+    None where it cannot. numpy can only be told to skip SIMD targets (NPY_DISABLE_CPU_FEATURES), so this
+    works on a CPU with the recorded targets and more, with the same machine, C library, packages and
+    BLAS kernels; `{}` means this process already is the recorded environment."""
+    here = build_environment()
+    if any(here[key] != recorded.get(key) for key in ("machine", "libc", "packages", "blas")):
+        return None
+    baseline, dispatch = numpy_simd()
+    wanted = recorded.get("numpy_kernels")
+    if not isinstance(wanted, list) or wanted != baseline + [target for target in dispatch if target in wanted]:
+        return None  # another baseline, or a recorded target this CPU lacks
+    skipped = os.environ.get("NPY_DISABLE_CPU_FEATURES", "").replace(",", " ").split()  # stay skipped
+    extra = [target for target in dispatch if target not in wanted]
+    return {"NPY_DISABLE_CPU_FEATURES": " ".join(skipped + extra)} if extra else {}
 
 
 def write_environment(out_dir: Path) -> Path:
