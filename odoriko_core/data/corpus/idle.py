@@ -46,11 +46,11 @@ def _shift(pose: Angles, degrees: np.ndarray) -> None:
     pose["right_hip", "abduction"] = pose["right_hip", "abduction"] + degrees
 
 
-def _weight_shifts(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale: float, tempo: float) -> int:
-    """Weight moved onto one leg and held, then onto the other or back to both; returns how many shifts."""
+def _weight_shifts(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale: float, tempo: float) -> None:
+    """Weight moved onto one leg and held, then (70 %) onto the other, else back onto both or off both."""
     start = rng.uniform(0.2, 0.8)
     track: list[tuple[float, float]] = [(0.0, 0.0), (start, 0.0)]
-    now, side, count = start, float(rng.choice((-1.0, 1.0))), 0
+    now, side = start, float(rng.choice((-1.0, 1.0)))
     while True:
         move, hold = rng.uniform(0.7, 1.1) / tempo, rng.uniform(0.8, 2.2)
         if now + move + hold > t[-1] - 0.3:
@@ -59,7 +59,6 @@ def _weight_shifts(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale:
         track.append((now, side))
         now += hold
         track.append((now, side))
-        count += 1
         side = -side if rng.random() < 0.7 else 0.0 if side != 0.0 else float(rng.choice((-1.0, 1.0)))
     track.append((min(now + 0.8 / tempo, t[-1]), 0.0))
     load = keyframes(t, track)  # +1 on the left leg, −1 on the right
@@ -69,19 +68,17 @@ def _weight_shifts(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale:
         free = np.clip(sign * load, 0.0, 1.0)  # this leg carries less weight
         pose[f"{side}_knee", "flexion"] = pose[f"{side}_knee", "flexion"] + scale * 9.0 * free
         pose[f"{side}_hip", "flexion"] = pose[f"{side}_hip", "flexion"] + scale * 4.0 * free
-    return count
 
 
-def _glances(pose: Angles, t: np.ndarray, rng: np.random.Generator, tempo: float) -> int:
-    """The head turns to look left and right (the thorax follows by a fifth); returns how many glances."""
+def _glances(pose: Angles, t: np.ndarray, rng: np.random.Generator, tempo: float) -> None:
+    """The head turns to look left and right (the thorax follows by a fifth)."""
     track: list[tuple[float, float]] = [(0.0, 0.0)]
-    now, count = rng.uniform(0.2, 0.8), 0
+    now = rng.uniform(0.2, 0.8)
     while now + 1.6 / tempo < t[-1] - 0.3:
         turn, hold = rng.uniform(0.5, 0.9) / tempo, rng.uniform(0.5, 1.5)
         angle = float(rng.choice((-1.0, 1.0))) * rng.uniform(25.0, 60.0)
         track += [(now, track[-1][1]), (now + turn, angle), (now + turn + hold, angle)]
         now += turn + hold + rng.uniform(0.2, 0.8)
-        count += 1
     if t[-1] > track[-1][0]:
         track.append((t[-1], track[-1][1]))
     yaw = keyframes(t, track)
@@ -90,7 +87,6 @@ def _glances(pose: Angles, t: np.ndarray, rng: np.random.Generator, tempo: float
     pose["head", "rotate_left"] = pose["head", "rotate_left"] + 0.4 * yaw
     pose["spine3", "rotate_left"] = pose["spine3", "rotate_left"] + 0.2 * yaw
     pose["head", "flexion"] = pose["head", "flexion"] + pitch
-    return count
 
 
 def _arms(pose: Angles, placement: str) -> None:
@@ -110,9 +106,8 @@ def _arms(pose: Angles, placement: str) -> None:
             pose[f"{side}_elbow", "flexion"] = pose[f"{side}_elbow", "flexion"] + 35.0
 
 
-def _fidgets(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale: float, tempo: float) -> int:
+def _fidgets(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale: float, tempo: float) -> None:
     """Small hand and shoulder movements: a shrug, a hand brought up to the face, hands rubbed together."""
-    count = 0
     now = rng.uniform(0.3, 0.9)
     while now + 1.5 / tempo < t[-1] - 0.3:
         kind = int(rng.integers(3))
@@ -135,8 +130,6 @@ def _fidgets(pose: Angles, t: np.ndarray, rng: np.random.Generator, scale: float
                 pose[f"{s}_shoulder", "internal"] = pose[f"{s}_shoulder", "internal"] + 40.0 * envelope
                 pose[f"{s}_elbow", "flexion"] = pose[f"{s}_elbow", "flexion"] + 70.0 * envelope + 6.0 * scale * rub
         now += length + rng.uniform(0.6, 1.8)
-        count += 1
-    return count
 
 
 def idle(
