@@ -2,7 +2,8 @@
 
 Each column is one results.json (name=path); each row one figure of the true-shape generation (or the
 estimation with the estimated shape), with the corpus's own value (the first file's "real" row) beside
-it. The last rows are Table 5's female/male ratios of the hip rules, on walks and on dances. Compare
+it. The physical rows are missing (blank) in results written before that section existed. The last rows
+are Table 5's female/male ratios of the hip rules, on walks and on dances. Compare
 quick runs with quick runs: the quick protocol draws fewer samples and one repeat.
 
     python benchmarks/compare_results.py shipped=runs/shipped_quick/results.json k4=runs/k4_eval/results.json
@@ -31,6 +32,9 @@ ROWS: list[tuple[str, tuple[str, ...], str]] = [
     ("beat margin over shuffled, paired per dance", ("music_to_dance", "beat_margin", "margin"), "higher"),
     ("its standard error", ("music_to_dance", "beat_margin", "standard_error"), ""),
     ("Gender Acc (dance, true shape)", ("music_to_dance", "rows", "{row}", "gender_acc", "mean"), "higher"),
+    ("float cm (text)", ("physical", "rows", "text: {row}", "float_cm"), "lower"),
+    ("flat-foot skate % (text)", ("physical", "rows", "text: {row}", "skate"), "near real"),
+    ("float cm (dance)", ("physical", "rows", "dance: {row}", "float_cm"), "lower"),
     ("estimation MPJPE, estimated shape (mm)", ("estimation", "rows", "estimated shape", "mpjpe", "mean"), "lower"),
     ("estimation PA-MPJPE (mm)", ("estimation", "rows", "estimated shape", "pa_mpjpe", "mean"), "lower"),
     ("estimated gender correct", ("estimation", "gender_accuracy"), "higher"),

@@ -2,10 +2,11 @@
 
 For each family, two bodies of different shape (a short woman, a tall heavy man) perform it in the
 corpus (its generators, one random stream) and in the model (one prompt, locked noise, several seeds),
-once with `raw=True` and once with the default cleanup. Prints the medians over clips of the
-`evaluation.physical` measures, then the seam pop of long walks and the cleanup's cost.
+once with `raw=True` and once with the default cleanup. Prints, as markdown, the medians over clips of
+the `evaluation.physical` measures (by the code of `odoriko evaluate`'s physical section), the seam pop
+of long walks, the cleanup's cost, and issue 39's targets with the figures that meet them or not.
 
-    python benchmarks/physical_table.py --seeds 3
+    python benchmarks/physical_table.py --seeds 10   # docs/results.md, about 4 minutes on one thread
 """
 
 from __future__ import annotations
@@ -23,6 +24,17 @@ from odoriko_core.data.corpus.music import track
 from odoriko_core.data.corpus.solve import solve
 from odoriko_core.data.corpus.subject import make_subject
 from odoriko_core.evaluation.physical import PhysicalMeasures, physical_measures
+from odoriko_core.evaluation.results.physical import (
+    FLOAT_LIMIT_CM,
+    LEGEND,
+    PEAK_RATIO,
+    SEAM_FRAMES,
+    SEAM_POP_LIMIT,
+    SKATE_MARGIN,
+    summarise,
+    summary_table,
+    within_seam_limit,
+)
 from odoriko_core.motion import MOTION_FPS, MotionClip
 from odoriko_core.motion.cleanup import clean_contacts
 from odoriko_core.pipeline import Odoriko, window_seams
@@ -39,7 +51,8 @@ PROMPTS = {
 }
 SONG = "happy_acoustic_1"
 FRAMES = 160
-COLUMNS = ("float", "hover", "skate", "lowest", "peak", "jitter")
+LOCOMOTION = ("walk", "jog", "run")
+COST_SHARE = 10.0  # issue 39's target: the cleanup's cost, % of a one-body generate
 
 
 def corpus_clip(family: str, shape: Shape, seed: int) -> MotionClip:
@@ -56,14 +69,93 @@ def corpus_clip(family: str, shape: Shape, seed: int) -> MotionClip:
     return MotionClip(solved.global_orient, solved.body_pose, solved.transl, shape)
 
 
-def summary(rows: list[PhysicalMeasures]) -> str:
-    def median(name: str, scale: float = 1.0) -> float:
-        return float(np.nanmedian([getattr(r, name) for r in rows])) * scale
+def family_rows(model: Odoriko, bodies: dict[str, BodyModel], seeds: int) -> dict[str, dict[str, dict[str, float]]]:
+    """family -> corpus / raw / cleaned -> the summary of its clips (seeds × bodies)."""
+    table = {}
+    for family, prompt in PROMPTS.items():
+        rows: dict[str, list[PhysicalMeasures]] = {"corpus": [], "raw": [], "cleaned": []}
+        for seed in range(seeds):
+            for shape in BODIES:
+                rows["corpus"].append(physical_measures(corpus_clip(family, shape, seed), bodies[shape.gender]))
+            for raw in (True, False):
+                condition = {"text": prompt} if prompt else {"music": f"assets/audio/{SONG}.ogg"}
+                clips = model.generate(**condition, shapes=list(BODIES), num_frames=FRAMES, seed=seed, raw=raw)
+                for clip, shape in zip(clips, BODIES, strict=True):
+                    rows["raw" if raw else "cleaned"].append(physical_measures(clip, bodies[shape.gender]))
+        table[family] = {source: summarise(measured) for source, measured in rows.items()}
+    return table
 
-    return (
-        f"{median('float_cm'):6.2f} {median('hover', 100):6.0f} {median('skate', 100):6.0f} "
-        f"{min(r.penetration_cm for r in rows):7.2f} {median('peak_joint_speed_ms'):6.2f} {median('jitter_cm'):6.3f}"
+
+def seam_rows(model: Odoriko, bodies: dict[str, BodyModel], seeds: int) -> dict[str, list[float]]:
+    """raw / cleaned -> the seam pop of each 14 s walk (seeds × bodies)."""
+    pops: dict[str, list[float]] = {}
+    for raw in (True, False):
+        found = pops.setdefault("raw" if raw else "cleaned", [])
+        for seed in range(seeds):
+            walks = model.generate(
+                text=PROMPTS["walk"], shapes=list(BODIES), num_frames=SEAM_FRAMES, seed=seed, raw=raw
+            )
+            for clip, shape in zip(walks, BODIES, strict=True):
+                found.append(physical_measures(clip, bodies[shape.gender], seams=window_seams(SEAM_FRAMES)).seam_pop)
+    return pops
+
+
+def cost(model: Odoriko, bodies: dict[str, BodyModel]) -> tuple[float, float]:
+    """Median seconds of a raw one-body generate and of the cleanup of its clip, over five seeds."""
+    shape = BODIES[1]
+    timings_generate, timings_clean = [], []
+    for seed in range(5):
+        started = time.perf_counter()
+        (clip,) = model.generate(text=PROMPTS["walk"], shapes=[shape], num_frames=FRAMES, seed=seed, raw=True)
+        timings_generate.append(time.perf_counter() - started)
+        started = time.perf_counter()
+        clean_contacts(clip, bodies[shape.gender])
+        timings_clean.append(time.perf_counter() - started)
+    return float(np.median(timings_generate)), float(np.median(timings_clean))
+
+
+def targets(
+    table: dict[str, dict[str, dict[str, float]]], pops: dict[str, list[float]], share: float
+) -> list[tuple[str, str, str]]:
+    """Issue 39's targets: (target, raw, cleaned), each figure followed by whether it is met."""
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "**not met**"
+
+    def worst(source: str, name: str, sign: float = 1.0) -> tuple[str, float]:
+        family = max(table, key=lambda f: sign * table[f][source][name])
+        return family, table[family][source][name]
+
+    rows = []
+    for source in ("raw", "cleaned"):
+        family, height = worst(source, "float_cm")
+        lowest_family, lowest = worst(source, "lowest_cm", sign=-1.0)
+        skates = {f: table[f][source]["skate"] - table[f]["corpus"]["skate"] for f in LOCOMOTION}
+        ratios = {f: table[f][source]["peak_ms"] / table[f]["corpus"]["peak_ms"] for f in table}
+        fastest = max(ratios, key=ratios.get)
+        rows.append(
+            [
+                f"highest {height:.2f} cm ({family}): {verdict(height <= FLOAT_LIMIT_CM)}",
+                f"lowest {lowest:.2f} cm ({lowest_family}): {verdict(lowest >= -FLOAT_LIMIT_CM)}",
+                " / ".join(f"{skates[f]:+.1f}" for f in LOCOMOTION)
+                + f": {verdict(max(skates.values()) <= SKATE_MARGIN)}",
+                f"largest {max(pops[source]):.2f}, {within_seam_limit(pops[source])} of {len(pops[source])} "
+                f"walks within: {verdict(max(pops[source]) <= SEAM_POP_LIMIT)}",
+                f"largest {ratios[fastest]:.3f} ({fastest}): {verdict(ratios[fastest] <= PEAK_RATIO)}",
+            ]
+        )
+    names = [
+        f"median float ≤ {FLOAT_LIMIT_CM:g} cm in every family",
+        f"no vertex below −{FLOAT_LIMIT_CM:g} cm",
+        f"skating within {SKATE_MARGIN:g} points of the corpus, walk / jog / run (generated − corpus)",
+        f"seam pop ≤ {SEAM_POP_LIMIT:g} × the clip's median at every seam",
+        f"peak joint speed ≤ {PEAK_RATIO:g} × the corpus's, every family",
+    ]
+    result = [(name, raw, cleaned) for name, raw, cleaned in zip(names, *rows, strict=True)]
+    result.append(
+        (f"cleanup ≤ {COST_SHARE:g} % of a one-body generate", "—", f"{share:.0f} %: {verdict(share <= COST_SHARE)}")
     )
+    return result
 
 
 def main() -> None:
@@ -75,48 +167,36 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     model = Odoriko.from_pretrained(args.checkpoint)
     bodies = {shape.gender: BodyModel.load(shape.gender) for shape in BODIES}
-    song = f"assets/audio/{SONG}.ogg"
-    print("float: median lower-foot height (cm) when a foot bears weight; hover: % of those frames > 2 cm;")
-    print("skate: % of flat-foot frames sliding > 2.5 cm/frame; lowest vertex (cm); peak joint speed (m/s, p99);")
-    print(f"jitter (cm/frame^3). Bodies {BODIES[0]} and {BODIES[1]}; {args.seeds} seeds; {FRAMES} frames.\n")
-    columns = " ".join(f"{name:>{7 if name == 'lowest' else 6}s}" for name in COLUMNS)
-    print(f"{'family':14s} {'source':10s} {columns}")
-    for family, prompt in PROMPTS.items():
-        rows: dict[str, list[PhysicalMeasures]] = {"corpus": [], "raw": [], "cleaned": []}
-        for seed in range(args.seeds):
-            for shape in BODIES:
-                rows["corpus"].append(physical_measures(corpus_clip(family, shape, seed), bodies[shape.gender]))
-            for raw in (True, False):
-                condition = {"text": prompt} if prompt else {"music": song}
-                clips = model.generate(**condition, shapes=list(BODIES), num_frames=FRAMES, seed=seed, raw=raw)
-                for clip, shape in zip(clips, BODIES, strict=True):
-                    rows["raw" if raw else "cleaned"].append(physical_measures(clip, bodies[shape.gender]))
-        for source, measured in rows.items():
-            print(f"{family:14s} {source:10s} {summary(measured)}")
-
-    frames = 280
-    seconds = frames / MOTION_FPS
-    print(f"\nseam pop of {seconds:.0f} s walks (acceleration at the seam / the clip's median), per seed and body:")
-    for raw in (True, False):
-        pops = []
-        for seed in range(args.seeds):
-            clips = model.generate(text=PROMPTS["walk"], shapes=list(BODIES), num_frames=frames, seed=seed, raw=raw)
-            for clip, shape in zip(clips, BODIES, strict=True):
-                pops.append(physical_measures(clip, bodies[shape.gender], seams=window_seams(frames)).seam_pop)
-        print(f"  {'raw' if raw else 'cleaned':8s} " + " ".join(f"{p:.2f}" for p in pops))
-
-    shape = BODIES[1]
-    timings_generate, timings_clean = [], []
-    for seed in range(5):
-        started = time.perf_counter()
-        (clip,) = model.generate(text=PROMPTS["walk"], shapes=[shape], num_frames=FRAMES, seed=seed, raw=True)
-        timings_generate.append(time.perf_counter() - started)
-        started = time.perf_counter()
-        clean_contacts(clip, bodies[shape.gender])
-        timings_clean.append(time.perf_counter() - started)
-    generate_s, clean_s = float(np.median(timings_generate)), float(np.median(timings_clean))
+    table = family_rows(model, bodies, args.seeds)
+    pops = seam_rows(model, bodies, args.seeds)
+    generate_s, clean_s = cost(model, bodies)
     share = 100 * clean_s / generate_s
-    print(f"\none body, {FRAMES} frames: raw generate {generate_s:.3f} s, cleanup {clean_s:.3f} s ({share:.0f} %)")
+
+    described = "; ".join(f"{s.gender} β0 {s.betas[0]:g}, β1 {s.betas[1]:g}" for s in BODIES)
+    print(
+        f"Bodies: {described} (other βs 0); {args.seeds} seeds each; {FRAMES} frames; prompts: "
+        + "; ".join(f'{f} "{p}"' if p else f"{f}: music only ({SONG})" for f, p in PROMPTS.items())
+        + f". Corpus: the family's generator on the same bodies. {LEGEND}\n"
+    )
+    print(
+        "\n".join(
+            summary_table("family: source", {f"{f}: {s}": row for f, rows in table.items() for s, row in rows.items()})
+        )
+    )
+    seconds = SEAM_FRAMES / MOTION_FPS
+    print(f"\nSeam pop of {seconds:g} s walks (seam at frame {window_seams(SEAM_FRAMES)[0]}), per seed and body:\n")
+    print(f"| walks | seam pop | median | largest | within {SEAM_POP_LIMIT:g} × |\n|---|---|---:|---:|---:|")
+    for source, found in pops.items():
+        listed = " ".join(f"{p:.2f}" for p in found)
+        within = f"{within_seam_limit(found)}/{len(found)}"
+        print(f"| {source} | {listed} | {np.median(found):.2f} | {max(found):.2f} | {within} |")
+    print(
+        f"\nCost, one body, {FRAMES} frames, median of 5: raw generate {generate_s:.3f} s, cleanup {clean_s:.3f} s "
+        f"({share:.0f} %).\n"
+    )
+    print("| target | raw (`--raw`) | cleaned (default) |\n|---|---|---|")
+    for name, raw, cleaned in targets(table, pops, share):
+        print(f"| {name} | {raw} | {cleaned} |")
 
 
 if __name__ == "__main__":

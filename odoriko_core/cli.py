@@ -313,7 +313,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.probes:
         from odoriko_core.evaluation.demo_protocol import ProtocolConfig, run
 
-        probes = run(model, config=ProtocolConfig(steps=args.steps, corpus_seed=args.seed), image_dir=Path(args.images))
+        probes = run(
+            model,
+            config=ProtocolConfig(steps=args.steps, corpus_seed=args.seed, raw=args.raw),
+            image_dir=Path(args.images),
+        )
         with atomic_path(Path(args.probes)) as temporary:
             temporary.write_text(probes)
     evaluators = EvaluatorSet.load(Path(args.evaluators))
@@ -329,6 +333,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         config,
         steps=args.steps,
         corpus_seed=args.seed,
+        raw=args.raw,
         **_given(args, "guidance", "guidance_min_timestep", "shape_guidance", "shape_rule_seeds"),
     )
     text_motion = None
@@ -352,6 +357,11 @@ def _evaluate(args: argparse.Namespace) -> int:
         f"({'quick' if args.quick else 'full'} protocol). Every number below is measured; see "
         "docs/metrics.md for the definitions.\n\n"
         + ("Text metrics read by Guo et al.'s released evaluator.\n\n" if text_motion is not None else "")
+        + (
+            "`--raw`: the network's motion, without the contact cleanup or the windows' cross-fade.\n\n"
+            if args.raw
+            else ""
+        )
     )
     out = Path(args.out)
     document["command"] = command
@@ -671,6 +681,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_flags(evaluate)
     evaluate.add_argument("--out", default="docs/results.md", help="markdown report; the JSON goes beside it")
     evaluate.add_argument("--quick", action="store_true", help="fewer samples and one repeat (minutes, for training)")
+    evaluate.add_argument(
+        "--raw", action="store_true", help="measure the network's motion: no contact cleanup or seam blending"
+    )
     _add_guidance_flags(evaluate)
     evaluate.add_argument(
         "--evaluators", default=str(_ASSETS / "evaluators"), help="evaluator folder (default: assets/evaluators)"

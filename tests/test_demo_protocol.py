@@ -45,3 +45,14 @@ def test_protocolgenerate_fors_at_its_guidance_scale() -> None:
     assert shape_guided.metadata["shape_guidance"] == str(other.shape_guidance).lower()
     assert clips[2.5].metadata["shape_guidance"] == str(GENERATION_SHAPE_GUIDANCE).lower()
     assert not np.allclose(shape_guided.body_pose, clips[2.5].body_pose)
+
+
+def test_protocols_generate_raw_when_asked() -> None:
+    """`raw` reaches `Odoriko.generate` through the one set of sampling options both protocols share."""
+    from odoriko_core.evaluation.results import ResultsConfig
+
+    model = Odoriko.untrained(TINY_MODEL)
+    sample = next(s for s in heldout_samples(ProtocolConfig(scan_limit=100)) if s.task == "t2m")
+    (cleaned,) = generate_for(model, sample, [sample.clip.shape], ProtocolConfig(steps=2))
+    (raw,) = generate_for(model, sample, [sample.clip.shape], ResultsConfig(steps=2, raw=True))
+    assert cleaned.metadata["cleanup"] == "contacts" and raw.metadata["cleanup"] == "raw"

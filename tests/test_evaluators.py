@@ -144,8 +144,8 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
     report, document = run_protocol(
         Odoriko.untrained(tiny), evaluators, config=config, skeleton=skeleton, log=lambda _: None
     )
-    titles = ("Evaluators", "Text to motion", "Per family", "Music to dance", "Table 5", "Shape rules", "Table 6")
-    for title in (*titles, "Estimation"):
+    titles = ("Evaluators", "Text to motion", "Per family", "Music to dance", "Table 5", "Physical", "Shape rules")
+    for title in (*titles, "Table 6", "Estimation"):
         assert title in report
     text = document["text_to_motion"]["rows"]
     assert list(text) == ["real", *SHAPE_ROWS]
@@ -159,6 +159,11 @@ def test_results_protocol_writes_every_table(evaluators: EvaluatorSet, skeleton:
     expected = dance_rows["true shape"]["hits"]["mean"] - dance_rows["true shape, shuffled music"]["hits"]["mean"]
     assert margin["margin"] == pytest.approx(expected) and margin["standard_error"] >= 0
     assert f"{margin['margin']:+.3f}, standard error" in report
+    physical = document["physical"]
+    assert list(physical["rows"]) == [f"text: {row}" for row in ("real", *SHAPE_ROWS)] + [
+        f"dance: {row}" for row in ("real", *SHAPE_ROWS, "true shape, shuffled music")
+    ]
+    assert len(physical["seam_pop"]["pops"]) == 2  # walks=2 caps the default 6
     assert set(document["samplers"]["rows"]) == {"UNIPC 1", "DDIM 2"}
     assert set(document["biomechanics"]) - {"seconds"} == {
         "walks/real",
@@ -224,7 +229,7 @@ def test_results_on_a_real_benchmark_in_its_own_format(
     report, document = run_protocol(
         untrained, evaluators, config=config, skeleton=skeleton, held=held, log=lambda _: None
     )
-    assert report.count("(no such held-out conditions in this data)") == 4
+    assert report.count("(no such held-out conditions in this data)") == 5  # text, dances, Table 5, physical, Table 6
     rows = document["estimation"]["rows"]
     assert set(rows) == {"true shape", "neutral body", "zero β (estimated gender)", "estimated shape"}
     assert all(np.isfinite(row["mpjpe"]["mean"]) for row in rows.values())

@@ -84,6 +84,9 @@ class ProtocolConfig:
     shape_guidance: bool = GENERATION_SHAPE_GUIDANCE
     smoothing: float = GENERATION_SMOOTHING
     """The pipeline's jitter filter; the beat check also reports the raw output (0)."""
+    raw: bool = False
+    """`Odoriko.generate`'s and `estimate`'s switch: True measures the network's motion without the
+    contact cleanup and the windows' cross-fade."""
 
 
 def heldout_samples(config: ProtocolConfig | ResultsConfig) -> Iterator[CorpusSample]:
@@ -140,6 +143,7 @@ def sampling_options(config: ProtocolConfig | ResultsConfig) -> dict[str, Any]:
         "guidance_min_timestep": config.guidance_min_timestep,
         "shape_guidance": config.shape_guidance,
         "smoothing": config.smoothing,
+        "raw": config.raw,
     }
 
 
@@ -155,7 +159,7 @@ def generate_for(
 ) -> list[MotionClip]:
     """Generate for a held-out clip's own condition (its first caption, or its music), as long as the clip,
     with `config`'s steps, guidance and smoothing; `seed` defaults to the clip's index and `options`
-    (steps, sampler) go to `Odoriko.generate`. Any config with those fields will do."""
+    (steps, sampler, num_frames) go to `Odoriko.generate`. Any config with those fields will do."""
     if sample.task == "m2d":
         condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
     else:
@@ -163,9 +167,8 @@ def generate_for(
     return model.generate(
         **condition,
         shapes=shapes,
-        num_frames=sample.clip.num_frames,
         seed=sample.index if seed is None else seed,
-        **{**sampling_options(config), **options},
+        **{"num_frames": sample.clip.num_frames, **sampling_options(config), **options},
     )
 
 
@@ -385,7 +388,7 @@ def estimation(model: Odoriko, conditions: Conditions, config: ProtocolConfig) -
     majority = max(("female", "male"), key=lambda g: sum(s.gender == g for s in training))
     correct, errors, baseline_errors, baseline_correct = [], [], [], []
     for sample in conditions.any:
-        result = model.estimate(keypoints=sample.keypoints_2d, steps=config.steps, seed=sample.index)
+        result = model.estimate(keypoints=sample.keypoints_2d, steps=config.steps, seed=sample.index, raw=config.raw)
         truth = sample.clip.shape
         correct.append(result.shape.gender == truth.gender)
         errors.append(np.abs(result.shape.betas_array() - truth.betas_array()))

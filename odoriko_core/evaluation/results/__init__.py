@@ -10,6 +10,8 @@ Sections (each a markdown table in docs/results.md and a dictionary in results.j
 - music to dance, the same four rows plus shuffled music: FID_k, FID_g, Div_k, Div_g, BAS, beat hits and
   the four shape metrics;
 - Table 5: HEA, HSA and MCD by gender for real and generated walks and dances, with Gender Acc;
+- physical: float, hover, skating, the lowest vertex, peak joint speed and jitter of the real and every
+  generated text and dance row, by family too, and the seam pop of 14 s walks (`evaluation.physical`);
 - shape rules: every rule of docs/corpus.md's table, two bodies from the same noise over several seeds,
   against the corpus's ratio (`evaluation.shape_rules`);
 - Table 6: UniPC at 1–50 steps and DDIM at 25, with the time per sample;

@@ -37,11 +37,15 @@ class ResultsConfig:
     repeats: int = 3
     shape_rule_seeds: int = 10
     """Seeds of the shape-rule table (each generates every body of every rule once)."""
+    seam_walks: int = 6
+    """Held-out walk captions generated 14 s long (two windows) for the physical table's seam pop."""
     steps: int = 25
     guidance: float = GENERATION_GUIDANCE_SCALE
     guidance_min_timestep: int = GENERATION_GUIDANCE_MIN_TIMESTEP
     shape_guidance: bool = GENERATION_SHAPE_GUIDANCE
     smoothing: float = GENERATION_SMOOTHING
+    raw: bool = False
+    """True: every section reads the network's motion, without the contact cleanup (`--raw`)."""
     corpus_seed: int = 0
     first_index: int = 100_000
     scan_limit: int = 60_000
@@ -49,9 +53,18 @@ class ResultsConfig:
     @classmethod
     def quick(cls) -> ResultsConfig:
         """For comparing checkpoints during training: a quarter of the text samples, half the dances, one
-        repeat, five shape-rule seeds, and no sampler table (Table 6 alone costs 4.6 guided 25-step runs per
-        caption)."""
-        return cls(captions=64, dances=24, walks=32, estimations=24, sampler_rows=(), repeats=1, shape_rule_seeds=5)
+        repeat, five shape-rule seeds, three long walks, and no sampler table (Table 6 alone costs 4.6 guided
+        25-step runs per caption)."""
+        return cls(
+            captions=64,
+            dances=24,
+            walks=32,
+            estimations=24,
+            sampler_rows=(),
+            repeats=1,
+            shape_rule_seeds=5,
+            seam_walks=3,
+        )
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ def estimation_table(reader: Reader, held: HeldOut, config: ResultsConfig) -> tu
     }
     correct, beta_errors = [], []
     for sample in held.estimations:
-        result = model.estimate(keypoints=sample.keypoints_2d, steps=config.steps, seed=sample.index)
+        result = model.estimate(keypoints=sample.keypoints_2d, steps=config.steps, seed=sample.index, raw=config.raw)
         truth = sample.clip
         frames = min(truth.num_frames, result.clip.num_frames)
         truth = truth.slice(0, frames)

@@ -52,7 +52,9 @@ def _constant_note(reference: dict[str, np.ndarray]) -> str:
 
 def music_to_dance(
     reader: Reader, held: HeldOut, config: ResultsConfig
-) -> tuple[list[str], dict[str, Any], list[MotionClip]]:
+) -> tuple[list[str], dict[str, Any], dict[str, list[MotionClip]]]:
+    """The section's lines and dictionary, and the first repeat's clips by row (Table 5 and the physical
+    table read them)."""
     samples = held.dances_a
     reference_joints = [reader.joints(s.clip) for s in held.dances_b]
     reference = {
@@ -64,7 +66,7 @@ def music_to_dance(
     runs: list[dict[str, Values]] = []
     hits_with_music: list[np.ndarray] = []  # per repeat, each dance's hit rate with its own music
     hits_shuffled: list[np.ndarray] = []
-    first_true_shape: list[MotionClip] = []
+    first: dict[str, list[MotionClip]] = {}
     shuffle = np.random.default_rng(config.corpus_seed)
     musics = [reader.model.encode_music(s.music_path, offset_s=s.music_offset_s) for s in samples]
     for repeat in range(config.repeats):
@@ -87,7 +89,7 @@ def music_to_dance(
         hits_with_music.append(scored[SHAPE_ROWS[0]][1])
         hits_shuffled.append(scored[rows[-1]][1])
         if repeat == 0:
-            first_true_shape = generated[SHAPE_ROWS[0]]
+            first = generated
     table = {"real": {k: interval([v]) for k, v in real.items()}, **over_repeats(runs)}
     columns = {
         "fid_k": "FID_k",
@@ -123,7 +125,7 @@ def music_to_dance(
         "",
         *markdown_table("dance (shape awareness, Table 4)", table, SHAPE_COLUMNS),
     ]
-    return lines, document, first_true_shape
+    return lines, document, first
 
 
 def biomechanics(

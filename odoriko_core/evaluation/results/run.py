@@ -12,6 +12,7 @@ from odoriko_core.evaluation.features import ReferenceSkeleton
 from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig, collect
 from odoriko_core.evaluation.results.keypoints import estimation_table
 from odoriko_core.evaluation.results.music import biomechanics, music_to_dance
+from odoriko_core.evaluation.results.physical import PHYSICAL_TITLE, physical
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS, Reader
 from odoriko_core.evaluation.results.rules import SHAPE_RULES_TITLE, shape_rules
 from odoriko_core.evaluation.results.text import per_family, samplers, text_to_motion
@@ -100,7 +101,13 @@ def run_protocol(
         "Gender and gait (Table 5)",
         "biomechanics",
         [*held.walks, *held.dances_a],
-        lambda: biomechanics(reader, held, config, [] if dances is None else dances[2]),
+        lambda: biomechanics(reader, held, config, [] if dances is None else dances[2][SHAPE_ROWS[0]]),
+    )
+    timed(
+        PHYSICAL_TITLE,
+        "physical",
+        [*held.text_a, *held.dances_a],
+        lambda: physical(model, held, config, None if text is None else text[2], None if dances is None else dances[2]),
     )
     # The rules are the corpus's, on its bundled body's βs: a real benchmark's run leaves them to the corpus's.
     timed(
