@@ -61,6 +61,7 @@ from odoriko_core.motion import (
     ground,
 )
 from odoriko_core.motion.cleanup import clean_contacts
+from odoriko_core.motion.contacts import CONTACT_SPEED
 from odoriko_core.motion.smoothing import check_smoothing, smooth_features
 
 logger = logging.getLogger(__name__)
@@ -73,6 +74,12 @@ MAX_SEED = 2**63 - 1
 GENERATION_SMOOTHING = 0.75
 """σ (frames) of the default jitter filter on generated motion (`odoriko_core.motion.smoothing`): the σ at
 which the demo generator's dances shake as much as the corpus's (docs/training-notebook.md)."""
+ESTIMATION_CONTACT_SPEED = 0.02
+"""m/frame: an estimated foot slower than this is planted and locked; a generated one below 0.05
+(`motion.contacts.CONTACT_SPEED`). The keypoints already say where an estimated foot is, and locking every
+foot under 5 cm/frame bent legs away from them: on 16 held-out corpus clips the root-relative MPJPE was
+75.8 mm raw, 81.6 mm locked at 5 cm/frame and 76.7 mm at 2 cm/frame (the grounding alone changes nothing
+root-relative; `benchmarks/probes/estimation_cleanup.py`)."""
 ESTIMATION_SMOOTHING = 0.75
 """The same filter on estimated motion, which without it shakes 2.4× as hard as the corpus clip it came from
 (16 held-out clips: 2.36 cm/frame² against 1.00; 0.81 with this filter)."""
@@ -399,7 +406,10 @@ class Odoriko:
             "cleanup": "raw" if raw else "contacts",
             "body_model": self.body_model_id,
         }
-        return [self._decode(features[index], shape, metadata, raw=raw) for index, shape in enumerate(shapes)]
+        return [
+            self._decode(features[index], shape, metadata, raw=raw, contact_speed=CONTACT_SPEED)
+            for index, shape in enumerate(shapes)
+        ]
 
     def _generate_windows(
         self,
@@ -448,10 +458,12 @@ class Odoriko:
             output[:, start:stop] = result.x0
         return self.checkpoint.generation_stats.denormalize(output)
 
-    def _decode(self, features: Tensor, shape: Shape, metadata: dict[str, str], *, raw: bool) -> MotionClip:
+    def _decode(
+        self, features: Tensor, shape: Shape, metadata: dict[str, str], *, raw: bool, contact_speed: float
+    ) -> MotionClip:
         body = self.body(shape.gender)
         clip = decode(features.double(), shape=shape, body=body, metadata=metadata)
-        return ground(clip, body, over="all_frames") if raw else clean_contacts(clip, body)
+        return ground(clip, body, over="all_frames") if raw else clean_contacts(clip, body, contact_speed=contact_speed)
 
     # -------------------------------------------------------------------------------------- estimation
     def estimate(
@@ -526,7 +538,7 @@ class Odoriko:
             "body_model": self.body_model_id,
         }
         return EstimationResult(
-            clip=self._decode(features, shape, metadata, raw=raw),
+            clip=self._decode(features, shape, metadata, raw=raw, contact_speed=ESTIMATION_CONTACT_SPEED),
             shape=shape,
             male_probability=male_probability,
             keypoints=encoded.tokens.numpy().reshape(num_frames, -1, 3).copy(),

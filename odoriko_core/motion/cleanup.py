@@ -24,7 +24,7 @@ from smplx.lbs import batch_rigid_transform
 
 from odoriko_core.body.model import BodyModel
 from odoriko_core.motion.clip import MotionClip
-from odoriko_core.motion.contacts import ANKLES, TOES, FootContacts, foot_contacts, stances
+from odoriko_core.motion.contacts import ANKLES, CONTACT_SPEED, TOES, FootContacts, foot_contacts, stances
 from odoriko_core.motion.kinematics import _check_body
 from odoriko_core.rotations import (
     axis_angle_to_matrix,
@@ -181,9 +181,10 @@ def _lifted(clip: MotionClip, offset: np.ndarray) -> MotionClip:
     return MotionClip(clip.global_orient, clip.body_pose, transl, clip.shape, fps=clip.fps, metadata=clip.metadata)
 
 
-def clean_contacts(clip: MotionClip, body: BodyModel) -> MotionClip:
-    """Ground each frame on its supporting foot, lock planted feet, and keep every vertex above the floor."""
-    contacts = foot_contacts(clip, body)
+def clean_contacts(clip: MotionClip, body: BodyModel, *, contact_speed: float = CONTACT_SPEED) -> MotionClip:
+    """Ground each frame on its supporting foot, lock planted feet, and keep every vertex above the floor.
+    A foot faster than `contact_speed` (m/frame) is swinging and left as it is."""
+    contacts = foot_contacts(clip, body, speed_limit=contact_speed)
     locked = lock_feet(_lifted(clip, support_offsets(contacts)), body, contacts)
     below = np.maximum(-lowest_heights(locked, body), 0.0)
     if below.any():  # a hand or knee under the floor: lift those frames, eased in and out

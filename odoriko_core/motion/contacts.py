@@ -87,15 +87,18 @@ def foot_speeds(joints: np.ndarray) -> np.ndarray:
     return np.concatenate((speed[:1], speed), axis=0) if len(speed) else np.zeros((len(joints), 2))
 
 
-def foot_contacts(clip: MotionClip, body: BodyModel, *, joints: np.ndarray | None = None) -> FootContacts:
-    """Contacts of every frame; `joints` (T, 24, 3), when the caller has them, saves a forward pass."""
+def foot_contacts(
+    clip: MotionClip, body: BodyModel, *, joints: np.ndarray | None = None, speed_limit: float = CONTACT_SPEED
+) -> FootContacts:
+    """Contacts of every frame; a foot faster than `speed_limit` (m/frame) is not in contact. `joints`
+    (T, 24, 3), when the caller has them, saves a forward pass."""
     heights = sole_heights(clip, body)
     joints = clip_joints(clip, body).numpy() if joints is None else joints
     speed = foot_speeds(joints)
     lower = heights.min(axis=1)
     floor = percentile_filter(lower, FLOOR_PERCENTILE, size=min(FLOOR_WINDOW, len(lower)), mode="nearest")
     flight = lower - floor > FLIGHT_HEIGHT
-    contact = (heights - floor[:, None] < CONTACT_HEIGHT) & (speed < CONTACT_SPEED) & ~flight[:, None]
+    contact = (heights - floor[:, None] < CONTACT_HEIGHT) & (speed < speed_limit) & ~flight[:, None]
     flat = contact.copy()
     for joints_of_foot in (ANKLES, TOES):
         above = joints[:, joints_of_foot, 2] - floor[:, None]
