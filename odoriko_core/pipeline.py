@@ -32,6 +32,7 @@ from torch import Tensor
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.checkpoint import DEMO_CHECKPOINT, Checkpoint, CheckpointError, load_checkpoint, save_checkpoint
+from odoriko_core.checks import check_flag, check_integer, check_number
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.conditions.music import MusicEncoder
@@ -57,6 +58,7 @@ from odoriko_core.motion import (
     MOTION_FPS,
     MotionClip,
     MotionStats,
+    check_fps,
     decode,
     ground,
 )
@@ -163,17 +165,6 @@ class _Inpainted:
         weight = self.weight.to(x0)[None, :, None]
         x0[:, :frames] = weight * self.known.to(x0) + (1 - weight) * x0[:, :frames]
         return DenoiserOutput(x0=x0, gender_logits=out.gender_logits, betas=out.betas)
-
-
-def _check_integer(name: str, value: object, low: int, high: int) -> None:
-    """An integer argument: a float, a bool or a number out of range fails here, naming it, not in torch."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not low <= value <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-
-
-def _check_flag(name: str, value: object) -> None:
-    if not isinstance(value, bool):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
 
 
 class Odoriko:
@@ -346,16 +337,16 @@ class Odoriko:
         shapes = list(shapes)
         if not 1 <= len(shapes) <= MAX_BODIES or not all(isinstance(shape, Shape) for shape in shapes):
             raise ValueError(f"shapes must be 1 to {MAX_BODIES} Shape objects")
-        _check_integer("steps", steps, 1, MAX_FRAMES)
-        _check_integer("seed", seed, 0, MAX_SEED)
+        steps = check_integer("steps", steps, 1, MAX_FRAMES)
+        seed = check_integer("seed", seed, 0, MAX_SEED)
         if num_frames is not None:
-            _check_integer("num_frames", num_frames, 2, MAX_FRAMES)
-        if isinstance(guidance, bool) or not isinstance(guidance, int | float) or not 0 <= guidance <= MAX_GUIDANCE:
-            raise ValueError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {guidance!r}")
-        _check_integer("guidance_min_timestep", guidance_min_timestep, 0, NUM_TRAIN_TIMESTEPS)
-        _check_flag("shape_guidance", shape_guidance)
-        check_smoothing(smoothing)
-        _check_flag("raw", raw)
+            num_frames = check_integer("num_frames", num_frames, 2, MAX_FRAMES)
+        guidance = check_number("guidance", guidance, 0, MAX_GUIDANCE)
+        guidance_min_timestep = check_integer("guidance_min_timestep", guidance_min_timestep, 0, NUM_TRAIN_TIMESTEPS)
+        shape_guidance = check_flag("shape_guidance", shape_guidance)
+        lock_noise = check_flag("lock_noise", lock_noise)
+        smoothing = check_smoothing(smoothing)
+        raw = check_flag("raw", raw)
         encoded_text = self.text_encoder.encode(text) if text is not None else None
         encoded_music = self.encode_music(music, offset_s=music_offset_s) if music is not None else None
         if num_frames is None:
@@ -481,10 +472,16 @@ class Odoriko:
     ) -> EstimationResult:
         """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video; `smoothing` and `raw` as in
         `generate`."""
-        check_smoothing(smoothing)
-        _check_flag("raw", raw)
+        steps = check_integer("steps", steps, 1, MAX_FRAMES)
+        seed = check_integer("seed", seed, 0, MAX_SEED)
+        if source_fps is not None:
+            source_fps = check_fps("source_fps", source_fps)
+        smoothing = check_smoothing(smoothing)
+        raw = check_flag("raw", raw)
         if (keypoints is None) == (video is None):
             raise ValueError("give exactly one of keypoints or video")
+        if isinstance(keypoints, np.ndarray) and keypoints.dtype.kind not in "iuf":
+            raise ValueError(f"keypoints must be a real-valued array, got {keypoints.dtype}")
         if video is not None:
             from odoriko_core.conditions.video import VideoEncoder
 

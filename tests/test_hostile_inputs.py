@@ -8,6 +8,7 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from safetensors.torch import save_file
@@ -98,7 +99,7 @@ GENERATE_CASES: list[tuple[str, dict, str]] = [
     ("guidance from t 51", {"guidance_min_timestep": 51}, r"guidance_min_timestep must be an integer in \[0, 50\]"),
     ("guidance from t 2.5", {"guidance_min_timestep": 2.5}, "guidance_min_timestep must be an integer"),
     ("shape guidance 'yes'", {"shape_guidance": "yes"}, "shape_guidance must be True or False"),
-    ("smoothing 1e6", {"smoothing": 1e6}, r"smoothing must be a number of frames in \[0, 10\]"),
+    ("smoothing 1e6", {"smoothing": 1e6}, r"smoothing must be a number in \[0, 10\]"),
     ("seed -1", {"seed": -1}, "seed must be an integer"),
     ("seed 2**64", {"seed": 2**64}, "seed must be an integer"),
     ("seed 1.5", {"seed": 1.5}, "seed must be an integer"),
@@ -111,6 +112,7 @@ GENERATE_CASES: list[tuple[str, dict, str]] = [
     ("punctuation prompt", {"text": "?!…"}, "prompt is empty"),
     ("music offset NaN", {"text": None, "music": str(TRACK), "music_offset_s": float("nan")}, "non-negative number"),
     ("no shapes", {"shapes": []}, "shapes must be 1 to"),
+    ("lock noise 1", {"lock_noise": 1}, "lock_noise must be True or False"),
 ]
 
 
@@ -118,6 +120,91 @@ GENERATE_CASES: list[tuple[str, dict, str]] = [
 def test_generate_refuses_out_of_range_arguments(model, case: str, arguments: dict, message: str) -> None:  # noqa: ANN001
     with pytest.raises(ValueError, match=message):
         model.generate(**{"text": "a person walks", "num_frames": 20, "steps": 2, **arguments})
+
+
+NUMPY_GENERATE_CASES: list[tuple[str, dict]] = [
+    ("seed int64", {"seed": np.int64(3)}),
+    ("guidance float32", {"guidance": np.float32(2.5)}),
+    ("smoothing float32", {"smoothing": np.float32(0.75)}),
+    ("flags numpy bools", {"shape_guidance": np.True_, "raw": np.False_, "lock_noise": np.True_}),
+]
+
+
+@pytest.mark.parametrize(("case", "arguments"), NUMPY_GENERATE_CASES, ids=[c[0] for c in NUMPY_GENERATE_CASES])
+def test_generate_takes_numpy_scalars_as_python_numbers(model, case: str, arguments: dict) -> None:  # noqa: ANN001
+    common = {"text": "a person walks", "num_frames": 20, "steps": 2}
+    expected = model.generate(**{**common, **{k: v.item() for k, v in arguments.items()}})[0]
+    clip = model.generate(**{**common, **arguments})[0]
+    np.testing.assert_array_equal(clip.body_pose, expected.body_pose)
+    assert all("np." not in value for value in clip.metadata.values()), clip.metadata
+
+
+def _keypoints() -> np.ndarray:
+    return np.random.default_rng(0).uniform(0, 500, (30, 18, 3))
+
+
+ESTIMATE_CASES: list[tuple[str, dict, str]] = [
+    ("steps True", {"steps": True}, "steps must be an integer"),
+    ("steps 0", {"steps": 0}, "steps must be an integer"),
+    ("steps 2.5", {"steps": 2.5}, "steps must be an integer"),
+    ("seed -1", {"seed": -1}, "seed must be an integer"),
+    ("seed 1e30", {"seed": 10**30}, "seed must be an integer"),
+    ("seed numpy True", {"seed": np.True_}, "seed must be an integer"),
+    ("fps inf", {"source_fps": float("inf")}, r"source_fps must be a number in \[1, 1000\]"),
+    ("fps NaN", {"source_fps": float("nan")}, "source_fps must be a number"),
+    ("fps 1e-300", {"source_fps": 1e-300}, "source_fps must be a number"),
+    ("fps 1e300", {"source_fps": 1e300}, "source_fps must be a number"),
+    ("fps True", {"source_fps": True}, "source_fps must be a number"),
+    ("fps '30'", {"source_fps": "30"}, "source_fps must be a number"),
+    ("complex keypoints", {"keypoints": _keypoints().astype(complex)}, "real-valued"),
+    ("string keypoints", {"keypoints": _keypoints().astype(str)}, "real-valued"),
+    ("raw 1", {"raw": 1}, "raw must be True or False"),
+]
+
+
+@pytest.mark.parametrize(("case", "arguments", "message"), ESTIMATE_CASES, ids=[c[0] for c in ESTIMATE_CASES])
+def test_estimate_refuses_out_of_range_arguments(model, case: str, arguments: dict, message: str) -> None:  # noqa: ANN001
+    with pytest.raises(ValueError, match=message):
+        model.estimate(**{"keypoints": _keypoints(), "steps": 2, **arguments})
+
+
+def test_estimate_takes_numpy_scalars_as_python_numbers(model) -> None:  # noqa: ANN001
+    numpy = model.estimate(keypoints=_keypoints(), steps=np.int64(2), seed=np.int32(4), source_fps=np.float32(30))
+    python = model.estimate(keypoints=_keypoints(), steps=2, seed=4, source_fps=30.0)
+    np.testing.assert_array_equal(numpy.clip.body_pose, python.clip.body_pose)
+    assert numpy.clip.metadata["seed"] == "4"
+
+
+def _clip_arguments(**changes: object) -> dict:
+    return {
+        "global_orient": np.zeros((5, 3)),
+        "body_pose": np.zeros((5, 21, 3)),
+        "transl": np.zeros((5, 3)),
+        **changes,
+    }
+
+
+CLIP_CASES: list[tuple[str, dict, str]] = [
+    ("complex poses", {"body_pose": np.zeros((5, 21, 3), dtype=complex) + 1j}, "body_pose must be real numbers"),
+    ("complex root", {"global_orient": np.zeros((5, 3), dtype=np.complex64)}, "global_orient must be real"),
+    ("complex translation", {"transl": np.zeros((5, 3)) + 0j}, "transl must be real numbers"),
+    ("fps 1e-300", {"fps": 1e-300}, r"fps must be a number in \[1, 1000\]"),
+    ("fps 1e300", {"fps": 1e300}, "fps must be a number"),
+    ("fps inf", {"fps": float("inf")}, "fps must be a number"),
+    ("fps True", {"fps": True}, "fps must be a number"),
+]
+
+
+@pytest.mark.parametrize(("case", "changes", "message"), CLIP_CASES, ids=[c[0] for c in CLIP_CASES])
+def test_a_clip_of_complex_poses_or_absurd_fps_is_refused(case: str, changes: dict, message: str) -> None:
+    import warnings
+
+    from odoriko_core.motion import MotionClip
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a cast "with a warning" is not a refusal
+        with pytest.raises(ValueError, match=message):
+            MotionClip(**_clip_arguments(**changes))
 
 
 @pytest.mark.parametrize("betas", [[1e9] + [0] * 9, [float("inf")] + [0] * 9, [0] * 9, ["tall"] * 10])

@@ -8,14 +8,29 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from odoriko_core.body.shape import Shape
+from odoriko_core.checks import check_number
 from odoriko_core.skeleton import NUM_BODY_JOINTS
 
 MOTION_FPS = 20.0
 MAX_WINDOW_FRAMES = 196
+MIN_FPS, MAX_FPS = 1.0, 1000.0
+"""The frame rates a clip or a keypoint sequence may declare: mocap runs at 30-250 fps and video at up to a
+few hundred; a rate outside (1e-300, 1e300, inf) sizes resampling from nonsense."""
+
+
+def check_fps(name: str, value: object) -> float:
+    """A frame rate as a float, if it is a real number in [MIN_FPS, MAX_FPS]."""
+    return check_number(name, value, MIN_FPS, MAX_FPS)
+
+
+def _real_array(value: object, *, name: str) -> np.ndarray:
+    if np.iscomplexobj(value):  # numpy would drop the imaginary part with a mere warning
+        raise ValueError(f"{name} must be real numbers, got complex values")
+    return np.asarray(value, dtype=np.float64)
 
 
 def _finite_array(value: object, *, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.asarray(value, dtype=np.float64)
+    array = _real_array(value, name=name)
     if array.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -39,7 +54,7 @@ class MotionClip:
     metadata: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        global_orient = np.asarray(self.global_orient, dtype=np.float64)
+        global_orient = _real_array(self.global_orient, name="global_orient")
         if global_orient.ndim != 2 or global_orient.shape[0] < 1:
             raise ValueError(f"global_orient must have shape (T, 3), got {global_orient.shape}")
         frames = global_orient.shape[0]
@@ -50,8 +65,7 @@ class MotionClip:
         object.__setattr__(self, "transl", _finite_array(self.transl, name="transl", shape=(frames, 3)))
         if not isinstance(self.shape, Shape):
             raise ValueError(f"shape must be a Shape, got {type(self.shape).__name__}")
-        if not (np.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"fps must be positive, got {self.fps}")
+        object.__setattr__(self, "fps", check_fps("fps", self.fps))
         object.__setattr__(self, "metadata", {str(k): str(v) for k, v in dict(self.metadata).items()})
 
     @property

@@ -16,6 +16,8 @@ import torch
 from scipy.ndimage import gaussian_filter1d
 from torch import Tensor
 
+from odoriko_core.checks import check_number
+
 __all__ = ["check_smoothing", "smooth_features"]
 
 
@@ -23,9 +25,9 @@ MAX_SMOOTHING = 10.0
 """Frames; a σ of half a second already blurs every motion into a drift, and the kernel's cost grows with it."""
 
 
-def check_smoothing(sigma: float) -> None:
-    if isinstance(sigma, bool) or not isinstance(sigma, int | float) or not 0 <= sigma <= MAX_SMOOTHING:
-        raise ValueError(f"smoothing must be a number of frames in [0, {MAX_SMOOTHING:g}], got {sigma!r}")
+def check_smoothing(sigma: float) -> float:
+    """σ in frames as a float (numpy scalars too), if it is in [0, MAX_SMOOTHING]."""
+    return check_number("smoothing", sigma, 0, MAX_SMOOTHING)
 
 
 def smooth_features(features: Tensor, *, sigma: float) -> Tensor:
