@@ -12,7 +12,10 @@ import math
 
 import numpy as np
 
-__all__ = ["check_flag", "check_integer", "check_number"]
+__all__ = ["MAX_SEED", "check_flag", "check_integer", "check_number", "check_seed"]
+
+MAX_SEED = 2**63 - 1
+"""The largest seed torch's generator takes; a negative one it would read as another seed."""
 
 
 def check_integer(name: str, value: object, low: int, high: int) -> int:
@@ -35,3 +38,7 @@ def check_flag(name: str, value: object) -> bool:
     if not isinstance(value, bool | np.bool_):
         raise ValueError(f"{name} must be True or False, got {value!r}")
     return bool(value)
+
+
+def check_seed(name: str, value: object) -> int:
+    return check_integer(name, value, 0, MAX_SEED)

@@ -10,11 +10,13 @@ import dataclasses
 import math
 import os
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
+from odoriko_core.checks import check_integer, check_seed
+from odoriko_core.motion.clip import check_fps
 
 if TYPE_CHECKING:
     from odoriko_core.model.config import OdorikoConfig
@@ -52,6 +54,28 @@ def _finite(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return value
+
+
+_Value = TypeVar("_Value")
+
+
+def _checked(parse: Callable[[str], object], check: Callable[[object], _Value]) -> Callable[[str], _Value]:
+    """An argparse type that holds the flag to the API's own check, so a bad value ends at parsing, in
+    the API's words, before a model is loaded."""
+
+    def convert(text: str) -> _Value:
+        try:
+            return check(parse(text))
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from error
+
+    return convert
+
+
+_seed = _checked(int, lambda value: check_seed("seed", value))
+_count = _checked(int, lambda value: check_integer("the count", value, 1, sys.maxsize))
+_threads = _checked(int, lambda value: check_integer("threads", value, 0, 1024))
+_fps = _checked(_finite, lambda value: check_fps("fps", value))
 
 
 def _video_size(text: str) -> tuple[int, int]:
@@ -471,14 +495,14 @@ def _dataset_samples(args: argparse.Namespace, *, split: str | None) -> list:
 def _add_model_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", default=None, help="checkpoint directory (default: the shipped demo)")
     parser.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
-    parser.add_argument("--steps", type=int, default=25, help="sampling steps (default: 25)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--steps", type=_count, default=25, help="sampling steps (default: 25)")
+    parser.add_argument("--seed", type=_seed, default=0, help="random seed (default: 0)")
 
 
 def _add_smoothing_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--smoothing",
-        type=float,
+        type=_finite,
         default=None,
         help="σ in frames of the Gaussian that filters the motion's jitter (default: the pipeline's, 0.75; 0: raw)",
     )
@@ -554,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     source = estimate.add_mutually_exclusive_group(required=True)
     source.add_argument("--keypoints", default=None, help="OpenPose JSON folder or .npy/.npz (frames, 18, 3)")
     source.add_argument("--video", default=None, help="a video file (needs the optional pose detector)")
-    estimate.add_argument("--fps", type=_finite, default=None, help="frame rate of the keypoints (default: 20)")
+    estimate.add_argument("--fps", type=_fps, default=None, help="frame rate of the keypoints (default: 20)")
     _add_model_flags(estimate)
     _add_smoothing_flag(estimate)
     _add_output_flags(estimate)
@@ -578,7 +602,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a continuation of --generator's: the generator's weights become (1 - w)·generator + w·blend",
     )
     assembled.add_argument(
-        "--blend-weight", type=float, default=0.5, metavar="W", help="w of --blend, in [0, 1] (default: 0.5)"
+        "--blend-weight", type=_finite, default=0.5, metavar="W", help="w of --blend, in [0, 1] (default: 0.5)"
     )
     assembled.add_argument("--out", required=True, help="the new checkpoint folder")
     assembled.add_argument("--overwrite", action="store_true")
@@ -594,14 +618,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.add_argument(
         "--paired-shape-weight",
-        type=float,
+        type=_finite,
         default=0.0,
         help="weight of the paired-shape term: half of each batch is the other half's clips on other bodies",
     )
     _add_dataset_flags(train)
     train.add_argument("--config", choices=("demo", "paper"), default="demo", help="model size (default: demo)")
-    train.add_argument("--steps", type=int, default=10_000)
-    train.add_argument("--minutes", type=float, default=None, help="stop (and save) after this much training time")
+    train.add_argument("--steps", type=_count, default=10_000)
+    train.add_argument("--minutes", type=_finite, default=None, help="stop (and save) after this much training time")
     train.add_argument(
         "--frames-per-token", type=int, default=None, help="the generator's temporal patch size (default: the config's)"
     )
@@ -619,45 +643,48 @@ def build_parser() -> argparse.ArgumentParser:
         help="whether the proportions also reach the estimator's gender and β directly (default: the "
         "--init-from checkpoint's, else the config's)",
     )
-    train.add_argument("--batch-size", type=int, default=32, help="generation samples per step, all ranks")
-    train.add_argument("--estimation-batch-size", type=int, default=16, help="estimation samples per step")
-    train.add_argument("--estimation-max-frames", type=int, default=64, help="longest estimation window")
-    train.add_argument("--lr", type=float, default=1e-4)
+    train.add_argument("--batch-size", type=_count, default=32, help="generation samples per step, all ranks")
+    train.add_argument("--estimation-batch-size", type=_count, default=16, help="estimation samples per step")
+    train.add_argument("--estimation-max-frames", type=_count, default=64, help="longest estimation window")
+    train.add_argument("--lr", type=_finite, default=1e-4)
     train.add_argument(
         "--lr-decay-steps",
         type=int,
         default=0,
         help="lower --lr linearly to zero over the last N of --steps (default 0: constant)",
     )
-    train.add_argument("--ema-decay", type=float, default=0.9999)
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--ema-decay", type=_finite, default=0.9999)
+    train.add_argument("--seed", type=_seed, default=0)
     train.add_argument(
-        "--velocity-loss-weight", type=float, default=0.0, help="MDM's velocity term (default 0, the paper's loss)"
+        "--velocity-loss-weight", type=_finite, default=0.0, help="MDM's velocity term (default 0, the paper's loss)"
     )
     train.add_argument(
         "--speed-loss-weight",
-        type=float,
+        type=_finite,
         default=0.0,
         help="weight of the speed term, (|Δx̂0| − |Δx0|)² per frame (default 0, the paper's loss)",
     )
     train.add_argument(
-        "--dance-fraction", type=float, default=None, help="share of dances per generation batch (default: the data's)"
+        "--dance-fraction",
+        type=_finite,
+        default=None,
+        help="share of dances per generation batch (default: the data's)",
     )
     train.add_argument(
         "--music-high-noise-probability",
-        type=float,
+        type=_finite,
         default=0.0,
         help="how often a dance trains at the upper half of the noise levels (default 0, uniform)",
     )
     train.add_argument(
         "--low-noise-probability",
-        type=float,
+        type=_finite,
         default=0.0,
         help="how often a sample trains at the lowest noise levels, t < 6 (default 0, uniform)",
     )
     train.add_argument(
         "--text-token-drop-probability",
-        type=float,
+        type=_finite,
         default=0.0,
         help="how often each caption token but the first is masked out in training (default 0)",
     )
@@ -671,8 +698,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--init-from", default=None, help="checkpoint folder to start a new run from (tensors that fit are copied)"
     )
-    train.add_argument("--save-every", type=int, default=500)
-    train.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    train.add_argument("--save-every", type=_count, default=500)
+    train.add_argument("--threads", type=_threads, default=0, help="torch CPU threads (default: torch's choice)")
     train.add_argument("--cpu", action="store_true", help="train on the CPU even when a GPU is present")
     train.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
     train.set_defaults(handler=_train)
@@ -712,18 +739,18 @@ def build_parser() -> argparse.ArgumentParser:
     evaluators.add_argument(
         "--out", default=str(_ASSETS / "evaluators"), help="output folder (default: assets/evaluators)"
     )
-    evaluators.add_argument("--steps", type=int, default=None, help="steps per evaluator (default: 1200)")
-    evaluators.add_argument("--batch-size", type=int, default=None, help="clips per step (default: 32)")
-    evaluators.add_argument("--seed", type=int, default=0)
-    evaluators.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    evaluators.add_argument("--steps", type=_count, default=None, help="steps per evaluator (default: 1200)")
+    evaluators.add_argument("--batch-size", type=_count, default=None, help="clips per step (default: 32)")
+    evaluators.add_argument("--seed", type=_seed, default=0)
+    evaluators.add_argument("--threads", type=_threads, default=0, help="torch CPU threads (default: torch's choice)")
     evaluators.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
     evaluators.set_defaults(handler=_train_evaluators)
 
     corpus = commands.add_parser("build-corpus", help="generate the procedural shape-aware corpus (deterministic)")
     corpus.add_argument("--out", required=True, help="output folder")
-    corpus.add_argument("--size", type=int, default=None, help="number of clips (default: the corpus's 4000)")
-    corpus.add_argument("--seed", type=int, default=None, help="corpus seed (default: 0)")
-    corpus.add_argument("--workers", type=int, default=1, help="processes")
+    corpus.add_argument("--size", type=_count, default=None, help="number of clips (default: the corpus's 4000)")
+    corpus.add_argument("--seed", type=_seed, default=None, help="corpus seed (default: 0)")
+    corpus.add_argument("--workers", type=_count, default=1, help="processes")
     corpus.add_argument(
         "--body-stream",
         type=int,

@@ -32,7 +32,7 @@ from torch import Tensor
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.checkpoint import DEMO_CHECKPOINT, Checkpoint, CheckpointError, load_checkpoint, save_checkpoint
-from odoriko_core.checks import check_flag, check_integer, check_number
+from odoriko_core.checks import check_flag, check_integer, check_number, check_seed
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.conditions.keypoints import KeypointEncoder
 from odoriko_core.conditions.music import MusicEncoder
@@ -72,7 +72,6 @@ MAX_BODIES = 8
 MAX_FRAMES = int(60 * MOTION_FPS)
 MAX_GUIDANCE = 20.0
 """Past this the guided prediction leaves anything the model was trained on (guidance 1e9 sent a root 49 m)."""
-MAX_SEED = 2**63 - 1
 GENERATION_SMOOTHING = 0.75
 """σ (frames) of the default jitter filter on generated motion (`odoriko_core.motion.smoothing`): the σ at
 which the demo generator's dances shake as much as the corpus's (docs/training-notebook.md)."""
@@ -338,7 +337,7 @@ class Odoriko:
         if not 1 <= len(shapes) <= MAX_BODIES or not all(isinstance(shape, Shape) for shape in shapes):
             raise ValueError(f"shapes must be 1 to {MAX_BODIES} Shape objects")
         steps = check_integer("steps", steps, 1, MAX_FRAMES)
-        seed = check_integer("seed", seed, 0, MAX_SEED)
+        seed = check_seed("seed", seed)
         if num_frames is not None:
             num_frames = check_integer("num_frames", num_frames, 2, MAX_FRAMES)
         guidance = check_number("guidance", guidance, 0, MAX_GUIDANCE)
@@ -473,7 +472,7 @@ class Odoriko:
         """Motion and body shape (ĝ, β̂) from OpenPose-18 keypoints or a video; `smoothing` and `raw` as in
         `generate`."""
         steps = check_integer("steps", steps, 1, MAX_FRAMES)
-        seed = check_integer("seed", seed, 0, MAX_SEED)
+        seed = check_seed("seed", seed)
         if source_fps is not None:
             source_fps = check_fps("source_fps", source_fps)
         smoothing = check_smoothing(smoothing)

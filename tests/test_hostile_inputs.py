@@ -295,6 +295,48 @@ def test_the_cli_refuses_non_finite_numbers(value: str, capsys: pytest.CaptureFi
     assert exited.value.code == 2 and "finite" in capsys.readouterr().err
 
 
+CLI_FLAG_CASES: list[tuple[str, list[str], str]] = [
+    ("generate seed -1", ["generate", "--text", "a walk", "--seed", "-1"], r"seed must be an integer in \[0, "),
+    ("estimate seed 10**30", ["estimate", "--keypoints", "k.npy", "--seed", str(10**30)], "seed must be an integer"),
+    ("estimate fps 1e-300", ["estimate", "--keypoints", "k.npy", "--fps", "1e-300"], r"fps must be a number in \[1, "),
+    ("estimate fps 1e300", ["estimate", "--keypoints", "k.npy", "--fps", "1e300"], "fps must be a number"),
+    ("estimate steps 0", ["estimate", "--keypoints", "k.npy", "--steps", "0"], "must be an integer in"),
+    ("generate smoothing inf", ["generate", "--text", "a walk", "--smoothing", "inf"], "finite"),
+    (
+        "blend weight nan",
+        ["assemble-checkpoint", "--generator", "a", "--estimator", "b", "--out", "c", "--blend-weight", "nan"],
+        "finite",
+    ),
+    ("train seed -1", ["train", "--out", "run", "--seed", "-1"], "seed must be an integer"),
+    ("train batch 0", ["train", "--out", "run", "--batch-size", "0"], "must be an integer in"),
+    ("train lr nan", ["train", "--out", "run", "--lr", "nan"], "finite"),
+    ("train threads -4", ["train", "--out", "run", "--threads", "-4"], r"threads must be an integer in \[0, "),
+    ("corpus workers 0", ["build-corpus", "--out", "corpus", "--workers", "0"], "must be an integer in"),
+    ("evaluators seed -5", ["train-evaluators", "--corpus", "c", "--seed", "-5"], "seed must be an integer"),
+]
+
+
+@pytest.mark.parametrize(("case", "argv", "message"), CLI_FLAG_CASES, ids=[c[0] for c in CLI_FLAG_CASES])
+def test_the_cli_refuses_a_flag_the_api_would_refuse_before_any_work(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    case: str,
+    argv: list[str],
+    message: str,
+) -> None:
+    import re
+
+    from odoriko_core.cli import main
+
+    monkeypatch.chdir(tmp_path)  # nothing of a half-started run may land in the repository
+    with pytest.raises(SystemExit) as exited:
+        main(argv)
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    assert exited.value.code == 2 and len(errors) == 1 and re.search(message, errors[0]), errors
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_crafted_sparse_regressor_is_refused_before_it_is_made_dense(tmp_path: Path) -> None:
     import pickle
 
