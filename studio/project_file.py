@@ -12,9 +12,11 @@ The file is a zip archive, documented in docs/studio.md ("Projects"):
 - `songs/<name>`: the audio files the condition and the dances used, so a project opens with its music.
 - `inputs/<n>.npy`: an estimated body's input keypoints, (T, 18, 3) float32, shown beside it again.
 
-A project may come from anyone, so opening one trusts nothing: members outside that list, an archive
-over `MAX_PROJECT_BYTES` once unpacked (counted as it is read, not as the archive claims), a newer
-version or any ill-typed field is a `ProjectError` that says what is wrong, and nothing is unpickled.
+A project may come from anyone, so opening one trusts nothing: members outside that list or more than
+`MAX_PROJECT_MEMBERS` of them, an archive over `MAX_PROJECT_BYTES` once unpacked (as declared, and as it is
+read), a damaged or encrypted member, an array whose header declares more than its member holds, a clip
+or keypoints over `MAX_CLIP_FRAMES`, a newer version or any ill-typed field is a `ProjectError` that says
+what is wrong, before anything large is allocated, and nothing is unpickled.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 from odoriko_core.body import Shape
 from odoriko_core.export import load_npz
 from odoriko_core.export.npz import npz_bytes
-from odoriko_core.io import safe_filename
+from odoriko_core.io import MAX_CLIP_FRAMES, check_members, open_zip, parse_json, read_member, read_npy, safe_filename
 from odoriko_core.motion import MotionClip
 
 FORMAT = "odoriko-project"
@@ -40,7 +42,14 @@ VERSION = 1
 SUFFIX = ".odoriko"
 MAX_PROJECT_BYTES = 256 * 2**20
 MAX_BODIES_IN_FILE = 6
+MAX_SONGS_IN_FILE = MAX_BODIES_IN_FILE + 1
+"""One song a body, and the condition's."""
+MAX_PROJECT_MEMBERS = 1 + 2 * MAX_BODIES_IN_FILE + MAX_SONGS_IN_FILE
+"""project.json, a clip and input keypoints a body, and the songs."""
 _MEMBER = re.compile(r"^(project\.json|clips/\d{1,2}\.npz|inputs/\d{1,2}\.npy|songs/[A-Za-z0-9._-]{1,90})$")
+
+
+_FILE = "the project file"
 
 
 class ProjectError(ValueError):
@@ -149,17 +158,15 @@ def project_bytes(project: Project, *, body_model_id: str) -> bytes:
 def read_project(data: bytes) -> Project:
     """A project from the bytes of a `.odoriko` file, checked field by field."""
     try:
-        bundle = zipfile.ZipFile(io.BytesIO(data))
-    except zipfile.BadZipFile as error:
-        raise ProjectError(f"not a project file (not a zip archive: {error})") from error
-    with bundle:
-        members = _read_members(bundle)
-    if "project.json" not in members:
+        with open_zip(io.BytesIO(data), name=_FILE) as bundle:
+            members = _read_members(bundle)
+        manifest = parse_json(members["project.json"], name="project.json") if "project.json" in members else None
+    except ProjectError:
+        raise
+    except ValueError as error:  # the shared readers' one-sentence refusals
+        raise ProjectError(str(error)) from error
+    if manifest is None:
         raise ProjectError("not a project file: it has no project.json")
-    try:
-        manifest = json.loads(members["project.json"].decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as error:
-        raise ProjectError(f"project.json is not valid JSON ({error})") from error
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise ProjectError('not an Odoriko project (project.json has no "format": "odoriko-project")')
     version = manifest.get("version")
@@ -179,23 +186,29 @@ def read_project(data: bytes) -> Project:
 
 
 def _read_members(bundle: zipfile.ZipFile) -> dict[str, bytes]:
-    members: dict[str, bytes] = {}
-    budget = MAX_PROJECT_BYTES
-    for info in bundle.infolist():
-        if info.is_dir():
-            continue
+    infos = check_members(bundle.infolist(), name=_FILE, max_members=MAX_PROJECT_MEMBERS, max_bytes=MAX_PROJECT_BYTES)
+    for info in infos:
         if not _MEMBER.match(info.filename):
             raise ProjectError(
                 f"unexpected member {info.filename[:80]!r}: a project holds project.json, "
-                "clips/<n>.npz and songs/<name> only"
+                "clips/<n>.npz, inputs/<n>.npy and songs/<name> only"
             )
-        with bundle.open(info) as member:
-            content = member.read(budget + 1)
-        budget -= len(content)
-        if budget < 0:
-            raise ProjectError(f"the project unpacks to more than {MAX_PROJECT_BYTES // 2**20} MiB")
-        members[info.filename] = content
+    songs = sum(info.filename.startswith("songs/") for info in infos)
+    if songs > MAX_SONGS_IN_FILE:
+        raise ProjectError(f"a project holds at most {MAX_SONGS_IN_FILE} songs, this one {songs}")
+    members: dict[str, bytes] = {}
+    budget = MAX_PROJECT_BYTES
+    for info in infos:
+        members[info.filename] = read_member(bundle, info, name=_FILE, max_bytes=budget)
+        budget -= len(members[info.filename])
     return members
+
+
+def _named(content: bytes, name: str) -> io.BytesIO:
+    """A member as a stream whose refusals name the member, not a memory address."""
+    stream = io.BytesIO(content)
+    stream.name = name  # type: ignore[attr-defined]
+    return stream
 
 
 def _field(raw: dict[str, Any], key: str, kind: type, where: str) -> Any:
@@ -243,7 +256,7 @@ def _body(raw: object, index: int, members: dict[str, bytes], songs: dict[str, b
         if not isinstance(reference, str) or reference not in members or not reference.startswith("clips/"):
             raise ProjectError(f"{where}: its clip {str(reference)[:80]!r} is not in the file")
         try:
-            clip = load_npz(io.BytesIO(members[reference]))
+            clip = load_npz(_named(members[reference], reference))
         except ValueError as error:
             raise ProjectError(f"{where}: its clip cannot be read ({error})") from error
         if clip.shape != shape:
@@ -266,8 +279,8 @@ def _input(reference: object, members: dict[str, bytes], where: str) -> np.ndarr
     if not isinstance(reference, str) or not reference.startswith("inputs/") or reference not in members:
         raise ProjectError(f"{where}: its input keypoints {str(reference)[:80]!r} are not in the file")
     try:
-        keypoints = np.load(io.BytesIO(members[reference]), allow_pickle=False)
-    except (ValueError, OSError, EOFError) as error:
+        keypoints = read_npy(_named(members[reference], reference), name=reference, max_frames=MAX_CLIP_FRAMES)
+    except ValueError as error:
         raise ProjectError(f"{where}: its input keypoints cannot be read ({error})") from error
     if keypoints.ndim != 3 or keypoints.shape[1:] != (18, 3) or not np.isfinite(keypoints).all():
         raise ProjectError(f"{where}: input keypoints must be finite (frames, 18, 3), got {keypoints.shape}")

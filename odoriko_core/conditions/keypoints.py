@@ -20,8 +20,8 @@ import numpy as np
 import torch
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
-from odoriko_core.io import read_json
-from odoriko_core.motion.clip import MOTION_FPS
+from odoriko_core.io import MAX_CLIP_SECONDS, read_json, read_npy, read_npz
+from odoriko_core.motion.clip import MOTION_FPS, check_fps
 from odoriko_core.skeleton import NUM_OPENPOSE_JOINTS
 
 TOKEN_DIM = NUM_OPENPOSE_JOINTS * 3
@@ -103,6 +103,11 @@ def read_openpose_json_folder(folder: str | os.PathLike[str]) -> np.ndarray:
     return np.stack(frames)
 
 
+MAX_KEYPOINT_BYTES = 32 * 2**20
+"""A keypoint file's arrays, checked before they are unpacked: two minutes of BODY_25 float64 keypoints at
+240 fps are 17 MiB."""
+
+
 def read_keypoint_array(path: str | os.PathLike[str]) -> tuple[np.ndarray, float | None]:
     """Keypoints from .npy, or .npz (array `keypoints`, or its only array; optional scalar `fps`).
 
@@ -111,11 +116,10 @@ def read_keypoint_array(path: str | os.PathLike[str]) -> tuple[np.ndarray, float
     path = Path(path)
     try:
         if path.suffix == ".npy":
-            return np.load(path, allow_pickle=False), None
-        with np.load(path, allow_pickle=False) as archive:
-            arrays = {key: archive[key] for key in archive.files}
-    except (OSError, ValueError, EOFError) as error:
-        raise ConditionInputError(f"Cannot read keypoints from {path.name}: {error}") from error
+            return read_npy(path, name=path.name, max_bytes=MAX_KEYPOINT_BYTES), None
+        arrays = read_npz(path, name=path.name, max_bytes=MAX_KEYPOINT_BYTES)
+    except ValueError as error:
+        raise ConditionInputError(f"Cannot read keypoints from {error}.") from error
     fps = arrays.pop("fps", None)
     if fps is not None and (fps.size != 1 or not np.issubdtype(fps.dtype, np.number)):
         raise ConditionInputError(f"{path.name} has an 'fps' entry that is not a number.")
@@ -182,7 +186,7 @@ class KeypointEncoder:
     token_dim = TOKEN_DIM
     global_dim = TOKEN_DIM
 
-    def __init__(self, *, min_confidence: float = 0.1, max_duration_s: float = 600.0) -> None:
+    def __init__(self, *, min_confidence: float = 0.1, max_duration_s: float = MAX_CLIP_SECONDS) -> None:
         self.min_confidence = min_confidence
         self.max_duration_s = max_duration_s
 
@@ -211,8 +215,10 @@ class KeypointEncoder:
         self, keypoints: np.ndarray, *, source_fps: float = MOTION_FPS, name: str = "the keypoints"
     ) -> EncodedCondition:
         """Encode (T, 18|25, 2|3) pixel keypoints sampled at `source_fps`."""
-        if not source_fps > 0:
-            raise ConditionInputError(f"The frame rate of {name} must be positive, got {source_fps}.")
+        try:
+            source_fps = check_fps(f"The frame rate of {name}", source_fps)
+        except ValueError as error:  # a file's own fps entry reaches here unchecked
+            raise ConditionInputError(f"{error}.") from error
         keypoints = _as_openpose18(keypoints, name=name)
         duration = keypoints.shape[0] / source_fps
         if duration > self.max_duration_s:

@@ -17,6 +17,7 @@ from typing import BinaryIO
 import numpy as np
 
 from odoriko_core.body.shape import NUM_BETAS, Shape
+from odoriko_core.io import read_npz
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.skeleton import NUM_BODY_JOINTS
 
@@ -56,65 +57,52 @@ def _text(value: np.ndarray) -> str:
     return item.decode("utf-8") if isinstance(item, bytes) else str(item)
 
 
+def _texts(members: dict[str, np.ndarray], key: str, name: str) -> list[str]:
+    """A metadata array as strings: one row of text, or nothing."""
+    value = members.get(key, np.zeros(0, dtype=np.str_))
+    if value.ndim != 1 or (value.size and value.dtype.kind not in "US"):
+        raise ValueError(f"{name}: {key} must be one row of text, got {value.dtype} values of shape {value.shape}")
+    return [_text(item) for item in value]
+
+
 # The members a clip is read from (AMASS files hold more, such as dmpls, which are never unpacked).
 _MEMBERS = ("poses", "trans", "betas", "gender", "mocap_framerate", "mocap_frame_rate", "metadata_keys",
             "metadata_values")  # fmt: skip
-MAX_MEMBER_BYTES = 1 << 29
-"""512 MiB: ten minutes of 120 fps SMPL-X poses are under 100 MiB; a member larger is a zip bomb."""
-
-
-def _open(path: Path | str | BinaryIO) -> np.lib.npyio.NpzFile:
-    name = getattr(path, "name", path)
-    try:
-        archive = np.load(path if hasattr(path, "read") else Path(path), allow_pickle=False)
-    except (IsADirectoryError, FileNotFoundError, PermissionError) as error:
-        raise ValueError(f"{name}: cannot be read ({error.strerror})") from error
-    except (OSError, ValueError, EOFError) as error:  # a text file, a pickle, a truncated zip
-        raise ValueError(f"{name}: not an .npz archive") from error
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise ValueError(f"{name}: a single .npy array, not an .npz archive of poses, trans, betas and gender")
-    return archive
 
 
 def load_npz(path: Path | str | BinaryIO) -> MotionClip:
     """Read an archive written here, or an AMASS file (SMPL, SMPL+H or SMPL-X poses), into a `MotionClip`.
 
     `path` may also be an open binary file, such as an upload. Anything else (a .npy array, a text file, a
-    member holding pickled objects, which is never loaded) is a `ValueError` naming the file.
+    member holding pickled objects, which is never loaded, a clip over `MAX_CLIP_FRAMES`) is a `ValueError`
+    naming the file, refused before the members are unpacked.
 
     Only the first ten βs are kept (fewer are padded with zeros); AMASS's extra βs, hand and face poses
     have no place in a clip.
     """
-    with _open(path) as archive:
-        missing = {"poses", "trans", "betas", "gender"} - set(archive.files)
-        if missing:
-            raise ValueError(f"{path}: not an AMASS-style archive, missing {', '.join(sorted(missing))}")
-        wanted = [name for name in _MEMBERS if name in archive.files]
-        for name in wanted:
-            size = archive.zip.getinfo(f"{name}.npy").file_size
-            if size > MAX_MEMBER_BYTES:
-                raise ValueError(f"{path}: member {name} unpacks to {size} bytes, more than {MAX_MEMBER_BYTES}")
-        try:
-            members = {name: archive[name] for name in wanted}
-        except (ValueError, OSError, EOFError) as error:
-            raise ValueError(f"{path}: a member is unreadable or holds pickled objects ({error})") from error
+    name = str(getattr(path, "name", path))
+    members = read_npz(
+        path if hasattr(path, "read") else Path(path), name=name, keys=_MEMBERS, frames=("poses", "trans")
+    )  # type: ignore[arg-type]
+    missing = {"poses", "trans", "betas", "gender"} - set(members)
+    if missing:
+        raise ValueError(f"{name}: not an AMASS-style archive, missing {', '.join(sorted(missing))}")
     poses = members["poses"]
     if poses.ndim != 2 or poses.shape[1] < _BODY_END:
-        raise ValueError(f"{path}: poses must be (T, >= {_BODY_END}), got {poses.shape}")
+        raise ValueError(f"{name}: poses must be (T, >= {_BODY_END}), got {poses.shape}")
     rate_keys = [key for key in ("mocap_framerate", "mocap_frame_rate") if key in members]
     if not rate_keys:
-        raise ValueError(f"{path}: no mocap_framerate")
+        raise ValueError(f"{name}: no mocap_framerate")
     betas = np.zeros(NUM_BETAS)
     stored_betas = members["betas"].reshape(-1)[:NUM_BETAS]
     betas[: stored_betas.size] = stored_betas
-    keys = members["metadata_keys"].tolist() if "metadata_keys" in members else []
-    values = members["metadata_values"].tolist() if "metadata_values" in members else []
+    keys, values = (_texts(members, key, name) for key in ("metadata_keys", "metadata_values"))
     if len(keys) != len(values):
-        raise ValueError(f"{path}: {len(keys)} metadata keys but {len(values)} values")
+        raise ValueError(f"{name}: {len(keys)} metadata keys but {len(values)} values")
     try:
         fps = float(members[rate_keys[0]])
     except (TypeError, ValueError) as error:
-        raise ValueError(f"{path}: mocap_framerate is not one number") from error
+        raise ValueError(f"{name}: mocap_framerate is not one number") from error
     return MotionClip(
         global_orient=poses[:, :3],
         body_pose=poses[:, 3:_BODY_END].reshape(-1, NUM_BODY_JOINTS, 3),
