@@ -205,13 +205,17 @@ def check_members(
         raise ValueError(f"{name} holds {len(files):,} files; at most {max_members:,} are read")
     declared = sum(info.file_size for info in files)
     if declared > max_bytes:
-        raise ValueError(f"{name} declares {declared:,} unpacked bytes, more than the {max_bytes:,} read")
+        raise ValueError(f"{name} unpacks to more than {_amount(max_bytes)} ({declared:,} bytes declared)")
     for info in files:
         if info.flag_bits & 0x1:
             raise ValueError(f"{name}: {info.filename[:80]!r} is encrypted")
         if info.compress_type not in _ZIP_METHODS:
             raise ValueError(f"{name}: {info.filename[:80]!r} uses zip compression {info.compress_type}, not read here")
     return files
+
+
+def _amount(size: int) -> str:
+    return f"{size / 2**20:.0f} MiB" if size >= 2**20 else f"{size:,} bytes"
 
 
 @contextlib.contextmanager
@@ -230,7 +234,7 @@ def read_member(bundle: zipfile.ZipFile, info: zipfile.ZipInfo, *, name: str, ma
     with _member_errors(name, info.filename), bundle.open(info) as member:
         content = member.read(max_bytes + 1)
     if len(content) > max_bytes:
-        raise ValueError(f"{name}: {info.filename[:80]!r} unpacks to more than {max_bytes:,} bytes")
+        raise ValueError(f"{name}: {info.filename[:80]!r} unpacks to more than {_amount(max_bytes)}")
     return content
 
 

@@ -3,19 +3,19 @@
 viser hands over an upload whole, in memory; `save_upload` refuses one over `MAX_UPLOAD_BYTES` before it
 touches the disk, under a name made safe for the file system. `unpack_openpose` takes only the OpenPose
 `*_keypoints.json` members, each flattened to its base name (no member chooses where it lands), and
-bounds the member count and the bytes really unpacked (never the sizes an archive claims), so a zip bomb
-stops at the limit. A tab closed meanwhile stops it; nothing half-unpacked is left behind.
+bounds the member count, the sizes the archive declares and the bytes really unpacked (the shared readers
+of `odoriko_core.io`), so a zip bomb stops at the limit and a damaged or encrypted member is one sentence.
+A tab closed meanwhile stops it; nothing half-unpacked is left behind.
 """
 
 from __future__ import annotations
 
 import shutil
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
 from odoriko_core.conditions.base import ConditionInputError
-from odoriko_core.io import safe_filename
+from odoriko_core.io import check_members, open_zip, read_member, safe_filename
 
 __all__ = ["MAX_ARCHIVE_MEMBERS", "MAX_UNPACKED_BYTES", "MAX_UPLOAD_BYTES", "save_upload", "unpack_openpose"]
 
@@ -43,28 +43,22 @@ def unpack_openpose(archive: Path, *, cancelled: Callable[[], bool] = lambda: Fa
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir()
     try:
-        with zipfile.ZipFile(archive) as bundle:
+        with open_zip(archive, name=archive.name) as bundle:
             members = [info for info in bundle.infolist() if info.filename.endswith("_keypoints.json")]
             if not members:
                 raise ConditionInputError(f"{archive.name} holds no OpenPose *_keypoints.json files.")
-            if len(members) > MAX_ARCHIVE_MEMBERS:
-                raise ConditionInputError(
-                    f"{archive.name} holds {len(members)} keypoint files; at most {MAX_ARCHIVE_MEMBERS} are read."
-                )
+            check_members(members, name=archive.name, max_members=MAX_ARCHIVE_MEMBERS, max_bytes=MAX_UNPACKED_BYTES)
             budget = MAX_UNPACKED_BYTES
             for info in members:
                 if cancelled():
                     raise ConditionInputError("The upload was cancelled.")
-                with bundle.open(info) as member:
-                    data = member.read(budget + 1)
+                data = read_member(bundle, info, name=archive.name, max_bytes=budget)
                 budget -= len(data)
-                if budget < 0:
-                    raise ConditionInputError(
-                        f"{archive.name} unpacks to more than {MAX_UNPACKED_BYTES / 2**20:.0f} MiB of keypoints."
-                    )
                 (folder / safe_filename(Path(info.filename).name)).write_bytes(data)
-    except BaseException:
+    except BaseException as error:
         shutil.rmtree(folder, ignore_errors=True)
+        if isinstance(error, ValueError) and not isinstance(error, ConditionInputError):
+            raise ConditionInputError(f"{error}.") from error  # the shared readers' refusals, for the tab
         raise
     finally:
         archive.unlink(missing_ok=True)

@@ -128,7 +128,7 @@ NPZ_CASES: list[tuple[str, Callable[[], bytes], str]] = [
         "metadata_keys must be one row of text",
     ),
     ("numeric metadata", lambda: _zip(_clip_members(metadata_keys=_npy(np.zeros(1)))), "one row of text"),
-    ("a member that claims 3 GB", lambda: _patch(_zip(_clip_members()), "poses.npy", size=3 << 30), "unpacked bytes"),
+    ("a member that claims 3 GB", lambda: _patch(_zip(_clip_members()), "poses.npy", size=3 << 30), "bytes declared"),
     ("an encrypted member", lambda: _patch(_zip(_clip_members()), "poses.npy", flags=1), "'poses.npy' is encrypted"),
     ("an unknown compression", lambda: _patch(_zip(_clip_members()), "poses.npy", method=99), "compression 99"),
     ("a damaged member", lambda: _damaged(_zip(_clip_members()), "poses.npy"), "'poses.npy' is damaged"),
@@ -172,7 +172,7 @@ KEYPOINT_CASES: list[tuple[str, str, Callable[[], bytes], str]] = [
         "an .npz member claiming 2.7 GB",
         "k.npz",
         lambda: _patch(_zip({"keypoints.npy": _npy(np.zeros((10, 18, 3)))}), "keypoints.npy", size=2_700_000_000),
-        "unpacked bytes",
+        "bytes declared",
     ),
     ("complex keypoints", "k.npy", lambda: _npy(np.zeros((10, 18, 3), complex)), "complex128"),
     (
@@ -262,7 +262,7 @@ PROJECT_CASES: list[tuple[str, Callable[[], bytes], str]] = [
     (
         "a member claiming 3 GB",
         lambda: _patch(_zip(_project_members()), "songs/song.ogg", size=3 << 30),
-        "more than the",
+        r"unpacks to more than 256 MiB \(3,221,2\d\d,\d{3} bytes declared\)",
     ),
     ("a 5,000-digit seed", lambda: _zip(_project_members(**{"project.json": _with_seed("7" * 5000)})), "5000 digits"),
 ]
@@ -279,3 +279,31 @@ def test_the_built_project_opens() -> None:
     project = read_project(_zip(_project_members()))
     assert project.bodies[0].clip is not None and project.bodies[0].source_keypoints is not None
     assert project.songs == {"song.ogg": b"OggS"}
+
+
+# ---------------------------------------------------------------------------------------- OpenPose zips
+def _openpose(**patch: int) -> bytes:
+    frame = json.dumps({"people": [{"pose_keypoints_2d": [1.0] * 54}]}).encode()
+    data = _zip({f"clip_{i:06d}_keypoints.json": frame for i in range(30)})
+    return _patch(data, "clip_000007_keypoints.json", **patch) if patch else data
+
+
+OPENPOSE_CASES: list[tuple[str, Callable[[], bytes], str]] = [
+    ("not a zip", lambda: b"PK\x03\x04 but nothing after", "not a zip archive"),
+    ("an encrypted frame", lambda: _openpose(flags=1), "is encrypted"),
+    ("an unknown compression", lambda: _openpose(method=99), "compression 99"),
+    ("a frame claiming 3 GB", lambda: _openpose(size=3 << 30), "unpacks to more than 256 MiB"),
+    ("a damaged frame", lambda: _damaged(_openpose(), "clip_000007_keypoints.json"), "is damaged"),
+]
+
+
+@pytest.mark.parametrize(("case", "build", "message"), OPENPOSE_CASES, ids=[c[0] for c in OPENPOSE_CASES])
+def test_a_lying_openpose_zip_is_refused_and_leaves_nothing(
+    tmp_path: Path, case: str, build: Callable[[], bytes], message: str
+) -> None:
+    from studio.uploads import unpack_openpose
+
+    archive = tmp_path / "poses.zip"
+    archive.write_bytes(build())
+    _refused(lambda: unpack_openpose(archive), ConditionInputError, message)
+    assert list(tmp_path.iterdir()) == []
