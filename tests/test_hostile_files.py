@@ -307,3 +307,74 @@ def test_a_lying_openpose_zip_is_refused_and_leaves_nothing(
     archive.write_bytes(build())
     _refused(lambda: unpack_openpose(archive), ConditionInputError, message)
     assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------- body model files and datasets
+def _body_npz(path: Path) -> None:
+    from conftest import toy_body_arrays
+
+    members = {f"{key}.npy": _npy(np.asarray(value)) for key, value in toy_body_arrays().items()}
+    path.write_bytes(_zip({**members, "shapedirs.npy": _npy(shape=(6890, 3, 2**30))}))
+
+
+def _read_body(path: Path) -> object:
+    from odoriko_core.body.files import read_body_model_file
+
+    return read_body_model_file(path, gender="female")
+
+
+def _read_dataset_npz(path: Path) -> object:
+    from odoriko_core.data.sample import load_npz as load_dataset_npz
+
+    return load_dataset_npz(path, ("poses", "trans"))
+
+
+def _read_dataset_npy(path: Path) -> object:
+    from odoriko_core.data.sample import load_npy
+
+    return load_npy(path)
+
+
+def _errors() -> dict[str, type[Exception]]:
+    from odoriko_core.body.files import BodyModelFileError
+    from odoriko_core.data.sample import DatasetFileError
+
+    return {"body": BodyModelFileError, "dataset": DatasetFileError}
+
+
+OTHER_CASES: list[tuple[str, str, Callable[[Path], None], Callable[[Path], object], str, str]] = [
+    ("a body whose shapedirs claim 177 TB", "SMPL_FEMALE.npz", _body_npz, _read_body, "body", "declares"),
+    (
+        "an AMASS file whose poses claim 10 TB",
+        "01_poses.npz",
+        lambda p: p.write_bytes(_zip({"poses.npy": _npy(shape=(2**33, 156)), "trans.npy": _npy(np.zeros((4, 3)))})),
+        _read_dataset_npz,
+        "dataset",
+        "declares",
+    ),
+    (
+        "a FineDance motion claiming 1 TB",
+        "001.npy",
+        lambda p: p.write_bytes(_npy(shape=(2**31, 315))),
+        _read_dataset_npy,
+        "dataset",
+        "declares",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("case", "file", "build", "read", "kind", "message"), OTHER_CASES, ids=[c[0] for c in OTHER_CASES]
+)
+def test_a_lying_body_or_dataset_file_is_refused_before_it_is_unpacked(
+    tmp_path: Path,
+    case: str,
+    file: str,
+    build: Callable[[Path], None],
+    read: Callable[[Path], object],
+    kind: str,
+    message: str,
+) -> None:
+    path = tmp_path / file
+    build(path)
+    _refused(lambda: read(path), _errors()[kind], message)

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse
 
 from odoriko_core.body.shape import GENDERS
+from odoriko_core.io import read_npz
 from odoriko_core.skeleton import NUM_SMPL_JOINTS
 
 SMPL_DIR_ENV = "ODORIKO_SMPL_DIR"
@@ -126,8 +127,7 @@ def _plain_array(value: object, key: str, path: Path) -> np.ndarray:
 def _read_raw(path: Path) -> dict[str, object]:
     try:
         if path.suffix == ".npz":
-            with np.load(path, allow_pickle=False) as archive:
-                return {key: archive[key] for key in archive.files}
+            return read_npz(path, name=str(path))  # type: ignore[return-value]
         with path.open("rb") as handle:
             loaded = _RestrictedUnpickler(io.BytesIO(handle.read()), encoding="latin1").load()
     except (OSError, ValueError, pickle.UnpicklingError, EOFError, KeyError) as error:

@@ -10,8 +10,6 @@ from __future__ import annotations
 import logging
 import math
 import pickle
-import zipfile
-import zlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -23,6 +21,7 @@ import soundfile
 
 from odoriko_core.body.shape import GENDERS
 from odoriko_core.data.resample import mean_uprightness
+from odoriko_core.io import read_npy, read_npz
 from odoriko_core.motion.clip import MOTION_FPS, MotionClip
 from odoriko_core.skeleton import NUM_OPENPOSE_JOINTS
 
@@ -212,30 +211,19 @@ def parse_gender(value: object, *, path: Path | str) -> str:
 
 
 def load_npz(path: Path, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """The named arrays that exist in an .npz, read eagerly so a truncated archive fails here."""
+    """The named arrays that exist in an .npz, read eagerly (each header checked first) so a truncated or
+    lying archive fails here."""
     try:
-        # An open handle, not a path: np.load leaks the file it opened when the archive is broken.
-        with path.open("rb") as handle:
-            archive = np.load(handle, allow_pickle=False)
-            if not isinstance(archive, np.lib.npyio.NpzFile):
-                raise DatasetFileError(f"{path}: expected an .npz archive, found a single array")
-            with archive:
-                return {key: archive[key] for key in keys if key in archive.files}
-    except DatasetFileError:
-        raise
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as error:
-        raise DatasetFileError(f"{path}: not a readable .npz ({type(error).__name__}: {error})") from error
+        return read_npz(path, name=str(path), keys=keys)
+    except ValueError as error:
+        raise DatasetFileError(f"not a readable .npz: {error}") from error
 
 
 def load_npy(path: Path) -> np.ndarray:
     try:
-        with path.open("rb") as handle:
-            array = np.load(handle, allow_pickle=False)
-    except (OSError, EOFError, ValueError) as error:
-        raise DatasetFileError(f"{path}: not a readable .npy ({type(error).__name__}: {error})") from error
-    if not isinstance(array, np.ndarray):
-        raise DatasetFileError(f"{path}: expected a single array")
-    return array
+        return read_npy(path, name=str(path))
+    except ValueError as error:
+        raise DatasetFileError(f"not a readable .npy: {error}") from error
 
 
 def music_duration(path: Path) -> float:
