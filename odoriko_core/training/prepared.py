@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,7 +82,8 @@ def prepare(
     from tqdm.auto import tqdm
 
     bodies: dict[str, BodyModel] = {}
-    music_encoder, keypoint_encoder = MusicEncoder(), KeypointEncoder()
+    # A dataset's sequences are not uploads: the 120 s bound on keypoints read from users does not apply.
+    music_encoder, keypoint_encoder = MusicEncoder(), KeypointEncoder(max_duration_s=math.inf)
     caption_index: dict[str, int] = {}
     captions: list[tuple[Tensor, Tensor]] = []
     track_index: dict[Path, int] = {}
