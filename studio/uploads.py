@@ -15,14 +15,15 @@ from collections.abc import Callable
 from pathlib import Path
 
 from odoriko_core.conditions.base import ConditionInputError
+from odoriko_core.conditions.keypoints import MAX_KEYPOINT_FILES
 from odoriko_core.io import check_members, open_zip, read_member, safe_filename
 
 __all__ = ["MAX_ARCHIVE_MEMBERS", "MAX_UNPACKED_BYTES", "MAX_UPLOAD_BYTES", "save_upload", "unpack_openpose"]
 
 MAX_UPLOAD_BYTES = 128 * 2**20
 """A minute of 1080p video, or any song."""
-MAX_ARCHIVE_MEMBERS = 20_000
-"""OpenPose frames in one zip: over 16 minutes at 20 fps."""
+MAX_ARCHIVE_MEMBERS = MAX_KEYPOINT_FILES
+"""OpenPose frames in one zip, as many as a folder of them may hold."""
 MAX_UNPACKED_BYTES = 256 * 2**20
 
 

@@ -378,3 +378,33 @@ def test_a_lying_body_or_dataset_file_is_refused_before_it_is_unpacked(
     path = tmp_path / file
     build(path)
     _refused(lambda: read(path), _errors()[kind], message)
+
+
+# ------------------------------------------------------------------------------- OpenPose JSON folders
+_FRAME = json.dumps({"people": [{"pose_keypoints_2d": [1.0] * 54}]})
+FOLDER_CASES: list[tuple[str, dict[str, str], str]] = [
+    (
+        "a 2 MiB frame",
+        {"a_0_keypoints.json": _FRAME[:-1] + ', "pad": "' + "x" * (2 << 20) + '"}'},
+        "more than the 1048576",
+    ),
+    ("a 5,000-digit number", {"a_0_keypoints.json": _FRAME.replace("1.0", "9" * 5000, 1)}, "5000 digits"),
+    (
+        "four frames over a limit of three",
+        {f"a_{i}_keypoints.json": _FRAME for i in range(4)},
+        "4 keypoint files; at most 3",
+    ),
+]
+
+
+@pytest.mark.parametrize(("case", "files", "message"), FOLDER_CASES, ids=[c[0] for c in FOLDER_CASES])
+def test_a_lying_openpose_folder_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, case: str, files: dict[str, str], message: str
+) -> None:
+    from odoriko_core.conditions import keypoints
+
+    monkeypatch.setattr(keypoints, "MAX_KEYPOINT_FILES", 3)
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    with pytest.raises(ConditionInputError, match=message):
+        KeypointEncoder().encode(tmp_path)

@@ -74,6 +74,12 @@ def _frame_number(path: Path) -> tuple[int, ...]:
     return tuple(int(digits) for digits in re.findall(r"\d+", path.name))
 
 
+MAX_KEYPOINT_FILES = 20_000
+"""OpenPose frames in one folder or zip: 120 s at over 160 fps."""
+MAX_KEYPOINT_FILE_BYTES = 1 << 20
+"""One OpenPose frame: about 30 KB with face and hand keypoints."""
+
+
 def read_openpose_json_folder(folder: str | os.PathLike[str]) -> np.ndarray:
     """(T, 18, 3) pixel keypoints from OpenPose's per-frame `*_keypoints.json` files, in frame order.
 
@@ -84,10 +90,14 @@ def read_openpose_json_folder(folder: str | os.PathLike[str]) -> np.ndarray:
     files = sorted(folder.glob("*_keypoints.json"), key=lambda path: (_frame_number(path), path.name))
     if not files:
         raise ConditionInputError(f"The folder {folder.name} holds no OpenPose *_keypoints.json files.")
+    if len(files) > MAX_KEYPOINT_FILES:
+        raise ConditionInputError(
+            f"The folder {folder.name} holds {len(files)} keypoint files; at most {MAX_KEYPOINT_FILES} are read."
+        )
     frames = []
     for path in files:
         try:
-            people = read_json(path)["people"]  # type: ignore[index]
+            people = read_json(path, max_bytes=MAX_KEYPOINT_FILE_BYTES)["people"]  # type: ignore[index]
             flat = people[0]["pose_keypoints_2d"] if people else [0.0] * TOKEN_DIM
             values = np.asarray(flat, dtype=np.float64)
         except (OSError, UnicodeDecodeError, ValueError, KeyError, IndexError, TypeError) as error:
