@@ -11,7 +11,7 @@ from viser import uplot
 
 from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
-from studio.bounds import chosen, within
+from studio.bounds import chosen, on_choice, within
 from studio.lineup import Lineup
 from studio.measures import PLOTTED, BodyMeasures, measures_table, plotted
 
@@ -173,18 +173,21 @@ class BodiesPanel:
             )
 
         self.body.on_update(self._selected)
-        self.edit.on_click(lambda _: on_edit(self.edit.value))
+        on_choice(self.edit, "Row", on_edit, refused=on_refused)
         self.gender.on_update(self._edited)
         for slider in self.betas:
             slider.on_update(self._edited)
-        self.preset.on_click(
-            lambda _: self._set_user_shape(self._preset(self.preset.value).apply(self._shape, self._beta_names))
+        on_choice(
+            self.preset,
+            "Preset",
+            lambda name: self._set_user_shape(self._preset(name).apply(self._shape, self._beta_names)),
+            refused=on_refused,
         )
-        self.tools.on_click(lambda _: self._set_user_shape(self._tool(self.tools.value)))
-        self.sweep_axis.on_update(lambda _: self._show_sweep_range())
-        self.plot_measure.on_update(lambda _: self._draw_plot())
+        on_choice(self.tools, "Shape", lambda name: self._set_user_shape(self._tool(name)), refused=on_refused)
+        on_choice(self.sweep_axis, "Along", lambda _: self._show_sweep_range(), refused=on_refused)
+        on_choice(self.plot_measure, "Plot", lambda _: self._draw_plot(), refused=on_refused)
         self.sweep.on_click(lambda _: self._sweep(on_sweep))
-        self.take_action.on_click(lambda _: self._use_take(on_take))
+        on_choice(self.take_action, "Use take", lambda action: self._use_take(action, on_take), refused=on_refused)
         self._on_select = on_select
         self._on_refused = on_refused
 
@@ -311,9 +314,9 @@ class BodiesPanel:
             return
         on_sweep(axis, start, stop, count)
 
-    def _use_take(self, on_take: Callable[[str, int], None]) -> None:
+    def _use_take(self, action: str, on_take: Callable[[str, int], None]) -> None:
         if self.take.value in self.take.options and self.take.value != NO_TAKES:
-            on_take(self.take_action.value, self.take.options.index(self.take.value))
+            on_take(action, self.take.options.index(self.take.value))
 
     def _set_user_shape(self, shape: Shape) -> None:
         self.show_shape(shape)

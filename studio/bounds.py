@@ -1,32 +1,93 @@
-"""What the browser sends is checked on the server against the control's own range.
+"""What the browser sends is checked on the server against the control's own range or options.
 
-A slider stops at its ends only in the page: over the WebSocket, any number (1e9, NaN) or any string can
-arrive as a control's value. Reading a value through `within` or `chosen` turns one that the control
-could not have produced into a `ConditionInputError` the tab shows, before it reaches the model.
+A slider stops at its ends and a dropdown offers its list only in the page: over the WebSocket, any number
+(1e9, NaN) or any string can arrive as a control's value. Reading a value through `within` or `chosen`
+turns one that the control could not have produced into a `ConditionInputError` the tab shows, before it
+reaches the model; `on_choice` does the same for a dropdown or button group that acts when it changes,
+and puts a refused dropdown back to its last valid value, so the tab stays as it was.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
+
+import viser
 
 from odoriko_core.conditions.base import ConditionInputError
 
-__all__ = ["chosen", "within"]
+__all__ = ["MAX_SEED_IN_STUDIO", "check_within", "chosen", "on_choice", "shown", "within"]
+
+MAX_SEED_IN_STUDIO = 2**31 - 1
+"""The Seed box's largest value; a body's own noise seed is at most this too, so their sum stays a seed."""
+
+
+def shown(value: object) -> str:
+    """A value as a refusal quotes it: short, whatever its size (str() of a 5,000-digit int raises)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"a {value.bit_length()}-bit integer"
+    if isinstance(value, str) and len(value) > 80:
+        return repr(value[:80]) + "…"
+    return repr(value)[:80]
+
+
+def check_within(control: Any, value: object, label: str) -> float:
+    """`value` as a float, if it is a finite number inside the control's [min, max]."""
+    low = -math.inf if control.min is None else control.min
+    high = math.inf if control.max is None else control.max
+    if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
+        raise ConditionInputError(f"{label} must be a number from {low:g} to {high:g}, got {shown(value)}")
+    return float(value)
 
 
 def within(control: Any, label: str) -> float:
     """A slider's or number box's value, if it is a finite number inside the control's [min, max]."""
-    value = control.value
-    low = -math.inf if control.min is None else control.min
-    high = math.inf if control.max is None else control.max
-    if isinstance(value, bool) or not isinstance(value, int | float) or not low <= value <= high:
-        raise ConditionInputError(f"{label} must be a number from {low:g} to {high:g}, got {value!r}")
-    return float(value)
+    return check_within(control, control.value, label)
 
 
 def chosen(control: Any, label: str) -> str:
-    """A dropdown's value, if it is one of its options."""
+    """A dropdown's or button group's value, if it is one of its options."""
     if control.value not in control.options:
-        raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {control.value!r}")
+        raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {shown(control.value)}")
     return control.value
+
+
+def on_choice(
+    control: Any,
+    label: str,
+    handler: Callable[[str], None],
+    *,
+    refused: Callable[[str], None],
+    from_client_only: bool = False,
+) -> None:
+    """Call `handler` with the value each time `control` (a dropdown, or a button group when clicked) takes
+    one of its options; `from_client_only` ignores the values the server sets itself. Any other value is
+    refused: `refused` gets the message, the handler never sees it, and a dropdown shows its last valid
+    value again without calling the handler for it."""
+    last = control.value
+    reverting = False
+
+    def changed(event: viser.GuiEvent) -> None:
+        nonlocal last, reverting
+        if reverting:
+            return
+        try:
+            value = chosen(control, label)
+        except ConditionInputError as error:
+            if not isinstance(control, viser.GuiButtonGroupHandle) and last in control.options:
+                reverting = True
+                try:
+                    control.value = last
+                finally:
+                    reverting = False
+            refused(str(error))
+            return
+        last = value
+        if not from_client_only or event.client is not None:
+            handler(value)
+
+    if isinstance(control, viser.GuiButtonGroupHandle):
+        control.on_click(changed)
+    else:
+        control.on_update(changed)

@@ -20,7 +20,7 @@ from odoriko_core.pipeline import (
     GENERATION_SHAPE_GUIDANCE,
     GENERATION_SMOOTHING,
 )
-from studio.bounds import chosen, within
+from studio.bounds import MAX_SEED_IN_STUDIO, check_within, chosen, on_choice, shown, within
 from studio.markup import literal
 from studio.project_file import ProjectCondition
 
@@ -128,7 +128,9 @@ class ConditionPanel:
         on_audio_upload: Callable[[str, bytes], None],
         on_pose_upload: Callable[[str, bytes], None],
         on_mode: Callable[[Mode], None],
+        on_refused: Callable[[str], None],
     ) -> None:
+        """`on_refused` gets the message when a value arrives that no control could have sent."""
         self._tracks: dict[str, Path] = demo_tracks()
         self.music: MusicTrack | None = None
         self.pose_source: Path | None = None
@@ -171,7 +173,7 @@ class ConditionPanel:
             hint=f"Up to {MAX_WINDOW_FRAMES / MOTION_FPS:.1f} s is one window; "
             "longer clips are generated window by window (slower)",
         )
-        self.seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+        self.seed = gui.add_number("Seed", 0, min=0, max=MAX_SEED_IN_STUDIO, step=1)
         self.lock_noise = gui.add_checkbox(
             "Lock noise", True, hint="All bodies start from the same noise, so they differ only by shape"
         )
@@ -228,18 +230,20 @@ class ConditionPanel:
             "Generate", icon=viser.Icon.SPARKLES, hint="Generate every body's motion under this condition, in one batch"
         )
 
-        self.example.on_update(self._pick_example)
-        self.mode.on_update(lambda _: (self._show_mode(), on_mode(self.current_mode)))
-        self.track.on_update(lambda event: on_track(self.track.value) if event.client is not None else None)
+        on_choice(self.example, "Examples", self._pick_example, refused=on_refused)
+        on_choice(self.mode, "Mode", lambda mode: (self._show_mode(), on_mode(mode)), refused=on_refused)  # type: ignore[arg-type]
+        on_choice(self.track, "Track", on_track, refused=on_refused, from_client_only=True)
         self.upload_audio.on_upload(
             lambda _: on_audio_upload(self.upload_audio.value.name, self.upload_audio.value.content)
         )
         self.upload_pose.on_upload(
             lambda _: on_pose_upload(self.upload_pose.value.name, self.upload_pose.value.content)
         )
-        self.new_seed.on_click(lambda _: setattr(self.seed, "value", int(np.random.default_rng().integers(2**31 - 1))))
-        for control in (self.steps, self.sampler):
-            control.on_update(lambda _: self._check_sampler())
+        self.new_seed.on_click(
+            lambda _: setattr(self.seed, "value", int(np.random.default_rng().integers(MAX_SEED_IN_STUDIO)))
+        )
+        self.steps.on_update(lambda _: self._check_sampler())
+        on_choice(self.sampler, "Sampler", lambda _: self._check_sampler(), refused=on_refused)
         self.generate.on_click(lambda _: on_generate())
         self.estimate.on_click(lambda _: on_estimate())
         self._show_mode()
@@ -273,6 +277,10 @@ class ConditionPanel:
             lock_noise=bool(self.lock_noise.value),
         )
 
+    def estimation_settings(self) -> tuple[int, float, bool]:
+        """Seed, smoothing and `raw` for an estimate, each checked like `spec`'s."""
+        return int(within(self.seed, "Seed")), within(self.smoothing, "Smoothing"), not bool(self.feet_cleanup.value)
+
     def values(self, *, song: str | None) -> ProjectCondition:
         """The panel as a project keeps it; `song` is the member name of the loaded song, if any."""
         return ProjectCondition(
@@ -303,16 +311,13 @@ class ConditionPanel:
             (self.seed, condition.seed, "Seed"),
         )
         for control, value, label in numbers:
-            if not control.min <= value <= control.max:
-                raise ConditionInputError(
-                    f"{label} must be a number from {control.min:g} to {control.max:g}, got {value!r}"
-                )
+            check_within(control, value, label)
         for control, value, label in (
             (self.mode, condition.mode, "Mode"),
             (self.sampler, condition.sampler, "Sampler"),
         ):
             if value not in control.options:
-                raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {value!r}")
+                raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {shown(value)}")
         self.mode.value = condition.mode
         self.prompt.value = condition.prompt
         for control, value, _ in numbers:
@@ -350,13 +355,16 @@ class ConditionPanel:
         name = literal(self.music.name)  # an uploaded file's name: data, never markup
         return f"♪ **{name}** · {self.music.seconds:.1f} s{tempo} · {len(self.music.beat_frames)} beats"
 
-    def _pick_example(self, event: viser.GuiEvent) -> None:
-        if self.example.value != PICK_EXAMPLE:
-            self.prompt.value = self.example.value
+    def _pick_example(self, example: str) -> None:
+        if example != PICK_EXAMPLE:
+            self.prompt.value = example
             self.example.value = PICK_EXAMPLE
 
     def _check_sampler(self) -> None:
-        message = sampler_problem(self.sampler.value, int(self.steps.value))
+        try:
+            message = sampler_problem(chosen(self.sampler, "Sampler"), int(within(self.steps, "Steps")))
+        except ConditionInputError:
+            return  # Generate refuses it, with the message
         self.sampler_note.content = f"**Note:** {literal(message)}" if message else ""
         self.sampler_note.visible = message is not None
 

@@ -13,6 +13,7 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes
 from odoriko_core.io import safe_filename
 from odoriko_core.motion import MotionClip
+from studio.bounds import chosen, on_choice
 from studio.jobs import JobContext
 from studio.lineup import Lineup
 from studio.markup import literal
@@ -115,10 +116,12 @@ class ExportPanel:
         self,
         gui: viser.GuiApi,
         *,
-        on_export: Callable[[str, bool], None],
+        on_export: Callable[[bool], None],
         on_save_project: Callable[[], None],
         on_open_project: Callable[[str, bytes], None],
+        on_refused: Callable[[str], None],
     ) -> None:
+        """`on_refused` gets the message when a value arrives that no control could have sent."""
         labels = {format_label(format): format for format in FORMATS}
         self.format = gui.add_dropdown("Format", tuple(labels), initial_value=format_label("npz"))
         self.video_size = gui.add_dropdown(
@@ -149,15 +152,20 @@ class ExportPanel:
                 mime_type=".odoriko,application/zip",
                 hint="A .odoriko file saved here; it replaces the row (Undo brings the row back)",
             )
-        self.format.on_update(lambda _: setattr(self.video_size, "visible", labels[self.format.value] == "mp4"))
+
+        def show_size(label: str) -> None:
+            self.video_size.visible = labels[label] == "mp4"
+
+        on_choice(self.format, "Format", show_size, refused=on_refused)
+        on_choice(self.video_size, "Video size", lambda _: None, refused=on_refused)
         self.save_project.on_click(lambda _: on_save_project())
         self.open_project.on_upload(
             lambda _: on_open_project(self.open_project.value.name, self.open_project.value.content)
         )
-        self.selected.on_click(lambda _: on_export(labels[self.format.value], False))
-        self.everyone.on_click(lambda _: on_export(labels[self.format.value], True))
+        self._labels = labels
+        self.selected.on_click(lambda _: on_export(False))
+        self.everyone.on_click(lambda _: on_export(True))
 
-    @property
-    def size(self) -> tuple[int, int]:
-        """The chosen video size; a value outside the list (possible only over the socket) is the smallest."""
-        return VIDEO_SIZES.get(self.video_size.value, next(iter(VIDEO_SIZES.values())))
+    def choice(self) -> tuple[str, tuple[int, int]]:
+        """The chosen format and video size; a value outside the lists is a `ConditionInputError`."""
+        return self._labels[chosen(self.format, "Format")], VIDEO_SIZES[chosen(self.video_size, "Video size")]

@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 import viser
 
 from odoriko_core.motion import MOTION_FPS
+from studio.bounds import on_choice
 
 TICK_S = 1.0 / MOTION_FPS
 SPEEDS = ("0.25×", "0.5×", "1×", "1.5×", "2×")
@@ -165,9 +166,11 @@ class PlaybackPanel:
         on_view: Callable[[], None],
         on_shadows: Callable[[bool], None],
         on_frame_camera: Callable[[], None],
+        on_refused: Callable[[str], None],
         views: Sequence[str],
         shadows: bool,
     ) -> None:
+        """`on_refused` gets the message when a value arrives that no control could have sent."""
         self._beats: tuple[Sequence[int], float | None] | None = None
         with pinned:  # the transport stays in view while the panel scrolls
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
@@ -208,14 +211,14 @@ class PlaybackPanel:
             )
         self.play.on_click(lambda _: on_play(self.play.label == "Play"))
         self.scrubber.on_update(lambda event: on_seek(int(self.scrubber.value)) if event.client is not None else None)
-        self.speed.on_update(lambda _: on_speed(float(self.speed.value.rstrip("×"))))
+        on_choice(self.speed, "Speed", lambda speed: on_speed(float(speed.rstrip("×"))), refused=on_refused)
         self.loop.on_update(lambda _: on_loop(self.loop.value))
         for toggle in (self.in_place, self.skeleton, self.trajectory):
             toggle.on_update(lambda _: on_view())
         self.shadows.on_update(lambda _: on_shadows(self.shadows.value))
         self.frame_camera.on_click(lambda _: on_frame_camera())
-        for control in (self.camera, self.narrow):
-            control.on_update(lambda event: on_frame_camera() if event.client is not None else None)
+        on_choice(self.camera, "Camera", lambda _: on_frame_camera(), refused=on_refused, from_client_only=True)
+        self.narrow.on_update(lambda event: on_frame_camera() if event.client is not None else None)
 
     def set_playing(self, playing: bool) -> None:
         self.play.label = "Pause" if playing else "Play"

@@ -72,8 +72,11 @@ class PoseInput:
             self._tab.notify("Nothing to estimate from", "Upload a video or a keypoint file first.", color="yellow")
             return
         inputs = {"video": source} if source.suffix.lower() in VIDEO_SUFFIXES else {"keypoints": source}
-        seed, smoothing = int(self._conditions.seed.value), float(self._conditions.smoothing.value)
-        raw = not bool(self._conditions.feet_cleanup.value)
+        try:
+            seed, smoothing, raw = self._conditions.estimation_settings()
+        except ConditionInputError as error:
+            self._tab.notify("Cannot estimate yet", str(error), color="yellow")
+            return
 
         def work(context: JobContext) -> EstimationResult:
             return self._model.estimate(**inputs, seed=seed, smoothing=smoothing, raw=raw, progress=context.progress)

@@ -109,6 +109,7 @@ class Session:
                 on_audio_upload=lambda name, data: self.songs.upload(name, data),
                 on_pose_upload=lambda name, data: self.poses.upload(name, data),
                 on_mode=self._mode_changed,
+                on_refused=self.tab.refuse,
             )
         with tabs.add_tab("Bodies", viser.Icon.USERS):
             self.bodies_panel = BodiesPanel(
@@ -120,7 +121,7 @@ class Session:
                 on_edit=lambda action: self.row_edits.edit(action),
                 on_sweep=self.sweep,
                 on_take=lambda action, index: self.row_edits.use_take(action, index),
-                on_refused=lambda message: self.tab.notify("Value refused", message),
+                on_refused=self.tab.refuse,
             )
         with tabs.add_tab("Export", viser.Icon.DOWNLOAD):
             self.export_panel = ExportPanel(
@@ -128,6 +129,7 @@ class Session:
                 on_export=self.export,
                 on_save_project=lambda: self.projects.save(),
                 on_open_project=lambda name, data: self.projects.open(data),
+                on_refused=self.tab.refuse,
             )
         self.songs = MusicInput(
             self.tab,
@@ -371,13 +373,18 @@ class Session:
             self.viewport.restart()
 
     # ------------------------------------------------------------------------------------------- export
-    def export(self, format: str, everyone: bool) -> None:
+    def export(self, everyone: bool) -> None:
+        try:
+            format, size = self.export_panel.choice()
+        except ConditionInputError as error:
+            self.tab.refuse(str(error))
+            return
         with self.tab.lock:
             request = export_request(self.lineup, body_model=self.body_model, everyone=everyone)
         if request is None:
             self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
             return
-        submit_export(self.tab, request, format=format, size=self.export_panel.size, beta_names=self.lineup.beta_names)
+        submit_export(self.tab, request, format=format, size=size, beta_names=self.lineup.beta_names)
 
     # ------------------------------------------------------------------------------------------ tab
     def _mode_changed(self, mode: Mode) -> None:

@@ -118,6 +118,11 @@ class Tab:
             self.notify("Something went wrong", f"{type(error).__name__}: {error}. The server log has details.")
         self.set_status("The last request failed; see the message.")
 
+    def refuse(self, message: str) -> None:
+        """A value arrived that no control could have sent (only a hand-made socket message can): one
+        message, and the tab stays as it was."""
+        self.notify("Value refused", message)
+
     def notify(self, title: str, body: str, *, color: str = "red") -> None:
         self.client.add_notification(title, body, color=color, auto_close_seconds=12.0)  # type: ignore[arg-type]
 

@@ -66,6 +66,7 @@ class Viewport:
             on_view=self._view,
             on_shadows=lambda on: set_shadows(tab.client.scene, on),
             on_frame_camera=self.frame_camera,
+            on_refused=tab.refuse,
             views=VIEWS,
             shadows=shadows,
         )

@@ -8,11 +8,12 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import msgspec
 import viser
-from viser._messages import ViewerCameraMessage
-from websockets.sync.client import connect
+from viser._messages import GuiUpdateMessage, ViewerCameraMessage
+from websockets.sync.client import ClientConnection, connect
 
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_SHAPE_GUIDANCE
 from studio.app import Studio
@@ -20,6 +21,8 @@ from studio.condition_panel import ConditionSpec
 from studio.session import Session
 
 WAIT_S = 60.0
+_SOCKETS: dict[int, ClientConnection] = {}
+"""The bare client's socket of each open bare tab, by the session's key."""
 
 
 def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
@@ -93,8 +96,18 @@ def bare_tab(studio: Studio) -> Iterator[Session]:
         stop.set()
         client.close()
         raise TimeoutError(f"the bare client's tab did not open within {WAIT_S:.0f} s")
+    session = studio.sessions[opened.pop()]
+    _SOCKETS[session.key] = client
     try:
-        yield studio.sessions[opened.pop()]
+        yield session
     finally:
+        _SOCKETS.pop(session.key, None)
         stop.set()
         client.close()
+
+
+def send_value(session: Session, control: Any, value: object) -> None:
+    """Send `control` a value over the bare tab's socket, as a hand-made browser message would: the
+    server's own casting and callbacks run, in viser's callback threads (wait for their effect)."""
+    message = GuiUpdateMessage(control._impl.uuid, {"value": value})
+    _SOCKETS[session.key].send(msgspec.msgpack.encode(message.as_serializable_dict()))
