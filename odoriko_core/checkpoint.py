@@ -23,7 +23,7 @@ import torch
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
-from odoriko_core.io import read_json
+from odoriko_core.io import MAX_CONFIG_BYTES, read_json
 from odoriko_core.model import OdorikoModel
 from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.motion.normalization import MotionStats
@@ -77,9 +77,6 @@ def save_checkpoint(checkpoint: Checkpoint, directory: Path) -> None:
             staging.rename(directory)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-
-
-MAX_CONFIG_BYTES = 1 << 20
 
 
 def _read_config(path: Path) -> dict[str, Any]:

@@ -20,6 +20,37 @@ import numpy as np
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
+# -------------------------------------------------------------------------------------------- limits
+# A file may come from anyone, and numpy and zipfile believe its headers: an .npy header claiming a terabyte
+# is allocated before a byte is read, and a zip member is inflated whatever it turns out to hold. So every
+# reader of user files (clip and keypoint .npz/.npy, OpenPose zips, `.odoriko` projects, JSON) goes through
+# these: the header first, checked against the limits below, then only what it declared. A refusal is a
+# `ValueError` of one sentence naming the file, which callers re-raise as their own user-facing error.
+
+MAX_CLIP_SECONDS = 120.0
+"""The longest clip read from a file, and the longest keypoints or video estimated from: two minutes."""
+MAX_CLIP_FRAMES = 2400
+"""MAX_CLIP_SECONDS at the motion's 20 fps. Counted in frames whatever a file's rate (memory grows by the
+frame), so 120 fps mocap gives 20 s; the generator's own limit is 1200 frames, the studio's 600."""
+MAX_ARRAY_BYTES = 1 << 29
+"""512 MiB for one array: ten minutes of 120 fps SMPL-X poses are under 100 MiB."""
+MAX_NPZ_MEMBERS = 64
+"""Arrays in one .npz: an AMASS file holds about ten."""
+MAX_JSON_BYTES = 16 << 20
+MAX_JSON_DIGITS = 40
+"""Digits of one JSON integer: seeds stop at 2**63 (19 digits); Python's own limit (4300) is a raw error."""
+MAX_KEYPOINT_BYTES = 32 * 2**20
+"""A keypoint file's arrays: two minutes of BODY_25 float64 keypoints at 240 fps are 17 MiB."""
+MAX_KEYPOINT_FILES = 20_000
+"""OpenPose frames in one folder or zip: 120 s at over 160 fps."""
+MAX_KEYPOINT_FILE_BYTES = 1 << 20
+"""One OpenPose frame: about 30 KB with face and hand keypoints."""
+MAX_AUDIO_CHANNELS = 32
+MAX_AUDIO_RATE = 384_000
+"""Audio headers beyond these are not music (checked before decoding, `conditions.music.load_audio`)."""
+MAX_CONFIG_BYTES = 1 << 20
+"""A checkpoint's config.json (its weights' shapes are read from the safetensors header before any weight)."""
+
 
 @contextlib.contextmanager
 def atomic_path(path: Path, *, overwrite: bool = True) -> Iterator[Path]:
@@ -48,9 +79,6 @@ def safe_filename(text: str, *, max_length: int = 80, fallback: str = "clip") ->
     return cleaned or fallback
 
 
-MAX_JSON_BYTES = 16 << 20
-
-
 def read_json(path: Path, *, max_bytes: int = MAX_JSON_BYTES) -> object:
     """A JSON file's value; a file too large, not UTF-8, not JSON or nested too deeply for the parser is a
     `ValueError` naming the file and the reason, never a raw decoder or recursion error."""
@@ -62,27 +90,10 @@ def read_json(path: Path, *, max_bytes: int = MAX_JSON_BYTES) -> object:
 
 
 # ------------------------------------------------------------------------------------------- reading
-# A file may come from anyone, and numpy and zipfile believe its headers: an .npy header claiming a terabyte
-# is allocated before a byte is read, and a zip member is inflated whatever it turns out to hold. So every
-# reader of user files (clip and keypoint .npz/.npy, OpenPose zips, `.odoriko` projects, JSON) goes through
-# these: the header first, checked against the limits below, then only what it declared. A refusal is a
-# `ValueError` of one sentence naming the file, which callers re-raise as their own user-facing error.
-
-MAX_CLIP_SECONDS = 120.0
-"""The longest clip read from a file, and the longest keypoints or video estimated from: two minutes."""
-MAX_CLIP_FRAMES = 2400
-"""MAX_CLIP_SECONDS at the motion's 20 fps. Counted in frames whatever a file's rate (memory grows by the
-frame), so 120 fps mocap gives 20 s; the generator's own limit is 1200 frames, the studio's 600."""
-MAX_ARRAY_BYTES = 1 << 29
-"""512 MiB for one array: ten minutes of 120 fps SMPL-X poses are under 100 MiB."""
-MAX_NPZ_MEMBERS = 64
-"""Arrays in one .npz: an AMASS file holds about ten."""
-MAX_JSON_DIGITS = 40
-"""Digits of one JSON integer: seeds stop at 2**63 (19 digits); Python's own limit (4300) is a raw error."""
-_ARRAY_KINDS = "biufUS"
-"""Booleans, integers, real floats and text: what poses, keypoints and their metadata are made of."""
 _ZIP_METHODS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED, zipfile.ZIP_BZIP2, zipfile.ZIP_LZMA)
 _CHUNK = 1 << 20
+_ARRAY_KINDS = "biufUS"
+"""Booleans, integers, real floats and text: what poses, keypoints and their metadata are made of."""
 
 
 def parse_json(data: bytes, *, name: str) -> object:

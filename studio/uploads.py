@@ -15,8 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from odoriko_core.conditions.base import ConditionInputError
-from odoriko_core.conditions.keypoints import MAX_KEYPOINT_FILES
-from odoriko_core.io import check_members, open_zip, read_member, safe_filename
+from odoriko_core.io import MAX_KEYPOINT_FILES, check_members, open_zip, read_member, safe_filename
 
 __all__ = ["MAX_ARCHIVE_MEMBERS", "MAX_UNPACKED_BYTES", "MAX_UPLOAD_BYTES", "save_upload", "unpack_openpose"]
 

@@ -20,7 +20,15 @@ import numpy as np
 import torch
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
-from odoriko_core.io import MAX_CLIP_SECONDS, read_json, read_npy, read_npz
+from odoriko_core.io import (
+    MAX_CLIP_SECONDS,
+    MAX_KEYPOINT_BYTES,
+    MAX_KEYPOINT_FILE_BYTES,
+    MAX_KEYPOINT_FILES,
+    read_json,
+    read_npy,
+    read_npz,
+)
 from odoriko_core.motion.clip import MOTION_FPS, check_fps
 from odoriko_core.skeleton import NUM_OPENPOSE_JOINTS
 
@@ -74,12 +82,6 @@ def _frame_number(path: Path) -> tuple[int, ...]:
     return tuple(int(digits) for digits in re.findall(r"\d+", path.name))
 
 
-MAX_KEYPOINT_FILES = 20_000
-"""OpenPose frames in one folder or zip: 120 s at over 160 fps."""
-MAX_KEYPOINT_FILE_BYTES = 1 << 20
-"""One OpenPose frame: about 30 KB with face and hand keypoints."""
-
-
 def read_openpose_json_folder(folder: str | os.PathLike[str]) -> np.ndarray:
     """(T, 18, 3) pixel keypoints from OpenPose's per-frame `*_keypoints.json` files, in frame order.
 
@@ -111,11 +113,6 @@ def read_openpose_json_folder(folder: str | os.PathLike[str]) -> np.ndarray:
                 f"{path.name} has {values.size} pose values; expected 54 (COCO-18) or 75 (BODY_25)."
             )
     return np.stack(frames)
-
-
-MAX_KEYPOINT_BYTES = 32 * 2**20
-"""A keypoint file's arrays, checked before they are unpacked: two minutes of BODY_25 float64 keypoints at
-240 fps are 17 MiB."""
 
 
 def read_keypoint_array(path: str | os.PathLike[str]) -> tuple[np.ndarray, float | None]:

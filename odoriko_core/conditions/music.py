@@ -27,6 +27,7 @@ import torch
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
 from odoriko_core.conditions.precomputed_music import PrecomputedMusic, StoredMusic, frame_peaks
+from odoriko_core.io import MAX_AUDIO_CHANNELS, MAX_AUDIO_RATE
 from odoriko_core.motion.clip import MOTION_FPS
 
 SAMPLE_RATE = 20480
@@ -61,8 +62,6 @@ def _crop_frames(total: int, offset_s: float, duration_s: float | None, name: st
     return slice(start, stop)
 
 
-MAX_CHANNELS = 32
-MAX_SAMPLE_RATE = 384_000
 _BLOCK_FRAMES = 1 << 16
 # Up to this many samples (ten minutes of 48 kHz stereo, 230 MB) a file is decoded in one read; beyond it,
 # block by block. One read is needed for mp3: libsndfile's mp3 decoding differs when read in pieces.
@@ -86,10 +85,10 @@ def load_audio(path: str | os.PathLike[str], *, max_duration_s: float | None = N
         with soundfile.SoundFile(path) as audio:
             if audio.frames == 0:
                 raise ConditionInputError(f"{name} has no audio samples.")
-            if not 0 < audio.samplerate <= MAX_SAMPLE_RATE or not 0 < audio.channels <= MAX_CHANNELS:
+            if not 0 < audio.samplerate <= MAX_AUDIO_RATE or not 0 < audio.channels <= MAX_AUDIO_CHANNELS:
                 raise ConditionInputError(
                     f"{name} has {audio.channels} channels at {audio.samplerate} Hz; music has at most "
-                    f"{MAX_CHANNELS} channels at {MAX_SAMPLE_RATE} Hz."
+                    f"{MAX_AUDIO_CHANNELS} channels at {MAX_AUDIO_RATE} Hz."
                 )
             duration = audio.frames / audio.samplerate
             if max_duration_s is not None and duration > max_duration_s:
