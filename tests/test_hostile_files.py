@@ -408,3 +408,23 @@ def test_a_lying_openpose_folder_is_refused(
         (tmp_path / name).write_text(text)
     with pytest.raises(ConditionInputError, match=message):
         KeypointEncoder().encode(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "array",
+    [
+        np.asfortranarray(np.arange(24.0).reshape(2, 3, 4)),
+        np.arange(6, dtype=">i4").reshape(3, 2),
+        np.zeros((0, 3)),
+        np.array("female"),
+        np.array([True, False]),
+        np.array([b"a", b"bc"]),
+    ],
+    ids=["fortran", "big-endian", "empty", "text scalar", "bools", "bytes"],
+)
+def test_the_bounded_reader_reads_what_numpy_writes(array: np.ndarray) -> None:
+    from odoriko_core.io import read_npy
+
+    read = read_npy(io.BytesIO(_npy(array)), name="x.npy")
+    assert read.dtype == array.dtype and read.shape == array.shape and np.array_equal(read, array)
+    assert read.flags.writeable
