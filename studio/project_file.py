@@ -36,6 +36,7 @@ from odoriko_core.export import load_npz
 from odoriko_core.export.npz import npz_bytes
 from odoriko_core.io import MAX_CLIP_FRAMES, check_members, open_zip, parse_json, read_member, read_npy, safe_filename
 from odoriko_core.motion import MotionClip
+from studio.bounds import MAX_SEED_IN_STUDIO, shown
 
 FORMAT = "odoriko-project"
 VERSION = 1
@@ -222,6 +223,13 @@ def _field(raw: dict[str, Any], key: str, kind: type, where: str) -> Any:
     return value
 
 
+def _integer(raw: dict[str, Any], key: str, where: str, low: int, high: int) -> int:
+    value = _field(raw, key, int, where)
+    if not low <= value <= high:
+        raise ProjectError(f"{where}: {key!r} must be an integer from {low} to {high}, got {shown(value)}")
+    return value
+
+
 def _optional(raw: dict[str, Any], key: str, kind: type, where: str) -> Any:
     return None if raw.get(key) is None else _field(raw, key, kind, where)
 
@@ -265,7 +273,7 @@ def _body(raw: object, index: int, members: dict[str, bytes], songs: dict[str, b
         source_keypoints=_input(raw.get("input"), members, where),
         shape=shape,
         color=(color[0], color[1], color[2]),
-        noise_seed=_field(raw, "noise_seed", int, where),
+        noise_seed=_integer(raw, "noise_seed", where, 0, MAX_SEED_IN_STUDIO),
         made_from=_field(raw, "made_from", str, where)[:500],
         male_probability=probability,
         clip=clip,
@@ -282,8 +290,11 @@ def _input(reference: object, members: dict[str, bytes], where: str) -> np.ndarr
         keypoints = read_npy(_named(members[reference], reference), name=reference, max_frames=MAX_CLIP_FRAMES)
     except ValueError as error:
         raise ProjectError(f"{where}: its input keypoints cannot be read ({error})") from error
-    if keypoints.ndim != 3 or keypoints.shape[1:] != (18, 3) or not np.isfinite(keypoints).all():
-        raise ProjectError(f"{where}: input keypoints must be finite (frames, 18, 3), got {keypoints.shape}")
+    real = keypoints.dtype.kind in "iuf"  # bools or text are no coordinates, and would be cast silently
+    if not real or keypoints.ndim != 3 or keypoints.shape[1:] != (18, 3) or not np.isfinite(keypoints).all():
+        raise ProjectError(
+            f"{where}: input keypoints must be finite real (frames, 18, 3), got {keypoints.dtype} {keypoints.shape}"
+        )
     return keypoints.astype(np.float32)
 
 

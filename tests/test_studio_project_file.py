@@ -181,3 +181,61 @@ def test_hostile_archives_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(project_file, "MAX_PROJECT_BYTES", 1000)
     with pytest.raises(ProjectError, match="more than"):
         read_project(data)
+
+
+def _with_member(data: bytes, name: str, content: bytes) -> bytes:
+    source = zipfile.ZipFile(io.BytesIO(data))
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as bundle:
+        for member in source.namelist():
+            bundle.writestr(member, content if member == name else source.read(member))
+    return out.getvalue()
+
+
+def _clip_at(fps: float) -> bytes:
+    """The first body's clip member, declaring `fps`."""
+    from odoriko_core.export.npz import npz_bytes
+
+    clip = _project().bodies[0].clip
+    assert clip is not None
+    arrays = dict(np.load(io.BytesIO(npz_bytes(clip, body_model_id="bundled")), allow_pickle=False))
+    arrays["mocap_framerate"] = np.float64(fps)
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def _keypoints_of(dtype: type) -> bytes:
+    buffer = io.BytesIO()
+    np.save(buffer, np.zeros((12, 18, 3), dtype=dtype), allow_pickle=False)
+    return buffer.getvalue()
+
+
+ABSURD_VALUE_CASES: list[tuple[str, object, str]] = [
+    ("noise seed 10**30", lambda m: m["bodies"][0].update(noise_seed=10**30), r"'noise_seed' must be .* to 2147483647"),
+    ("noise seed -10**30", lambda m: m["bodies"][0].update(noise_seed=-(10**30)), "'noise_seed' must be an integer"),
+    ("noise seed -1", lambda m: m["bodies"][1].update(noise_seed=-1), "'noise_seed' must be an integer from 0"),
+    ("noise seed 2**31", lambda m: m["bodies"][1].update(noise_seed=2**31), "'noise_seed' must be an integer"),
+    ("clip at 1e-300 fps", ("clips/0.npz", _clip_at(1e-300)), r"fps must be a number in \[1, 1000\]"),
+    ("clip at 1e300 fps", ("clips/0.npz", _clip_at(1e300)), r"fps must be a number in \[1, 1000\]"),
+    ("clip at 0.5 fps", ("clips/0.npz", _clip_at(0.5)), "fps must be a number"),
+    ("complex input keypoints", ("inputs/1.npy", _keypoints_of(np.complex128)), "complex128"),
+    ("bool input keypoints", ("inputs/1.npy", _keypoints_of(np.bool_)), "finite real"),
+]
+
+
+@pytest.mark.parametrize(("case", "change", "message"), ABSURD_VALUE_CASES, ids=[c[0] for c in ABSURD_VALUE_CASES])
+def test_an_absurd_value_is_refused_with_its_reason(case: str, change: object, message: str) -> None:
+    import warnings
+
+    data = project_bytes(_project(), body_model_id="bundled")
+    if callable(change):
+        manifest = _manifest(data)
+        change(manifest)
+        data = _rewrite(data, manifest=manifest)
+    else:
+        data = _with_member(data, *change)  # type: ignore[misc]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a cast with a warning is not a refusal
+        with pytest.raises(ProjectError, match=message):
+            read_project(data)
