@@ -3,6 +3,7 @@ drafts while a slider moves, and undo of a sweep."""
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from collections.abc import Iterator
@@ -210,6 +211,23 @@ def test_a_hostile_project_is_refused_and_the_row_stays(session: tuple[Studio, S
     before = _row(tab)
     tab.projects.open(b"PK\x03\x04 not really a zip")
     assert _row(tab) == before
+
+
+def test_lying_projects_are_refused_in_the_tab_and_nothing_is_kept(
+    session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each hostile project of the file reader's table, opened in a tab: one message, the row as it was,
+    and no song written to the tab's folder (5,000 songs once wrote 5,000 files)."""
+    from test_hostile_files import PROJECT_CASES
+
+    studio, tab = session
+    notes: list[str] = []
+    monkeypatch.setattr(tab.tab, "notify", lambda title, body, **_: notes.append(f"{title}: {body}"))
+    before, kept = _row(tab), sorted(tab.tab.workdir.iterdir())
+    for case, build, message in PROJECT_CASES:
+        tab.projects.open(build())
+        assert len(notes) == 1 and re.search(message, notes.pop()), case
+        assert _row(tab) == before and sorted(tab.tab.workdir.iterdir()) == kept, case
 
 
 def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Session]) -> None:
