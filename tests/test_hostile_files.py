@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import struct
 import tracemalloc
 import zipfile
@@ -149,6 +150,20 @@ def test_a_lying_clip_archive_is_refused_before_it_is_unpacked(
     path.write_bytes(build())
     assert path.stat().st_size < 200_000
     _refused(lambda: load_npz(path), ValueError, message)
+
+
+@pytest.mark.parametrize(("case", "build", "message"), NPZ_CASES, ids=[c[0] for c in NPZ_CASES])
+def test_the_cli_refuses_each_lying_clip_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], case: str, build: Callable[[], bytes], message: str
+) -> None:
+    from odoriko_core.cli import main
+
+    path = tmp_path / "clip.npz"
+    path.write_bytes(build())
+    assert main(["export", str(path), "--format", "bvh", "--out", str(tmp_path / "out")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and re.search(message, lines[0]), lines
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
 def test_a_clip_at_the_frame_limit_still_reads() -> None:
