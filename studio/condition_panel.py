@@ -299,10 +299,8 @@ class ConditionPanel:
             song=song,
         )
 
-    def show_values(self, condition: ProjectCondition) -> None:
-        """Set the panel from a project, after checking every value against its control (an opened file
-        is untrusted): a value outside one is a `ConditionInputError` and nothing changes."""
-        numbers = (
+    def _numbers(self, condition: ProjectCondition) -> tuple[tuple[viser.GuiInputHandle, float, str], ...]:
+        return (
             (self.seconds, condition.seconds, "Duration (s)"),
             (self.steps, condition.steps, "Steps"),
             (self.guidance, condition.guidance, "Guidance"),
@@ -310,7 +308,11 @@ class ConditionPanel:
             (self.smoothing, condition.smoothing, "Smoothing"),
             (self.seed, condition.seed, "Seed"),
         )
-        for control, value, label in numbers:
+
+    def check_values(self, condition: ProjectCondition) -> None:
+        """Check a project's condition against the controls (an opened file is untrusted): a value outside
+        one is a `ConditionInputError`. Opening checks before it changes anything."""
+        for control, value, label in self._numbers(condition):
             check_within(control, value, label)
         for control, value, label in (
             (self.mode, condition.mode, "Mode"),
@@ -318,9 +320,13 @@ class ConditionPanel:
         ):
             if value not in control.options:
                 raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {shown(value)}")
+
+    def show_values(self, condition: ProjectCondition) -> None:
+        """Set the panel from a project, after `check_values` (a value outside a control changes nothing)."""
+        self.check_values(condition)
         self.mode.value = condition.mode
         self.prompt.value = condition.prompt
-        for control, value, _ in numbers:
+        for control, value, _ in self._numbers(condition):
             control.value = value
         self.sampler.value = condition.sampler
         self.lock_noise.value = condition.lock_noise

@@ -155,6 +155,12 @@ class Lineup:
         del self._undo[:-UNDO_DEPTH]
         self.undo_version += 1
 
+    def take_back(self) -> None:
+        """Bring back the last remembered row as it was, versions included: the replacement it made way
+        for never showed (an opened project that failed), so results still on their way for it land."""
+        bodies, self.selected, self.swept_beta = self._undo.pop()
+        self.bodies = bodies
+
     def restore(self) -> bool:
         """Bring back the last remembered row, motions included; False when there is none. Versions move
         on, so no result still on its way lands on a restored body."""

@@ -291,9 +291,10 @@ def _input(reference: object, members: dict[str, bytes], where: str) -> np.ndarr
     except ValueError as error:
         raise ProjectError(f"{where}: its input keypoints cannot be read ({error})") from error
     real = keypoints.dtype.kind in "iuf"  # bools or text are no coordinates, and would be cast silently
-    if not real or keypoints.ndim != 3 or keypoints.shape[1:] != (18, 3) or not np.isfinite(keypoints).all():
+    shaped = keypoints.ndim == 3 and keypoints.shape[0] >= 1 and keypoints.shape[1:] == (18, 3)
+    if not real or not shaped or not np.isfinite(keypoints).all():
         raise ProjectError(
-            f"{where}: input keypoints must be finite real (frames, 18, 3), got {keypoints.dtype} {keypoints.shape}"
+            f"{where}: input keypoints must be finite real (frames ≥ 1, 18, 3), got {keypoints.dtype} {keypoints.shape}"
         )
     return keypoints.astype(np.float32)
 

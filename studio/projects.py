@@ -2,11 +2,14 @@
 
 The file format is `project_file.py`'s. Opening replaces the row (Undo brings the old one back) and
 fills the condition panel; once the project's song is loaded, the session generates under it again.
+Opening is all or nothing: the file is read and every value checked before anything changes, and a row
+whose scene cannot be built is taken back, so a failure is one message and the tab as it was.
 A tab that closes leaves its project with the studio (`ClosedTab`), so a reloaded tab can restore it.
 """
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +32,9 @@ from studio.project_file import (
     song_member,
 )
 from studio.tab import Tab
+from studio.uploads import save_upload
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -52,14 +58,18 @@ class Projects:
         songs: MusicInput,
         restore_button: viser.GuiButtonHandle,
         on_replaced: Callable[[], None],
+        on_taken_back: Callable[[], None],
         on_resumed: Callable[[bool], None],
     ) -> None:
+        """`on_replaced` shows an opened row (scene, lists, measures) and may raise; `on_taken_back` shows
+        the row again after the lineup took it back."""
         self._tab = tab
         self._body_model_id = model.body("neutral").body_model_id
         self._lineup = lineup
         self._conditions = conditions
         self._songs = songs
         self._on_replaced = on_replaced
+        self._on_taken_back = on_taken_back
         self._on_resumed = on_resumed
         self._restore_button = restore_button
         self._closed_tab: ClosedTab | None = None
@@ -121,17 +131,17 @@ class Projects:
         self._tab.submit(("project", self._tab.key), work, done, "Saving the project")
 
     def open(self, data: bytes) -> None:
-        """Replace the row by a project's (Undo brings the row back); its condition fills the panel."""
+        """Replace the row by a project's (Undo brings the row back); its condition fills the panel. Any
+        failure is one message, and the row, the scene, the panel and the status stay as they were."""
         try:
             project = read_project(data)
             if project.condition is not None:
-                self._conditions.show_values(project.condition)
-        except (ProjectError, ConditionInputError) as error:
-            self._tab.notify("Cannot open the project", str(error))
+                self._conditions.check_values(project.condition)
+            paths = self._keep_songs(project.songs)
+        except Exception as error:  # whatever a file does to a reader, the tab gets one message
+            self._refuse(error)
             return
-        paths = {name: self._tab.keep_upload(name, content) for name, content in project.songs.items()}
         with self._tab.lock:
-            self._tab.jobs.cancel(lambda key: self._tab.owns(key, "motion", "body", "draft"))
             self._lineup.remember()
             self._lineup.replace_all([saved.shape for saved in project.bodies])
             for body, saved in zip(self._lineup.bodies, project.bodies, strict=True):
@@ -140,7 +150,17 @@ class Projects:
                 body.soundtrack = paths.get(saved.song) if saved.song else None
                 body.source_keypoints = saved.source_keypoints
             self._lineup.selected = self._lineup.bodies[project.selected].uid
-        self._on_replaced()
+            try:
+                self._on_replaced()
+            except Exception as error:  # the row it could not show is taken back whole
+                self._lineup.take_back()
+                self._on_taken_back()
+                _discard(paths)
+                self._refuse(error)
+                return
+            self._tab.jobs.cancel(lambda key: self._tab.owns(key, "motion", "body", "draft"))
+        if project.condition is not None:
+            self._conditions.show_values(project.condition)
         count = len(project.bodies)
 
         def resume() -> None:
@@ -158,8 +178,37 @@ class Projects:
             self._conditions.set_music(None)
             resume()
 
+    def _keep_songs(self, songs: dict[str, bytes]) -> dict[str, Path]:
+        """The project's songs in the tab's folder; one that cannot be kept refuses the whole project."""
+        paths: dict[str, Path] = {}
+        for name, content in songs.items():
+            try:
+                paths[name] = save_upload(self._tab.workdir, name, content)
+            except BaseException:
+                _discard(paths)
+                raise
+        return paths
+
+    def _refuse(self, error: BaseException) -> None:
+        """One message for a project that did not open: the reader's own sentence, or, for an error no
+        reader words (a bug, memory), its kind, with the details in the server log."""
+        if isinstance(error, ProjectError | ConditionInputError | ValueError):
+            self._tab.notify("Cannot open the project", str(error))
+            return
+        logger.error("opening a project failed", exc_info=error)
+        self._tab.notify(
+            "Cannot open the project",
+            f"The file could not be read ({type(error).__name__}); the server log has details. Nothing changed.",
+        )
+
     def _restore(self) -> None:
         closed, self._closed_tab = self._closed_tab, None
         self._restore_button.visible = False
         if closed is not None:
             self.open(closed.data)
+
+
+def _discard(paths: dict[str, Path]) -> None:
+    """Remove the songs kept for a project that did not open."""
+    for path in paths.values():
+        path.unlink(missing_ok=True)

@@ -147,6 +147,7 @@ class Session:
             songs=self.songs,
             restore_button=restore,
             on_replaced=self._row_replaced,
+            on_taken_back=self._rebuild_row,
             on_resumed=self._project_resumed,
         )
         self.projects.offer(closed_tab)
@@ -354,13 +355,19 @@ class Session:
 
     # ----------------------------------------------------------------------------------------- projects
     def _row_replaced(self) -> None:
-        """An opened project replaced the row: nothing generates until its condition is back."""
+        """An opened project replaced the row: nothing generates until its condition is back. The scene and
+        the measures are made first: if either fails, the tab's condition is still its own."""
         with self.tab.lock:
+            self._rebuild_row()
             self.condition = self._requested = None
-            self._rebuild()
-            self._refresh_measures()
             self.viewport.use_music(None, None)
         self.viewport.frame_camera()
+
+    def _rebuild_row(self) -> None:
+        """The scene, the lists and the measures of the row as it is now."""
+        with self.tab.lock:
+            self._rebuild()
+            self._refresh_measures()
 
     def _project_resumed(self, has_condition: bool) -> None:
         """The opened project's condition (and song) is in the panel: edits regenerate under it."""

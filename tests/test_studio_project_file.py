@@ -205,9 +205,9 @@ def _clip_at(fps: float) -> bytes:
     return buffer.getvalue()
 
 
-def _keypoints_of(dtype: type) -> bytes:
+def _keypoints_of(dtype: type, *, frames: int = 12) -> bytes:
     buffer = io.BytesIO()
-    np.save(buffer, np.zeros((12, 18, 3), dtype=dtype), allow_pickle=False)
+    np.save(buffer, np.zeros((frames, 18, 3), dtype=dtype), allow_pickle=False)
     return buffer.getvalue()
 
 
@@ -221,6 +221,7 @@ ABSURD_VALUE_CASES: list[tuple[str, object, str]] = [
     ("clip at 0.5 fps", ("clips/0.npz", _clip_at(0.5)), "fps must be a number"),
     ("complex input keypoints", ("inputs/1.npy", _keypoints_of(np.complex128)), "complex128"),
     ("bool input keypoints", ("inputs/1.npy", _keypoints_of(np.bool_)), "finite real"),
+    ("no input keypoint frames", ("inputs/1.npy", _keypoints_of(np.float32, frames=0)), "frames ≥ 1"),
 ]
 
 
