@@ -172,7 +172,8 @@ class BodiesPanel:
                 hint="Replace the bodies by the sweep, generated in one batch",
             )
 
-        self.body.on_update(self._selected)
+        on_choice(self.body, "Selected", self._selected, refused=on_refused, from_client_only=True)
+        on_choice(self.take, "Take", lambda _: None, refused=on_refused)
         on_choice(self.edit, "Row", on_edit, refused=on_refused)
         self.gender.on_update(self._edited)
         for slider in self.betas:
@@ -284,10 +285,8 @@ class BodiesPanel:
             return [Shape("female", base.betas), Shape("male", base.betas)]
         return [base.with_beta(index, float(value)) for value in np.linspace(start, stop, count)]
 
-    def _selected(self, event: viser.GuiEvent) -> None:
-        if event.client is None:
-            return
-        uid = next((row.uid for row in self._rows if row.title == self.body.value), None)
+    def _selected(self, title: str) -> None:
+        uid = next((row.uid for row in self._rows if row.title == title), None)
         if uid is not None:
             self._on_select(uid)
 

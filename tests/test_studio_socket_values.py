@@ -76,6 +76,8 @@ def _row(session: Session) -> tuple:
         session.viewport.clock.speed,
         session.bodies_panel.plot_measure.value,
         session.bodies_panel.sweep_axis.value,
+        session.bodies_panel.body.value,
+        session.bodies_panel.take.value,
     )
 
 
@@ -96,6 +98,8 @@ SOCKET_CASES: list[tuple[str, Callable[[Session], Any], object, str]] = [
     ("example not listed", lambda s: s.conditions.example, "x" * 100_000, "Examples must be one of"),
     ("track outside the list", lambda s: s.conditions.track, "../../etc/passwd", "Track must be one of"),
     ("sampler euler", lambda s: s.conditions.sampler, "euler", "Sampler must be one of"),
+    ("selected body 7", lambda s: s.bodies_panel.body, "7", "Selected must be one of"),
+    ("take not listed", lambda s: s.bodies_panel.take, "take 99", "Take must be one of"),
 ]
 
 
