@@ -73,7 +73,7 @@ def _checked(parse: Callable[[str], object], check: Callable[[object], _Value]) 
 
 
 _seed = _checked(int, lambda value: check_seed("seed", value))
-_count = _checked(int, lambda value: check_integer("the count", value, 1, sys.maxsize))
+_count = _checked(int, lambda value: check_integer("a count", value, 1, 2**31 - 1))
 _threads = _checked(int, lambda value: check_integer("threads", value, 0, 1024))
 _fps = _checked(_finite, lambda value: check_fps("fps", value))
 
