@@ -578,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     source = estimate.add_mutually_exclusive_group(required=True)
     source.add_argument("--keypoints", default=None, help="OpenPose JSON folder or .npy/.npz (frames, 18, 3)")
     source.add_argument("--video", default=None, help="a video file (needs the optional pose detector)")
-    estimate.add_argument("--fps", type=_fps, default=None, help="frame rate of the keypoints (default: 20)")
+    estimate.add_argument("--fps", type=_fps, default=None, help="frame rate of the keypoints, 1-1000 (default: 20)")
     _add_model_flags(estimate)
     _add_smoothing_flag(estimate)
     _add_output_flags(estimate)
