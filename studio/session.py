@@ -99,16 +99,17 @@ class Session:
             pinned=timeline,
             shadows=shadows,
         )
+        guarded = self.tab.guarded
         tabs = gui.add_tab_group()
         with tabs.add_tab("Condition", viser.Icon.SPARKLES):
             self.conditions = ConditionPanel(
                 gui,
-                on_generate=self.generate,
-                on_estimate=lambda: self.poses.estimate(),
-                on_track=lambda name: self.songs.choose(name),
-                on_audio_upload=lambda name, data: self.songs.upload(name, data),
-                on_pose_upload=lambda name, data: self.poses.upload(name, data),
-                on_mode=self._mode_changed,
+                on_generate=guarded(self.generate),
+                on_estimate=guarded(lambda: self.poses.estimate()),
+                on_track=guarded(lambda name: self.songs.choose(name)),
+                on_audio_upload=guarded(lambda name, data: self.songs.upload(name, data)),
+                on_pose_upload=guarded(lambda name, data: self.poses.upload(name, data)),
+                on_mode=guarded(self._mode_changed),
                 on_refused=self.tab.refuse,
             )
         with tabs.add_tab("Bodies", viser.Icon.USERS):
@@ -116,19 +117,19 @@ class Session:
                 gui,
                 beta_names=self.lineup.beta_names,
                 max_bodies=MAX_BODIES,
-                on_select=self.select,
-                on_shape=lambda shape: self.shape_edits.edit(shape),
-                on_edit=lambda action: self.row_edits.edit(action),
-                on_sweep=self.sweep,
-                on_take=lambda action, index: self.row_edits.use_take(action, index),
+                on_select=guarded(self.select),
+                on_shape=guarded(lambda shape: self.shape_edits.edit(shape)),
+                on_edit=guarded(lambda action: self.row_edits.edit(action)),
+                on_sweep=guarded(self.sweep),
+                on_take=guarded(lambda action, index: self.row_edits.use_take(action, index)),
                 on_refused=self.tab.refuse,
             )
         with tabs.add_tab("Export", viser.Icon.DOWNLOAD):
             self.export_panel = ExportPanel(
                 gui,
-                on_export=self.export,
-                on_save_project=lambda: self.projects.save(),
-                on_open_project=lambda name, data: self.projects.open(data),
+                on_export=guarded(self.export),
+                on_save_project=guarded(lambda: self.projects.save()),
+                on_open_project=guarded(lambda name, data: self.projects.open(data)),
                 on_refused=self.tab.refuse,
             )
         self.songs = MusicInput(

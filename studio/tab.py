@@ -8,11 +8,12 @@ tab cancels its own jobs and no one else's.
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 from collections.abc import Callable, Hashable
 from pathlib import Path
-from typing import TypeVar
+from typing import ParamSpec, TypeVar
 
 import viser
 
@@ -23,6 +24,7 @@ from studio.uploads import save_upload
 
 logger = logging.getLogger(__name__)
 T = TypeVar("T")
+P = ParamSpec("P")
 
 
 class Tab:
@@ -117,6 +119,19 @@ class Tab:
             logger.error("job failed", exc_info=error)
             self.notify("Something went wrong", f"{type(error).__name__}: {error}. The server log has details.")
         self.set_status("The last request failed; see the message.")
+
+    def guarded(self, action: Callable[P, None]) -> Callable[P, None]:
+        """`action` as a control's handler: an error no check foresaw is one message in this tab (and the
+        trace in the server log), not a traceback in viser's thread pool and a tab that says nothing."""
+
+        @functools.wraps(action)
+        def run(*args: P.args, **kwargs: P.kwargs) -> None:
+            try:
+                action(*args, **kwargs)
+            except Exception as error:
+                self.report(error)
+
+        return run
 
     def refuse(self, message: str) -> None:
         """A value arrived that no control could have sent (only a hand-made socket message can): one

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from studio_clients import bare_tab, free_port, send_value
 
+import studio.session as session_module
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.session import Session
@@ -161,3 +162,31 @@ def test_an_estimate_under_a_seed_no_control_allows_is_refused_before_a_job(
     shown = messages.wait()
     assert len(shown) == 1 and message in shown[0][1], shown
     assert submitted == []
+
+
+def _raise(*_: Any, **__: Any) -> Any:
+    raise RuntimeError("a bug no check foresaw")
+
+
+UNFORESEEN_CASES: list[tuple[str, Callable[[Session], Any], Callable[[Session], tuple[object, str]]]] = [
+    ("Generate", lambda s: s.conditions.generate, lambda s: (session_module, "noise_for")),
+    ("Download selected body", lambda s: s.export_panel.selected, lambda s: (session_module, "export_request")),
+    ("Row Add", lambda s: s.bodies_panel.edit, lambda s: (s.lineup, "add")),
+    ("Generate sweep", lambda s: s.bodies_panel.sweep, lambda s: (s.bodies_panel, "sweep_shapes")),
+]
+
+
+@pytest.mark.parametrize(("case", "control", "target"), UNFORESEEN_CASES, ids=[c[0] for c in UNFORESEEN_CASES])
+def test_an_error_no_check_foresaw_is_one_message_in_the_tab(
+    tab: Session,
+    monkeypatch: pytest.MonkeyPatch,
+    case: str,
+    control: Callable[[Session], Any],
+    target: Callable[[Session], tuple[object, str]],
+) -> None:
+    """Today's bugs are tomorrow's: a handler that raises tells its tab instead of only the server log."""
+    messages = Messages(tab, monkeypatch)
+    monkeypatch.setattr(*target(tab), _raise)
+    send_value(tab, control(tab), "Add" if case == "Row Add" else True)
+    shown = messages.wait()
+    assert len(shown) == 1 and "RuntimeError" in shown[0][1], shown
