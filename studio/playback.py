@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import html
+import logging
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -12,6 +13,7 @@ import viser
 from odoriko_core.motion import MOTION_FPS
 from studio.bounds import on_choice
 
+logger = logging.getLogger(__name__)
 TICK_S = 1.0 / MOTION_FPS
 SPEEDS = ("0.25×", "0.5×", "1×", "1.5×", "2×")
 
@@ -115,18 +117,24 @@ class Clock:
 
     def _run(self) -> None:
         while not self._stop.wait(TICK_S / 2):
-            with self._lock:
-                if not self._playing:
-                    continue
-                frame, event = self._advance()
-                changed = frame != self._frame
-                self._frame = frame
-            if event == "wrap" and self._on_wrap is not None:
-                self._on_wrap()
-            if event == "end" and self._on_end is not None:
-                self._on_end()
-            if changed:
-                self._on_frame()
+            try:
+                self._tick()
+            except Exception:  # one frame that fails to draw must not end the tab's playback for good
+                logger.exception("a playback tick failed")
+
+    def _tick(self) -> None:
+        with self._lock:
+            if not self._playing:
+                return
+            frame, event = self._advance()
+            changed = frame != self._frame
+            self._frame = frame
+        if event == "wrap" and self._on_wrap is not None:
+            self._on_wrap()
+        if event == "end" and self._on_end is not None:
+            self._on_end()
+        if changed:
+            self._on_frame()
 
 
 def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, tempo_bpm: float | None) -> str:

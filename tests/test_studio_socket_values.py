@@ -190,3 +190,22 @@ def test_an_error_no_check_foresaw_is_one_message_in_the_tab(
     send_value(tab, control(tab), "Add" if case == "Row Add" else True)
     shown = messages.wait()
     assert len(shown) == 1 and "RuntimeError" in shown[0][1], shown
+
+
+def test_a_frame_that_fails_to_draw_does_not_stop_the_clock() -> None:
+    from studio.playback import Clock
+
+    drawn: list[int] = []
+
+    def draw() -> None:
+        drawn.append(clock.frame)
+        if len(drawn) == 2:
+            raise IndexError("a frame past a clip's end")
+
+    clock = Clock(draw)
+    clock.set_length(1000)  # draws frame 0
+    clock.play()
+    time.sleep(1.0)  # 20 frames a second: the second draw fails, the rest must follow
+    alive = clock._thread.is_alive()
+    clock.close()
+    assert alive and len(drawn) > 5, drawn
