@@ -56,16 +56,17 @@ class Viewport:
         self._follow_from: np.ndarray | None = None
         self._holds = 0
         """Holds taken by `hold` and not yet released: while any is, playing frames are not sent."""
+        guarded = tab.guarded
         self.panel = PlaybackPanel(
             tab.client.gui,
             pinned=pinned,
-            on_play=self.play,
-            on_seek=self._seek,
-            on_speed=self._speed,
-            on_loop=lambda loop: self.clock.set_loop(loop),
-            on_view=self._view,
-            on_shadows=lambda on: set_shadows(tab.client.scene, on),
-            on_frame_camera=self.frame_camera,
+            on_play=guarded(self.play),
+            on_seek=guarded(self._seek),
+            on_speed=guarded(self._speed),
+            on_loop=guarded(lambda loop: self.clock.set_loop(loop)),
+            on_view=guarded(self._view),
+            on_shadows=guarded(lambda on: set_shadows(tab.client.scene, on)),
+            on_frame_camera=guarded(self.frame_camera),
             on_refused=tab.refuse,
             views=VIEWS,
             shadows=shadows,

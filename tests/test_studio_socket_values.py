@@ -14,6 +14,7 @@ import pytest
 from studio_clients import bare_tab, free_port, send_value
 
 import studio.session as session_module
+import studio.viewport as viewport_module
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.session import Session
@@ -173,6 +174,7 @@ UNFORESEEN_CASES: list[tuple[str, Callable[[Session], Any], Callable[[Session], 
     ("Download selected body", lambda s: s.export_panel.selected, lambda s: (session_module, "export_request")),
     ("Row Add", lambda s: s.bodies_panel.edit, lambda s: (s.lineup, "add")),
     ("Generate sweep", lambda s: s.bodies_panel.sweep, lambda s: (s.bodies_panel, "sweep_shapes")),
+    ("Frame bodies", lambda s: s.viewport.panel.frame_camera, lambda s: (viewport_module, "view_pose")),
 ]
 
 
