@@ -160,20 +160,20 @@ def test_a_long_request_joins_its_windows_without_a_pop() -> None:
 
 def test_raw_output_is_the_network_output_on_one_floor_offset() -> None:
     """`raw=True` is the output from before the cleanup existed: hard-pinned seams, one constant offset
-    (values recorded from that code, 5 steps)."""
+    (values recorded by that code, commit 4f57300, from the shipped checkpoint, 5 steps)."""
     shape = Shape("male", betas=(1.0,) + (0.0,) * 9)
     (clip,) = _model().generate(
         text="a person walks forward", shapes=[shape], num_frames=220, seed=3, steps=5, raw=True
     )
     recorded_transl = [
-        [0.0, 0.22, 1.030928],
-        [-0.10351, 2.146912, 1.0126],
-        [-0.526552, 3.79517, 1.021876],
-        [-1.137977, 4.968437, 1.028962],
-        [-1.478276, 5.449526, 1.034569],
-        [-1.450757, 5.436048, 1.032203],
+        [0.0, 0.22, 1.026903],
+        [-0.101871, 1.691029, 1.004399],
+        [-0.508269, 3.12809, 1.019189],
+        [-1.08798, 4.137491, 1.025803],
+        [-1.491531, 4.586883, 1.033629],
+        [-1.557328, 4.663638, 1.031933],
     ]
-    recorded_knee = [0.142652, 0.92275, 0.518354, 0.137814, 0.123161, 0.076352]
+    recorded_knee = [0.131134, 0.886291, 0.498086, 0.112185, 0.133113, 0.107179]
     np.testing.assert_allclose(clip.transl[::40], recorded_transl, atol=2e-5)
     np.testing.assert_allclose(clip.body_pose[::40, 3, 0], recorded_knee, atol=2e-5)
     assert clip.metadata["cleanup"] == "raw"
