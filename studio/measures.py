@@ -8,7 +8,7 @@ re-implemented here.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,27 +99,33 @@ def _cell(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
 
 
 def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
-    """A markdown table, one row per body (its title shown as text)."""
+    """Two markdown tables, one row per body (its title shown as text): the gait and the jump, then the hips
+    and the feet, so that neither is wider than the panel."""
     dance = any(measures.beat_hits is not None for _, measures in rows)
-    header = (
-        "| body | height m | stride m | steps/min | m/s | HEA cm | HSA cm | MCD cm | jump cm | float cm | skate % |"
-    )
-    lines = [header + (" beat hits |" if dance else ""), "|---" * (11 + dance) + "|"]
-    for title, m in rows:
-        cells = [
-            literal(title),
+
+    def table(header: tuple[str, ...], cells_of: Callable[[BodyMeasures], list[str]]) -> list[str]:
+        lines = ["| body | " + " | ".join(header) + " |", "|---" * (len(header) + 1) + "|"]
+        return lines + ["| " + " | ".join([literal(title), *cells_of(m)]) + " |" for title, m in rows]
+
+    gait = table(
+        ("height m", "stride m", "steps/min", "m/s", "jump cm", *(("beat hits",) if dance else ())),
+        lambda m: [
             _cell(m.height_m),
             _cell(m.stride_m),
             _cell(m.cadence_spm, digits=0),
             _cell(m.speed_ms),
+            _cell(m.jump_m, 100, 1),
+            *([_cell(m.beat_hits)] if dance else []),
+        ],
+    )
+    hips_and_feet = table(
+        ("HEA cm", "HSA cm", "MCD cm", "float cm", "skate %"),
+        lambda m: [
             _cell(m.hip_ellipse_m, 100, 1),
             _cell(m.hip_axis_m, 100, 1),
             _cell(m.com_sway_m, 100, 1),
-            _cell(m.jump_m, 100, 1),
             _cell(m.float_cm, 1, 1),
             _cell(None if np.isnan(m.skate) else m.skate, 100, 0),
-        ]
-        if dance:
-            cells.append(_cell(m.beat_hits))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        ],
+    )
+    return "\n".join(gait) + "\n\n" + "\n".join(hips_and_feet)

@@ -34,9 +34,10 @@ def test_a_walk_has_a_gait_and_a_still_body_has_none() -> None:
     assert 1.3 < walking.height_m < 2.1 and walking.beat_hits is None
     assert standing.stride_m is None and standing.jump_m == 0.0 and standing.beat_hits == 0.0
     table = measures_table([("<b>1</b> · female", walking), ("2 · male", standing)])
-    lines = table.splitlines()
-    assert len(lines) == 4 and "beat hits" in lines[0] and "<b>" not in table
-    assert f"{expected.stride_length:.2f}" in lines[2] and "| – |" in lines[3]
+    gait, hips_and_feet = (part.splitlines() for part in table.split("\n\n"))
+    assert len(gait) == len(hips_and_feet) == 4 and "beat hits" in gait[0] and "<b>" not in table
+    assert f"{expected.stride_length:.2f}" in gait[2] and "| – |" in gait[3]
+    assert "HEA cm" in hips_and_feet[0] and f"{100 * walking.hip_ellipse_m:.1f}" in hips_and_feet[2]
 
 
 def test_the_table_says_how_the_feet_meet_the_floor() -> None:
@@ -47,5 +48,5 @@ def test_the_table_says_how_the_feet_meet_the_floor() -> None:
     assert floating.float_cm == pytest.approx(walking.float_cm + 4.0, abs=0.01)
     assert abs(measure(clean_contacts(lifted, body), body).float_cm) < 0.5
     assert 0.0 <= walking.skate < 0.2 and standing.skate == 0.0
-    header = measures_table([("1", walking)]).splitlines()[0]
+    header = measures_table([("1", walking)]).split("\n\n")[1].splitlines()[0]
     assert "float cm" in header and "skate %" in header
