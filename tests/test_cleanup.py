@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -40,6 +39,10 @@ def _body() -> BodyModel:
     return BodyModel.load("male")
 
 
+def _with(clip: MotionClip, *, transl: np.ndarray) -> MotionClip:
+    return MotionClip(clip.global_orient, clip.body_pose, transl, clip.shape)
+
+
 def _middles(clip: MotionClip) -> np.ndarray:
     joints = clip_joints(clip, _body()).numpy()
     return (joints[:, ANKLES, :2] + joints[:, TOES, :2]) / 2
@@ -50,7 +53,7 @@ def test_a_planted_foot_stays_within_a_centimetre_over_its_stance() -> None:
     frames = np.arange(clip.num_frames)
     skating = clip.transl.copy()
     skating[:, :2] += 0.012 * np.stack((np.sin(frames / 3.0), np.cos(frames / 4.0)), axis=1)  # ~1 cm/frame slides
-    slid = replace(clip, transl=skating)
+    slid = _with(clip, transl=skating)
     cleaned = clean_contacts(slid, _body())
     contacts = foot_contacts(slid, _body())
     before, after = _middles(slid), _middles(cleaned)
@@ -71,7 +74,7 @@ def test_a_floating_clip_comes_back_to_the_floor_frame_by_frame() -> None:
     clip = _corpus("walk")
     floated = clip.transl.copy()
     floated[:, 2] += 0.03 + 0.01 * np.sin(np.arange(clip.num_frames) / 7.0)  # 2-4 cm, changing
-    cleaned = clean_contacts(replace(clip, transl=floated), _body())
+    cleaned = clean_contacts(_with(clip, transl=floated), _body())
     contacts = foot_contacts(cleaned, _body())
     support = contacts.support_height[~contacts.flight]
     assert np.median(np.abs(support)) < 0.005 and np.abs(support).max() < 0.01
@@ -97,7 +100,7 @@ def test_locking_keeps_the_upper_body_and_the_feet_orientation() -> None:
     clip = _corpus("walk")
     skating = clip.transl.copy()
     skating[:, 0] += 0.01 * np.sin(np.arange(clip.num_frames) / 3.0)
-    slid = replace(clip, transl=skating)
+    slid = _with(clip, transl=skating)
     locked = lock_feet(slid, _body(), foot_contacts(slid, _body()))
     legs = [0, 1, 3, 4, 6, 7]  # body_pose rows of the hips, knees and ankles
     others = [j for j in range(21) if j not in legs]

@@ -17,8 +17,6 @@ Pure functions on arrays and tensors, as `lbs.py` is: the pipeline decides when 
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import torch
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
@@ -151,7 +149,14 @@ def lock_feet(clip: MotionClip, body: BodyModel, contacts: FootContacts, *, blen
     legs = [joint - 1 for joint in (*HIPS, *KNEES, *ANKLES)]
     axis_angles = clip.body_pose.copy()  # joints the IK did not turn keep their exact values
     axis_angles[:, legs] = matrix_to_axis_angle(body_pose[:, legs]).numpy()
-    return replace(clip, body_pose=axis_angles)
+    return MotionClip(
+        global_orient=clip.global_orient,
+        body_pose=axis_angles,
+        transl=clip.transl,
+        shape=clip.shape,
+        fps=clip.fps,
+        metadata=clip.metadata,
+    )
 
 
 def lowest_heights(clip: MotionClip, body: BodyModel) -> np.ndarray:
@@ -170,20 +175,19 @@ def lowest_heights(clip: MotionClip, body: BodyModel) -> np.ndarray:
     )
 
 
-def lifted(clip: MotionClip, offset: np.ndarray) -> MotionClip:
-    """The clip moved up by `offset` (T,) metres, frame by frame."""
+def _lifted(clip: MotionClip, offset: np.ndarray) -> MotionClip:
     transl = clip.transl.copy()
     transl[:, 2] += offset
-    return replace(clip, transl=transl)
+    return MotionClip(clip.global_orient, clip.body_pose, transl, clip.shape, fps=clip.fps, metadata=clip.metadata)
 
 
 def clean_contacts(clip: MotionClip, body: BodyModel, *, contact_speed: float = CONTACT_SPEED) -> MotionClip:
     """Ground each frame on its supporting foot, lock planted feet, and keep every vertex above the floor.
     A foot faster than `contact_speed` (m/frame) is swinging and left as it is."""
     contacts = foot_contacts(clip, body, speed_limit=contact_speed)
-    locked = lock_feet(lifted(clip, support_offsets(contacts)), body, contacts)
+    locked = lock_feet(_lifted(clip, support_offsets(contacts)), body, contacts)
     below = np.maximum(-lowest_heights(locked, body), 0.0)
     if below.any():  # a hand or knee under the floor: lift those frames, eased in and out
         lift = np.maximum(below, gaussian_filter1d(maximum_filter1d(below, size=5), 1.0, mode="nearest"))
-        locked = lifted(locked, lift)
+        locked = _lifted(locked, lift)
     return locked
