@@ -74,6 +74,8 @@ def _checked(parse: Callable[[str], object], check: Callable[[object], _Value]) 
 
 _seed = _checked(int, lambda value: check_seed("seed", value))
 _count = _checked(int, lambda value: check_integer("a count", value, 1, 2**31 - 1))
+# 0 trains the other network alone; TrainConfig asks that one of the two batches be non-empty
+_batch_size = _checked(int, lambda value: check_integer("a batch size", value, 0, 2**31 - 1))
 _threads = _checked(int, lambda value: check_integer("threads", value, 0, 1024))
 _fps = _checked(_finite, lambda value: check_fps("fps", value))
 
@@ -179,6 +181,26 @@ def _train(args: argparse.Namespace) -> int:
     from odoriko_core.training import TrainConfig, Trainer, init_distributed, load_prepared, prepare, save_prepared
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    # the run's settings are checked before any data is read
+    train_config = TrainConfig(
+        steps=args.steps,
+        batch_size=args.batch_size,
+        estimation_batch_size=args.estimation_batch_size,
+        learning_rate=args.lr,
+        lr_decay_steps=args.lr_decay_steps,
+        ema_decay=args.ema_decay,
+        seed=args.seed,
+        save_every=args.save_every,
+        estimation_max_frames=args.estimation_max_frames,
+        velocity_loss_weight=args.velocity_loss_weight,
+        speed_loss_weight=args.speed_loss_weight,
+        dance_fraction=args.dance_fraction,
+        music_high_noise_probability=args.music_high_noise_probability,
+        low_noise_probability=args.low_noise_probability,
+        text_token_drop_probability=args.text_token_drop_probability,
+        paired_shape_weight=args.paired_shape_weight,
+        train_only=tuple(args.train_only or ()),
+    )
     init_distributed()
     samples: list = []
     if args.corpus:
@@ -206,25 +228,6 @@ def _train(args: argparse.Namespace) -> int:
             )
             if value is not None
         },
-    )
-    train_config = TrainConfig(
-        steps=args.steps,
-        batch_size=args.batch_size,
-        estimation_batch_size=args.estimation_batch_size,
-        learning_rate=args.lr,
-        lr_decay_steps=args.lr_decay_steps,
-        ema_decay=args.ema_decay,
-        seed=args.seed,
-        save_every=args.save_every,
-        estimation_max_frames=args.estimation_max_frames,
-        velocity_loss_weight=args.velocity_loss_weight,
-        speed_loss_weight=args.speed_loss_weight,
-        dance_fraction=args.dance_fraction,
-        music_high_noise_probability=args.music_high_noise_probability,
-        low_noise_probability=args.low_noise_probability,
-        text_token_drop_probability=args.text_token_drop_probability,
-        paired_shape_weight=args.paired_shape_weight,
-        train_only=tuple(args.train_only or ()),
     )
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -643,8 +646,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="whether the proportions also reach the estimator's gender and β directly (default: the "
         "--init-from checkpoint's, else the config's)",
     )
-    train.add_argument("--batch-size", type=_count, default=32, help="generation samples per step, all ranks")
-    train.add_argument("--estimation-batch-size", type=_count, default=16, help="estimation samples per step")
+    train.add_argument("--batch-size", type=_batch_size, default=32, help="generation samples per step, all ranks")
+    train.add_argument("--estimation-batch-size", type=_batch_size, default=16, help="estimation samples per step")
     train.add_argument("--estimation-max-frames", type=_count, default=64, help="longest estimation window")
     train.add_argument("--lr", type=_finite, default=1e-4)
     train.add_argument(

@@ -308,7 +308,7 @@ CLI_FLAG_CASES: list[tuple[str, list[str], str]] = [
         "finite",
     ),
     ("train seed -1", ["train", "--out", "run", "--seed", "-1"], "seed must be an integer"),
-    ("train batch 0", ["train", "--out", "run", "--batch-size", "0"], "must be an integer in"),
+    ("train batch -1", ["train", "--out", "run", "--batch-size", "-1"], r"batch size must be an integer in \[0, "),
     ("train lr nan", ["train", "--out", "run", "--lr", "nan"], "finite"),
     ("train threads -4", ["train", "--out", "run", "--threads", "-4"], r"threads must be an integer in \[0, "),
     ("corpus workers 0", ["build-corpus", "--out", "corpus", "--workers", "0"], "must be an integer in"),
@@ -334,6 +334,21 @@ def test_the_cli_refuses_a_flag_the_api_would_refuse_before_any_work(
         main(argv)
     errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
     assert exited.value.code == 2 and len(errors) == 1 and re.search(message, errors[0]), errors
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_train_takes_one_empty_batch_and_refuses_two_before_reading_data(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--estimation-batch-size 0` is the recipe's generator-only run; with both batches empty there is
+    nothing to train, said before the corpus (here a folder that does not exist) is read."""
+    from odoriko_core.cli import build_parser, main
+
+    monkeypatch.chdir(tmp_path)
+    assert build_parser().parse_args(["train", "--out", "run", "--estimation-batch-size", "0"]).estimation_batch_size == 0
+    argv = ["train", "--corpus", "absent", "--out", "run", "--batch-size", "0", "--estimation-batch-size", "0"]
+    assert main(argv) == 2
+    assert "one of them >= 1" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
