@@ -52,6 +52,18 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
+def untrained_studio() -> Iterator[Studio]:
+    """A studio on an untrained model and a free port, stopped on the way out."""
+    from odoriko_core.pipeline import Odoriko
+
+    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port())
+    try:
+        yield studio
+    finally:
+        studio.stop()
+
+
+@contextlib.contextmanager
 def bare_tab(studio: Studio) -> Iterator[Session]:
     """A tab opened by a bare WebSocket client that reads and drops what the server sends, as a browser
     would read it: the server's whole per-tab cost (bodies, meshes, messages) without a browser's

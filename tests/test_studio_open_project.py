@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from studio_clients import bare_tab, free_port
+from studio_clients import bare_tab, untrained_studio
 
 import studio.project_file as project_file
 import studio.projects as projects
@@ -20,7 +20,6 @@ import studio.session as session_module
 import studio.uploads as uploads
 from odoriko_core.body import Shape
 from odoriko_core.motion import MotionClip
-from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.project_file import Project, ProjectBody, ProjectCondition, project_bytes
 from studio.session import Session
@@ -28,11 +27,8 @@ from studio.session import Session
 
 @pytest.fixture(scope="module")
 def studio() -> Iterator[Studio]:
-    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port())
-    try:
-        yield studio
-    finally:
-        studio.stop()
+    with untrained_studio() as running:
+        yield running
 
 
 @pytest.fixture

@@ -11,11 +11,10 @@ from typing import Any
 
 import numpy as np
 import pytest
-from studio_clients import bare_tab, free_port, send_value
+from studio_clients import bare_tab, send_value, untrained_studio
 
 import studio.session as session_module
 import studio.viewport as viewport_module
-from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.session import Session
 
@@ -24,11 +23,8 @@ WAIT_S = 10.0
 
 @pytest.fixture(scope="module")
 def studio() -> Iterator[Studio]:
-    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port())
-    try:
-        yield studio
-    finally:
-        studio.stop()
+    with untrained_studio() as running:
+        yield running
 
 
 @pytest.fixture

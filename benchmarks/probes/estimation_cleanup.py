@@ -15,7 +15,7 @@ from odoriko_core.body import BodyModel
 from odoriko_core.data.corpus import generate_clip
 from odoriko_core.evaluation.estimation import mpjpe
 from odoriko_core.motion import MotionClip, clip_joints
-from odoriko_core.motion.cleanup import _lifted, clean_contacts, support_offsets
+from odoriko_core.motion.cleanup import lifted, clean_contacts, support_offsets
 from odoriko_core.motion.contacts import CONTACT_SPEED, foot_contacts
 from odoriko_core.pipeline import ESTIMATION_CONTACT_SPEED, Odoriko
 
@@ -48,7 +48,7 @@ def main() -> None:
         target = _relative(truth, body)
         variants = {
             "raw": clip,
-            "grounded only": _lifted(clip, support_offsets(foot_contacts(clip, body))),
+            "grounded only": lifted(clip, support_offsets(foot_contacts(clip, body))),
             f"cleaned, contacts < {100 * CONTACT_SPEED:g} cm/frame (generate)": clean_contacts(clip, body),
             f"cleaned, contacts < {100 * ESTIMATION_CONTACT_SPEED:g} cm/frame (estimate)": clean_contacts(
                 clip, body, contact_speed=ESTIMATION_CONTACT_SPEED

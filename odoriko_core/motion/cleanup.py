@@ -175,7 +175,8 @@ def lowest_heights(clip: MotionClip, body: BodyModel) -> np.ndarray:
     )
 
 
-def _lifted(clip: MotionClip, offset: np.ndarray) -> MotionClip:
+def lifted(clip: MotionClip, offset: np.ndarray) -> MotionClip:
+    """The clip moved up by `offset` (T,) metres, frame by frame: grounding changes the root alone."""
     transl = clip.transl.copy()
     transl[:, 2] += offset
     return MotionClip(clip.global_orient, clip.body_pose, transl, clip.shape, fps=clip.fps, metadata=clip.metadata)
@@ -185,9 +186,9 @@ def clean_contacts(clip: MotionClip, body: BodyModel, *, contact_speed: float = 
     """Ground each frame on its supporting foot, lock planted feet, and keep every vertex above the floor.
     A foot faster than `contact_speed` (m/frame) is swinging and left as it is."""
     contacts = foot_contacts(clip, body, speed_limit=contact_speed)
-    locked = lock_feet(_lifted(clip, support_offsets(contacts)), body, contacts)
+    locked = lock_feet(lifted(clip, support_offsets(contacts)), body, contacts)
     below = np.maximum(-lowest_heights(locked, body), 0.0)
     if below.any():  # a hand or knee under the floor: lift those frames, eased in and out
         lift = np.maximum(below, gaussian_filter1d(maximum_filter1d(below, size=5), 1.0, mode="nearest"))
-        locked = _lifted(locked, lift)
+        locked = lifted(locked, lift)
     return locked
