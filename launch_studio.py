@@ -1,6 +1,6 @@
 """Start Odoriko Studio: python launch_studio.py [--checkpoint DIR] [--smpl-dir DIR] [--host] [--port]."""
 
-from studio.app import main
+from studio.launch import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from odoriko_core.body.shape import GENDERS, NUM_BETAS, Shape
 from odoriko_core.checks import check_integer, check_seed
+from odoriko_core.io import interrupt_on_sigterm
 from odoriko_core.motion.clip import check_fps
 
 if TYPE_CHECKING:
@@ -774,8 +775,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    interrupt_on_sigterm()
     try:
         return int(args.handler(args))
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: whatever was being written is gone with its temporary file
+        print(f"odoriko {args.command}: interrupted; no file was left half-written", file=sys.stderr)
+        return 130
     except (ValueError, FileNotFoundError, FileExistsError) as error:
         print(f"odoriko {args.command}: error: {error}", file=sys.stderr)
         return 2

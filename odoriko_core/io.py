@@ -9,6 +9,7 @@ import lzma
 import math
 import os
 import re
+import signal
 import tempfile
 import zipfile
 import zlib
@@ -59,6 +60,8 @@ def atomic_path(path: Path, *, overwrite: bool = True) -> Iterator[Path]:
     A crash or an exception leaves the previous file intact and no half-written file behind.
     """
     path = Path(path)
+    if path.exists() and not path.is_file():  # a device, a pipe, a folder: never swapped for a file
+        raise ValueError(f"{path} is not a regular file; only a regular file is ever replaced")
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -71,6 +74,16 @@ def atomic_path(path: Path, *, overwrite: bool = True) -> Iterator[Path]:
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def interrupt_on_sigterm() -> None:
+    """Make SIGTERM (what `kill`, a service manager or a CI timeout sends) unwind as Ctrl-C does, so that
+    `finally` blocks run: an atomic write cut short removes its temporary file instead of leaving it."""
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def safe_filename(text: str, *, max_length: int = 80, fallback: str = "clip") -> str:

@@ -9,7 +9,6 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
 from pathlib import Path
 
 import viser
@@ -21,59 +20,13 @@ from odoriko_core.pipeline import Odoriko
 from studio.audio import TrackLibrary
 from studio.camera import camera_pose
 from studio.condition_panel import MAX_SECONDS, demo_tracks
-from studio.guard import AccessPolicy, guarded_server, is_loopback, new_token
+from studio.guard import AccessPolicy, check_token, guarded_server, is_loopback, new_token
 from studio.jobs import JobQueue
+from studio.launch import StudioStartError
 from studio.projects import ClosedTab
 from studio.session import Session
 
 logger = logging.getLogger(__name__)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="launch_studio.py",
-        description="Odoriko Studio: shape-aware motion in the browser. Each browser tab is its own session; "
-        "all tabs share one model through one job queue.",
-    )
-    parser.add_argument(
-        "--checkpoint",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="checkpoint directory (config.json, model.safetensors, statistics); default: the "
-        "demo checkpoint in assets/checkpoints/demo, or an untrained model if it is missing",
-    )
-    parser.add_argument(
-        "--smpl-dir",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="folder with real SMPL model files (SMPL_FEMALE/MALE/NEUTRAL .pkl or .npz); "
-        "default: $ODORIKO_SMPL_DIR, else the bundled body in assets/body",
-    )
-    parser.add_argument(
-        "--host",
-        default="127.0.0.1",
-        help="interface to listen on (default: 127.0.0.1, this machine only; 0.0.0.0 exposes the "
-        "studio to the network)",
-    )
-    parser.add_argument("--port", type=int, default=8080, help="port to listen on (default: 8080)")
-    parser.add_argument(
-        "--token",
-        nargs="?",
-        const="",
-        default=None,
-        metavar="TOKEN",
-        help="require this access token (a random one if none is given): the studio is then "
-        "opened only through the printed link. Use it with --host beyond loopback",
-    )
-    parser.add_argument(
-        "--shadows",
-        action="store_true",
-        help="open every tab with shadows on (View panel); off by default, since a browser without a "
-        "GPU draws them in software, slowing every tab",
-    )
-    return parser
 
 
 def load_model(checkpoint: Path | None, *, smpl_dir: Path | None) -> tuple[Odoriko, bool]:
@@ -94,10 +47,6 @@ def load_model(checkpoint: Path | None, *, smpl_dir: Path | None) -> tuple[Odori
     for gender in GENDERS:
         model.body(gender)
     return model, untrained
-
-
-class StudioStartError(RuntimeError):
-    """The studio could not start as asked (its port is taken, for instance); the message says what to do."""
 
 
 class Studio:
@@ -121,7 +70,7 @@ class Studio:
         self.model = model
         self.shadows = shadows
         self.untrained = untrained
-        self.token = token
+        self.token = None if token is None else check_token(token)
         self.jobs = JobQueue()
         self.sessions: dict[int, Session] = {}
         self.tracks = TrackLibrary()
@@ -147,9 +96,12 @@ class Studio:
 
     @property
     def url(self) -> str:
-        """The address to open; with a token, the one-time link that carries it."""
+        """The address to open; with a token, the link that carries it."""
         host = self.server.get_host()
-        base = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{self.server.get_port()}"
+        host = "127.0.0.1" if host in ("0.0.0.0", "::") else host
+        if ":" in host:  # an IPv6 address goes in brackets in a URL
+            host = f"[{host}]"
+        base = f"http://{host}:{self.server.get_port()}"
         return f"{base}/?token={self.token}" if self.token else base
 
     def _connect(self, client: viser.ClientHandle) -> None:
@@ -210,8 +162,8 @@ class Studio:
         shutil.rmtree(self._workdir, ignore_errors=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def run(args: argparse.Namespace) -> int:
+    """Load the model and serve until interrupted; `studio.launch.main` has checked the flags and the address."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)  # one line per tab opened or closed
     started = time.monotonic()

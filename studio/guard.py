@@ -9,7 +9,9 @@ it makes (cross-site WebSocket hijacking). So every request is checked before vi
 - A WebSocket's `Origin`, when present (browsers always send it), must be the page's own, `http://<Host>`.
 - With a token (opt-in, for a studio bound beyond loopback), the page must first be opened as
   `/?token=...`: that answer sets an HttpOnly, SameSite=Strict cookie and drops the token from the
-  address bar; every later request, the WebSocket's included, must carry the cookie.
+  address bar; every later request, the WebSocket's included, must carry the cookie. The link stays
+  valid while the studio runs (a reusable secret, like a password: a second browser opens it too), so
+  it is shared only with whoever may use the studio.
 
 viser starts its websockets server itself, without a hook for this, so `guarded_server` wraps
 `websockets.asyncio.server.serve` while one `ViserServer` is constructed: viser binds its socket before
@@ -22,6 +24,7 @@ import contextlib
 import hmac
 import http
 import ipaddress
+import re
 import secrets
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -33,9 +36,12 @@ import websockets.asyncio.server
 from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
-__all__ = ["AccessPolicy", "guarded_server", "is_loopback", "new_token"]
+__all__ = ["AccessPolicy", "check_token", "guarded_server", "is_loopback", "new_token"]
 
 COOKIE = "odoriko_token"
+TOKEN_CHARACTERS = re.compile(r"[A-Za-z0-9._~-]{8,256}")
+"""What a token may be: it travels in a URL's query and a cookie's value unquoted, so only the characters
+both carry as they are (RFC 3986's unreserved), and long enough not to be guessed at once."""
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
 
 ProcessRequest = Callable[[Any, Request], Response | None]
@@ -53,6 +59,16 @@ def is_loopback(host: str) -> bool:
 
 def new_token() -> str:
     return secrets.token_urlsafe(24)
+
+
+def check_token(token: str) -> str:
+    """The token, if a link and a cookie can carry it unchanged; else a `ValueError` saying what may be."""
+    if not TOKEN_CHARACTERS.fullmatch(token):
+        raise ValueError(
+            f"a token is 8 to 256 of the characters A-Z a-z 0-9 . _ ~ - (got {len(token)} characters"
+            + (")" if len(token) < 8 or len(token) > 256 else ", some of them others)")
+        )
+    return token
 
 
 def _refuse(reason: str) -> Response:

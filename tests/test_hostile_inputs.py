@@ -4,6 +4,7 @@ clear error (naming the problem), never a raw exception from deep inside a libra
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -263,6 +264,32 @@ def _cli_case(tmp_path: Path, case: str) -> list[str]:
         return ["export", str(tmp_path / "notes.npz"), "--out", str(tmp_path / "out")]
     if case == "an output name too long":
         return ["export", str(_one_clip(tmp_path)), "--format", "bvh", "--out", str(tmp_path / ("x" * 300))]
+    if case == "a device as the output":
+        return ["export", str(_one_clip(tmp_path)), "--out", os.devnull, "--overwrite"]
+    if case == "a device's name without the extension":  # would write /dev/null.npz beside it
+        return ["export", str(_one_clip(tmp_path)), "--format", "npz", "--out", os.devnull]
+    if case == "a pipe as the output":
+        os.mkfifo(tmp_path / "pipe.bvh")
+        return [
+            "export",
+            str(_one_clip(tmp_path)),
+            "--format",
+            "bvh",
+            "--out",
+            str(tmp_path / "pipe.bvh"),
+            "--overwrite",
+        ]
+    if case == "a folder where the file would go":
+        (tmp_path / "clip_out.bvh").mkdir()
+        return [
+            "export",
+            str(_one_clip(tmp_path)),
+            "--format",
+            "bvh",
+            "--out",
+            str(tmp_path / "clip_out"),
+            "--overwrite",
+        ]
     raise AssertionError(case)
 
 
@@ -271,6 +298,10 @@ CLI_CASES = [
     ("a folder", "cannot be read"),
     ("a text file", "not an .npz archive"),
     ("an output name too long", "File name too long"),
+    ("a device as the output", "is neither a folder nor a regular file"),
+    ("a device's name without the extension", "is neither a folder nor a regular file"),
+    ("a pipe as the output", "is neither a folder nor a regular file"),
+    ("a folder where the file would go", "is not a regular file; only a regular file is ever replaced"),
 ]
 
 
@@ -284,6 +315,8 @@ def test_the_cli_answers_bad_files_in_one_line(
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], lines
     assert "unsafe" not in lines[0] and "pickle" not in lines[0]
+    assert Path(os.devnull).is_char_device() and not Path(f"{os.devnull}.npz").exists()
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
 @pytest.mark.parametrize("value", ["inf", "nan", "-inf"])
@@ -345,7 +378,8 @@ def test_train_takes_one_empty_batch_and_refuses_two_before_reading_data(
     from odoriko_core.cli import build_parser, main
 
     monkeypatch.chdir(tmp_path)
-    assert build_parser().parse_args(["train", "--out", "run", "--estimation-batch-size", "0"]).estimation_batch_size == 0
+    generator_only = build_parser().parse_args(["train", "--out", "run", "--estimation-batch-size", "0"])
+    assert generator_only.estimation_batch_size == 0
     argv = ["train", "--corpus", "absent", "--out", "run", "--batch-size", "0", "--estimation-batch-size", "0"]
     assert main(argv) == 2
     assert "one of them >= 1" in capsys.readouterr().err
@@ -498,3 +532,42 @@ def test_a_blend_interpolates_the_generator_and_refuses_what_does_not_match(
     restated = b.__class__(**{**b.__dict__, "generation_stats": MotionStats(stats.mean + 1.0, stats.std)})
     with pytest.raises(CheckpointError, match="different generation stats"):
         blend_generators(a, restated, weight=0.5)
+
+
+def test_an_export_stopped_by_sigterm_leaves_no_temporary_file(tmp_path: Path) -> None:
+    """SIGTERM (a service manager, a CI timeout) unwinds the CLI as Ctrl-C does: the MP4 being written is
+    removed with its hidden temporary name, and the output never appears."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import numpy as np
+
+    from odoriko_core.body import Shape
+    from odoriko_core.export.npz import npz_bytes
+    from odoriko_core.motion import MotionClip
+
+    frames = 2000  # minutes of rendering here: the signal always arrives mid-write
+    clip = MotionClip(
+        global_orient=np.zeros((frames, 3)),
+        body_pose=np.zeros((frames, 21, 3)),
+        transl=np.zeros((frames, 3)),
+        shape=Shape("female"),
+    )
+    (tmp_path / "long.npz").write_bytes(npz_bytes(clip, body_model_id="test"))
+    out = tmp_path / "out"
+    out.mkdir()
+    command = [sys.executable, "-m", "odoriko_core.cli", "export", str(tmp_path / "long.npz"), "--format", "mp4"]
+    process = subprocess.Popen([*command, "--out", str(out / "long.mp4")], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not list(out.iterdir()) and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert [p.name.startswith(".long.mp4.") for p in out.iterdir()] == [True], "no temporary file appeared"
+        process.send_signal(signal.SIGTERM)
+        _, errors = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130 and "interrupted" in errors, errors
+    assert list(out.iterdir()) == []

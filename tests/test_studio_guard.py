@@ -12,8 +12,9 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio, StudioStartError, main
+from studio.app import Studio
 from studio.guard import is_loopback
+from studio.launch import StudioStartError, main
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 

@@ -170,6 +170,8 @@ def export_clips(
     """
     clips = _as_list(clips)
     extension = _extension(format)
+    if Path(path).exists() and not (Path(path).is_dir() or Path(path).is_file()):
+        raise ValueError(f"{path} is neither a folder nor a regular file: an export writes files into folders")
     if Path(path).is_dir() or str(path).endswith(("/", os.sep)):
         folder, stem = Path(path), _default_stem(clips)
     else:
