@@ -105,6 +105,80 @@ def test_a_busy_port_is_an_error_not_a_silent_move(studio: Studio, model: Odorik
         Studio(model, untrained=True, port=studio.server.get_port())
 
 
+LAUNCH_FLAG_CASES = [
+    ("port 99999", ["--port", "99999"], r"a port is an integer in \[0, 65535\]"),
+    ("port -1", ["--port", "-1"], r"a port is an integer in \[0, 65535\]"),
+    ("port 80.5", ["--port", "80.5"], r"a port is an integer"),
+    ("token with a semicolon", ["--token", "abcdefgh;ij"], "a token is 8 to 256 of the characters"),
+    ("token with a space", ["--token", "abcd efgh ij"], "a token is 8 to 256 of the characters"),
+    ("token not ASCII", ["--token", "tökenтокен"], "a token is 8 to 256 of the characters"),
+    ("token too short", ["--token", "abc"], r"got 3 characters\)"),
+    ("token too long", ["--token", "a" * 257], r"got 257 characters\)"),
+]
+
+
+@pytest.mark.parametrize(("case", "argv", "message"), LAUNCH_FLAG_CASES, ids=[c[0] for c in LAUNCH_FLAG_CASES])
+def test_a_bad_launch_flag_ends_at_parsing_in_one_line(
+    capsys: pytest.CaptureFixture[str], case: str, argv: list[str], message: str
+) -> None:
+    import re
+
+    with pytest.raises(SystemExit) as exited:
+        main(argv)
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    assert exited.value.code == 2 and len(errors) == 1 and re.search(message, errors[0]), errors
+
+
+@pytest.mark.parametrize(
+    ("host", "message"),
+    [
+        ("no.such.host.invalid", "is not an address or a name this machine can resolve"),
+        ("192.0.2.1", "cannot listen on 192.0.2.1"),  # TEST-NET-1: never an address of this machine
+    ],
+)
+def test_a_host_it_cannot_listen_on_ends_the_launch_before_the_model_loads(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, host: str, message: str
+) -> None:
+    import studio.app
+
+    monkeypatch.setattr(studio.app, "run", lambda args: pytest.fail("the model was loaded"))
+    assert main(["--host", host, "--port", str(_free_port())]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert errors[-1].startswith("launch_studio.py: error:") and message in errors[-1], errors
+
+
+def test_a_busy_port_ends_the_launch_before_the_model_loads(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import studio.app
+
+    monkeypatch.setattr(studio.app, "run", lambda args: pytest.fail("the model was loaded"))
+    with socket.socket() as holder:
+        holder.bind(("127.0.0.1", 0))
+        holder.listen()
+        port = holder.getsockname()[1]
+        assert main(["--port", str(port)]) == 2
+    assert f"port {port} is already in use" in capsys.readouterr().err
+
+
+def test_a_token_a_link_cannot_carry_is_refused_by_the_api_too(model: Odoriko) -> None:
+    with pytest.raises(ValueError, match="a token is 8 to 256"):
+        Studio(model, untrained=True, port=_free_port(), token="a b c d e f")
+
+
+def test_an_ipv6_studio_prints_a_bracketed_url(model: Odoriko) -> None:
+    try:
+        with socket.socket(socket.AF_INET6) as probe:
+            probe.bind(("::1", 0))
+    except OSError:
+        pytest.skip("no IPv6 loopback on this machine")
+    running = Studio(model, untrained=True, host="::1", port=_free_port())
+    try:
+        assert running.url == f"http://[::1]:{running.server.get_port()}"
+    finally:
+        running.stop()
+
+
 def test_a_bad_checkpoint_ends_the_launch_with_one_line(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # noqa: ANN001
     (tmp_path / "config.json").write_text("[1, 2]")
     assert main(["--checkpoint", str(tmp_path), "--port", str(_free_port())]) == 2
