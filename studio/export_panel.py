@@ -79,7 +79,12 @@ def export_request(lineup: Lineup, *, body_model: Callable[[Shape], BodyModel], 
 
 
 def build_export(
-    request: ExportRequest, *, format: str, size: tuple[int, int], beta_names: Sequence[str]
+    request: ExportRequest,
+    *,
+    format: str,
+    size: tuple[int, int],
+    beta_names: Sequence[str],
+    progress: Callable[[float], None] | None = None,
 ) -> ExportedFile:
     return export_to_bytes(
         list(request.clips),
@@ -90,16 +95,18 @@ def build_export(
         colours=request.colours,
         labels=request.labels,
         soundtrack=request.soundtrack,
+        progress=progress,
     )
 
 
 def submit_export(
     tab: Tab, request: ExportRequest, *, format: str, size: tuple[int, int], beta_names: Sequence[str]
 ) -> None:
-    """Write the file on the job worker, then hand it to the browser as a download."""
+    """Write the file on the job worker, then hand it to the browser as a download. Each frame is a step
+    of the queue: Cancel stops the export there, and other tabs' jobs run between frames."""
 
     def work(context: JobContext) -> ExportedFile:
-        return build_export(request, format=format, size=size, beta_names=beta_names)
+        return build_export(request, format=format, size=size, beta_names=beta_names, progress=context.step)
 
     def done(exported: ExportedFile) -> None:
         tab.client.send_file_download(exported.name, exported.data, save_immediately=True)

@@ -8,8 +8,10 @@ newer one; errors of current jobs are delivered to `on_error` instead of killing
 
 Jobs have owners (a session each) and the owners take turns: the next job is the oldest of the owner after
 the one that ran last, so a tab that queues many jobs delays another tab's next job by at most one of its
-own. Every job's cost is bounded by the ranges its inputs are checked against: the controls' own
-(`studio.bounds`), then `Odoriko.generate`'s.
+own. A long job that holds nothing between its steps (an export, frame by frame) reports them with
+`JobContext.step`, where the jobs other owners queued meanwhile run before it goes on, so one tab's
+30 s video does not keep another tab's β edit waiting. Every job's cost is bounded by the ranges its
+inputs are checked against: the controls' own (`studio.bounds`), then `Odoriko.generate`'s.
 """
 
 from __future__ import annotations
@@ -60,6 +62,7 @@ class JobContext:
     """What a running job may use: progress reports, which double as cancellation points."""
 
     job: Job[Any]
+    queue: JobQueue | None = None
 
     def progress(self, fraction: float) -> None:
         """Report progress in [0, 1]; raises `Cancelled` when the job has been replaced."""
@@ -67,6 +70,14 @@ class JobContext:
             raise Cancelled
         if self.job.on_progress is not None:
             self.job.on_progress(min(max(float(fraction), 0.0), 1.0))
+
+    def step(self, fraction: float) -> None:
+        """`progress`, then run the jobs other owners have queued since: for work that holds no lock
+        between its steps (never from inside a generation, which holds the model's)."""
+        self.progress(fraction)
+        if self.queue is not None:
+            self.queue.run_others(self.job)
+            self.progress(fraction)  # cancelled while the others ran
 
 
 class JobQueue:
@@ -77,6 +88,7 @@ class JobQueue:
         self._turns: deque[Hashable] = deque()  # owners with pending jobs, the next to run first
         self._latest: dict[Hashable, Job[Any]] = {}
         self._running: Job[Any] | None = None
+        self._host: Job[Any] | None = None  # the long job whose step other owners' jobs are running in
         self._condition = threading.Condition()
         self._closed = False
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
@@ -129,7 +141,7 @@ class JobQueue:
         """How many jobs will run before the current job of `key` starts (0 when it is running)."""
         with self._condition:
             job = self._latest.get(key)
-            if job is None or job is self._running:
+            if job is None or job is self._running or job is self._host:
                 return 0
             queues = {owner: list(jobs) for owner, jobs in self._pending.items()}
             turns, ahead = deque(self._turns), 0
@@ -159,7 +171,7 @@ class JobQueue:
         if previous is None:
             return None
         previous._stale.set()
-        if previous is self._running:
+        if previous is self._running or previous is self._host:
             return None
         queue = self._pending[previous.owner]
         queue.remove(previous)
@@ -168,6 +180,46 @@ class JobQueue:
             self._turns.remove(previous.owner)
         return previous
 
+    def run_others(self, host: Job[Any]) -> None:
+        """On the worker, inside `host`'s step: run every job queued by other owners, each in full, then
+        hand back to `host`. Jobs run this way do not step in turn (no nesting)."""
+        if self._host is not None or threading.current_thread() is not self._thread:
+            return
+        with self._condition:
+            self._host = host
+        try:
+            while True:
+                with self._condition:
+                    owner = next((o for o in self._turns if o != host.owner), None)
+                    if owner is None or self._closed:
+                        return
+                    job = self._take(owner)
+                    self._running = job
+                self._finish(job)
+        finally:
+            with self._condition:
+                self._running, self._host = host, None
+
+    def _take(self, owner: Hashable) -> Job[Any]:
+        """The oldest pending job of `owner`, out of the queue; the owner's turn goes to the back."""
+        job = self._pending[owner].popleft()
+        self._turns.remove(owner)
+        if self._pending[owner]:
+            self._turns.append(owner)
+        else:
+            del self._pending[owner]
+        return job
+
+    def _finish(self, job: Job[Any]) -> None:
+        try:
+            self._run(job)
+        finally:
+            with self._condition:
+                self._running = None
+                if self._latest.get(job.key) is job:
+                    del self._latest[job.key]
+            _settle(job)
+
     def _loop(self) -> None:
         while True:
             with self._condition:
@@ -175,28 +227,15 @@ class JobQueue:
                     self._condition.wait()
                 if self._closed and not self._pending:
                     return
-                owner = self._turns.popleft()
-                job = self._pending[owner].popleft()
-                if self._pending[owner]:
-                    self._turns.append(owner)
-                else:
-                    del self._pending[owner]
+                job = self._take(self._turns[0])
                 self._running = job
-            try:
-                self._run(job)
-            finally:
-                with self._condition:
-                    self._running = None
-                    if self._latest.get(job.key) is job:
-                        del self._latest[job.key]
-                _settle(job)
+            self._finish(job)
 
-    @staticmethod
-    def _run(job: Job[Any]) -> None:
+    def _run(self, job: Job[Any]) -> None:
         try:
             if job.on_start is not None:
                 job.on_start()
-            result = job.work(JobContext(job))
+            result = job.work(JobContext(job, self))
         except Cancelled:
             return
         except Exception as error:  # the worker must survive any job; the error goes to its owner

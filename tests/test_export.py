@@ -586,3 +586,31 @@ def test_bvh_in_metres_is_the_centimetre_file_scaled(tmp_path: Path, comparison:
     in_metres = bvh_world_joints(metres.read_text())
     for name, joints in bvh_world_joints(centimetres.read_text()).items():
         np.testing.assert_allclose(in_metres[name] * 100.0, joints, atol=1e-4)  # the reader assumes cm
+
+
+def test_an_export_reports_progress_frame_by_frame_and_a_raise_stops_it(
+    tmp_path: Path, bodies: dict[str, BodyModel]
+) -> None:
+    """The studio's Cancel raises from `progress`: the video stops at that frame and leaves no file."""
+    clip = dance_clip(TALL, frames=30)
+    heard: list[float] = []
+    export_clips(clip, format="mp4", path=tmp_path / "whole.mp4", body_models=[bodies["female"]], progress=heard.append)
+    assert len(heard) == 31 and heard == sorted(heard) and heard[-1] == 1.0  # 30 frames, then the file
+
+    class Stop(Exception):
+        pass
+
+    def stop_at_tenth(fraction: float) -> None:
+        if fraction >= 10 / 30:
+            raise Stop
+
+    with pytest.raises(Stop):
+        export_clips(
+            clip, format="mp4", path=tmp_path / "cut.mp4", body_models=[bodies["female"]], progress=stop_at_tenth
+        )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["whole.mp4"]
+    shares: list[float] = []
+    export_to_bytes(
+        [clip, dance_clip(SHORT)], format="bvh", body_models=[bodies["female"], bodies["male"]], progress=shares.append
+    )
+    assert shares == [0.5, 1.0]  # one file per body

@@ -260,3 +260,68 @@ def test_bundled_songs_are_read_while_the_worker_is_busy(monkeypatch: pytest.Mon
     finally:
         loading.set()
         running.stop()
+
+
+class Steps:
+    """A long job of many short steps that holds nothing between them (an export, frame by frame)."""
+
+    def __init__(self, steps: int = 400, step_s: float = 0.01) -> None:
+        self.steps, self.step_s = steps, step_s
+        self.started = threading.Event()
+        self.done_steps = 0
+
+    def __call__(self, context: JobContext) -> str:
+        self.started.set()
+        for index in range(self.steps):
+            time.sleep(self.step_s)
+            self.done_steps = index + 1
+            context.step(self.done_steps / self.steps)
+        return "long"
+
+
+def test_another_tabs_job_runs_within_a_long_jobs_step(queue: JobQueue) -> None:
+    """A 4 s job of one tab holds another tab's short job for one step, not until it ends; the long job
+    then goes on and delivers."""
+    long_job, delivered = Steps(), []
+    job = queue.submit("video", long_job, owner="a", on_done=record(delivered), on_error=record(delivered))
+    assert long_job.started.wait(WAIT_S)
+    submitted = time.monotonic()
+    short = queue.submit("edit", lambda _: time.monotonic(), owner="b", on_done=record(delivered), on_error=print)
+    assert short.wait(WAIT_S)
+    finished = delivered[0]
+    assert isinstance(finished, float) and finished - submitted < 1.0, finished - submitted
+    assert long_job.done_steps < long_job.steps  # it ran inside the long job, not after it
+    assert job.wait(WAIT_S * 4) and delivered[1:] == ["long"]
+
+
+def test_a_long_job_does_not_step_aside_for_its_own_tab_nor_inside_another_step(queue: JobQueue) -> None:
+    """The owner's own later jobs keep their order behind it, and a job run inside a step does not run a
+    third job inside its own steps."""
+    ran: list[str] = []
+    jobs = []
+    outer = Steps(steps=100)
+    jobs.append(queue.submit("video", outer, owner="a", on_done=lambda _: ran.append("video"), on_error=print))
+    assert outer.started.wait(WAIT_S)
+    then = queue.submit("a-next", lambda _: ran.append("a-next"), owner="a", on_done=lambda _: None, on_error=print)
+    jobs.append(then)
+
+    def inner(context: JobContext) -> None:
+        jobs.append(queue.submit("c", lambda _: ran.append("c"), owner="c", on_done=lambda _: None, on_error=print))
+        context.step(0.5)  # no nesting: "c" waits for its turn
+        ran.append("b")
+
+    jobs.append(queue.submit("b", inner, owner="b", on_done=lambda _: None, on_error=print))
+    assert jobs[-1].wait(WAIT_S)
+    assert all(job.wait(WAIT_S) for job in jobs)
+    assert ran.index("b") < ran.index("video") < ran.index("a-next")
+    assert ran.index("b") < ran.index("c")
+
+
+def test_cancel_stops_a_stepping_job_at_its_next_step(queue: JobQueue) -> None:
+    long_job, delivered = Steps(steps=1000), []
+    job = queue.submit(("export", 1), long_job, owner=1, on_done=record(delivered), on_error=record(delivered))
+    assert long_job.started.wait(WAIT_S)
+    cancelled = time.monotonic()
+    queue.cancel(lambda key: key == ("export", 1))
+    assert job.wait(1.0) and time.monotonic() - cancelled < 1.0
+    assert delivered == [] and long_job.done_steps < long_job.steps

@@ -12,7 +12,7 @@ import io
 import os
 import tempfile
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -121,7 +121,19 @@ def _prepare(
     ]
 
 
-def _write(job: _Job, target: Path, *, format: str, look: _Look) -> None:
+Progress = Callable[[float], None]
+"""Told the fraction of an export done (after each file, and each frame of a video); it may raise to stop
+the export, which then leaves nothing behind."""
+
+
+def _share(progress: Progress | None, index: int, count: int) -> Progress | None:
+    """`progress` for the `index`-th of `count` files."""
+    if progress is None:
+        return None
+    return lambda fraction: progress((index + fraction) / count)
+
+
+def _write(job: _Job, target: Path, *, format: str, look: _Look, progress: Progress | None) -> None:
     (clip, *_), (body, *_) = job.clips, job.bodies
     offsets = side_by_side(len(job.clips), spacing=look.spacing)
     if format == "npz":
@@ -140,7 +152,11 @@ def _write(job: _Job, target: Path, *, format: str, look: _Look) -> None:
             colours=look.colours,
             labels=look.labels,
             soundtrack=look.soundtrack,
+            soundtrack_offset_s=look.soundtrack_offset_s,
+            progress=progress,
         )
+    if progress is not None:
+        progress(1.0)
 
 
 def export_clips(
@@ -157,6 +173,7 @@ def export_clips(
     labels: Sequence[str] = (),
     soundtrack: Path | str | None = None,
     soundtrack_offset_s: float = 0.0,
+    progress: Progress | None = None,
 ) -> list[Path]:
     """Write `clips` (one body each; several make a comparison) and return the files written.
 
@@ -166,7 +183,8 @@ def export_clips(
     `body_models` (one per clip) default to the bundled body, or to the SMPL files in `smpl_dir`.
     `spacing` (metres) separates compared bodies in GLB and MP4, which wear `colours` (sRGB 0–255, one per
     clip; default the palette). The MP4 is `size` (width, height), shows `labels` over the bodies, and
-    plays `soundtrack` (the song of a dance) from `soundtrack_offset_s` when given.
+    plays `soundtrack` (the song of a dance) from `soundtrack_offset_s` when given. `progress` (`Progress`)
+    hears how far the export has got.
     """
     clips = _as_list(clips)
     extension = _extension(format)
@@ -192,8 +210,9 @@ def export_clips(
     if existing and not overwrite:
         raise FileExistsError(f"{', '.join(existing)} exist; pass overwrite=True to replace them")
     with contextlib.ExitStack() as stack:  # every file is renamed into place only once all are written
-        for job, target in zip(jobs, targets, strict=True):
-            _write(job, stack.enter_context(atomic_path(target, overwrite=overwrite)), format=format, look=look)
+        for index, (job, target) in enumerate(zip(jobs, targets, strict=True)):
+            temporary = stack.enter_context(atomic_path(target, overwrite=overwrite))
+            _write(job, temporary, format=format, look=look, progress=_share(progress, index, len(jobs)))
     return targets
 
 
@@ -210,6 +229,7 @@ def export_to_bytes(
     labels: Sequence[str] = (),
     soundtrack: Path | str | None = None,
     soundtrack_offset_s: float = 0.0,
+    progress: Progress | None = None,
 ) -> ExportedFile:
     """The export as one in-memory download, named from `name` (else the prompt); several npz/BVH files are
     zipped. The other options are `export_clips`'s."""
@@ -227,9 +247,9 @@ def export_to_bytes(
     extension = _extension(format)
     with tempfile.TemporaryDirectory(prefix="odoriko-export-") as folder:
         files = []
-        for job in jobs:
+        for index, job in enumerate(jobs):
             target = Path(folder) / f"{job.stem}{extension}"
-            _write(job, target, format=format, look=look)
+            _write(job, target, format=format, look=look, progress=_share(progress, index, len(jobs)))
             files.append(target)
         if len(files) == 1:
             return ExportedFile(files[0].name, files[0].read_bytes(), MEDIA_TYPES[format])

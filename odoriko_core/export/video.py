@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -53,6 +53,11 @@ def _draw_labels(image: np.ndarray, labels: Sequence[str], anchors: np.ndarray, 
     return np.asarray(canvas)
 
 
+def frame_count(clips: Sequence[MotionClip]) -> int:
+    """Frames of a video of `clips`: at the first clip's rate, as long as the longest."""
+    return max(round(clip.duration * clips[0].fps) for clip in clips)
+
+
 def render_frames(
     clips: Sequence[MotionClip],
     bodies: Sequence[BodyModel],
@@ -76,7 +81,7 @@ def render_frames(
     )
     floor = Floor.seen_by(camera)
     fps = clips[0].fps
-    frames = max(round(clip.duration * fps) for clip in clips)
+    frames = frame_count(clips)
 
     def render(frame: int) -> np.ndarray:
         posed = [v[min(round(frame / fps * clip.fps), len(v) - 1)] for v, clip in zip(vertices, clips, strict=True)]
@@ -123,10 +128,11 @@ def write_mp4(
     labels: Sequence[str] = (),
     soundtrack: Path | None = None,
     soundtrack_offset_s: float = 0.0,
+    progress: Callable[[float], None] | None = None,
 ) -> None:
     """Encode the rendered frames as H.264 (yuv420p, browser-playable) into `path`, whatever its suffix;
     `soundtrack` (an audio file ffmpeg reads) is muxed in as AAC from `soundtrack_offset_s`, cut to the
-    video's length."""
+    video's length. `progress` hears the fraction done after each frame, and may raise to stop."""
     if soundtrack is not None and not Path(soundtrack).is_file():
         raise FileNotFoundError(f"soundtrack {soundtrack} not found")
     try:
@@ -149,7 +155,11 @@ def write_mp4(
     )
     writer.send(None)
     try:
-        for image in render_frames(clips, bodies, offsets=offsets, size=size, colours=colours, labels=labels):
+        frames = frame_count(clips)
+        images = render_frames(clips, bodies, offsets=offsets, size=size, colours=colours, labels=labels)
+        for index, image in enumerate(images):
             writer.send(image.tobytes())
+            if progress is not None:
+                progress((index + 1) / frames)
     finally:
         writer.close()
