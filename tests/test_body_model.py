@@ -200,3 +200,28 @@ def test_the_lowest_height_is_the_full_meshs_within_a_millimetre() -> None:
         global_orient=clip.global_orient, body_pose=clip.body_pose, betas=betas, transl=clip.transl
     )
     assert abs(fast - full) < 1e-3, (fast, full)
+
+
+def test_vertex_heights_of_a_long_clip_are_posed_in_pieces_with_the_same_result(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A long clip is posed `HEIGHT_CHUNK` frames at a time (memory flat in its length); the pieces give
+    the heights that posing it at once gives, per-frame βs included."""
+    import odoriko_core.body.model as model_module
+
+    body = BodyModel.load("female")
+    rng = np.random.default_rng(3)
+    frames = 23
+    arguments = {
+        "global_orient": rng.normal(size=(frames, 1, 3)) * 0.3,
+        "body_pose": rng.normal(size=(frames, 21, 3)) * 0.3,
+        "transl": rng.normal(size=(frames, 3)),
+        "vertex_ids": body.support_vertex_ids,
+    }
+    for betas in (rng.normal(size=(1, 10)), rng.normal(size=(frames, 10))):
+        whole = body.vertex_heights(**arguments, betas=betas)
+        monkeypatch.setattr(model_module, "HEIGHT_CHUNK", 5)
+        pieces = body.vertex_heights(**arguments, betas=betas)
+        monkeypatch.undo()
+        assert pieces.shape == (frames, len(body.support_vertex_ids))
+        torch.testing.assert_close(pieces, whole, rtol=0, atol=1e-6)

@@ -18,7 +18,7 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import video
 from odoriko_core.export.placement import side_by_side
 from odoriko_core.export.raster import Camera, Floor, rasterize, shade_faces
-from odoriko_core.motion import MotionClip
+from odoriko_core.motion import MotionClip, clip_vertices
 
 
 def main() -> None:
@@ -38,7 +38,9 @@ def main() -> None:
         )
         for gender in genders
     ]
-    vertices = [video._world_vertices(c, b, o) for c, b, o in zip(clips, bodies, side_by_side(3), strict=True)]
+    vertices = [
+        clip_vertices(c, b).numpy() + offset for c, b, offset in zip(clips, bodies, side_by_side(3), strict=True)
+    ]
     camera = Camera.framing(np.concatenate([v[::2].reshape(-1, 3) for v in vertices]), width=640, height=480)
     floor = Floor.seen_by(camera)
     colour = np.array([0.5, 0.5, 0.8])

@@ -25,6 +25,10 @@ class BodyOutput:
     joints: torch.Tensor  # (B, 24, 3)
 
 
+HEIGHT_CHUNK = 256
+"""Frames whose vertex heights are posed at once (`BodyModel.vertex_heights`)."""
+
+
 @dataclass(frozen=True)
 class _VertexRows:
     """Some vertices' rows of the model's arrays, gathered once, in float32: `lowest_height` poses the
@@ -254,7 +258,17 @@ class BodyModel:
         _, transforms = batch_rigid_transform(pose, rest, self.parents, dtype=self.dtype)
         rows = self._rows_of(np.asarray(vertex_ids, dtype=np.int64).tobytes())
         z_offset = self._translation(transl, batch)[:, 2].float()
-        return rows.heights(betas_tensor.float(), pose_feature, transforms.float(), z_offset)
+        betas_tensor, transforms = betas_tensor.float(), transforms.float()
+        chunks = [  # a long clip in pieces: memory stays that of one piece whatever its length
+            rows.heights(
+                betas_tensor if len(betas_tensor) == 1 else betas_tensor[start : start + HEIGHT_CHUNK],
+                pose_feature[start : start + HEIGHT_CHUNK],
+                transforms[start : start + HEIGHT_CHUNK],
+                z_offset[start : start + HEIGHT_CHUNK],
+            )
+            for start in range(0, batch, HEIGHT_CHUNK)
+        ]
+        return torch.cat(chunks) if chunks else torch.zeros(0, len(vertex_ids))
 
     def _rows(self, ids: torch.Tensor) -> _VertexRows:
         columns = (ids[:, None] * 3 + torch.arange(3)).reshape(-1)

@@ -27,12 +27,23 @@ _SKINNING_CHUNK = 32  # frames skinned at once, to bound memory
 _RENDER_THREADS = 4  # frames rasterised at once, at most (and no more than the cores this process may use)
 
 
-def _world_vertices(clip: MotionClip, body: BodyModel, offset: np.ndarray) -> np.ndarray:
-    chunks = [
-        clip_vertices(clip.slice(start, min(start + _SKINNING_CHUNK, clip.num_frames)), body).numpy()
-        for start in range(0, clip.num_frames, _SKINNING_CHUNK)
-    ]
-    return np.concatenate(chunks) + offset
+class _Skinned:
+    """A clip's world vertices, skinned `_SKINNING_CHUNK` frames at a time as frames are asked for in order:
+    memory is one chunk's whatever the clip's length (a 2,400-frame clip's mesh is 400 MB a body)."""
+
+    def __init__(self, clip: MotionClip, body: BodyModel, offset: np.ndarray) -> None:
+        self.clip, self.body, self.offset = clip, body, offset
+        self._start, self._chunk = -1, np.empty((0, 0, 3))
+
+    def at(self, index: int) -> np.ndarray:
+        """(V, 3) the mesh at frame `index` (the last frame past the end)."""
+        index = min(index, self.clip.num_frames - 1)
+        start = index - index % _SKINNING_CHUNK
+        if start != self._start:  # a new array, so frames handed out before stay as they were
+            stop = min(start + _SKINNING_CHUNK, self.clip.num_frames)
+            self._chunk = clip_vertices(self.clip.slice(start, stop), self.body).numpy() + self.offset
+            self._start = start
+        return self._chunk[index - start]
 
 
 def _draw_labels(image: np.ndarray, labels: Sequence[str], anchors: np.ndarray, *, font_size: int) -> np.ndarray:
@@ -75,16 +86,19 @@ def render_frames(
         raise ValueError(f"got {len(labels)} labels for {len(clips)} clips")
     width, height = size
     shades = [np.array(colour) / 255.0 for colour in body_colours(len(clips), colours)]
-    vertices = [_world_vertices(clip, body, offset) for clip, body, offset in zip(clips, bodies, offsets, strict=True)]
-    camera = Camera.framing(
-        np.concatenate([v[:: max(1, len(v) // 20)].reshape(-1, 3) for v in vertices]), width=width, height=height
-    )
+    staged = list(zip(clips, bodies, offsets, strict=True))
+    sampled = [
+        _Skinned(clip, body, offset).at(index)
+        for clip, body, offset in staged
+        for index in range(0, clip.num_frames, max(1, clip.num_frames // 20))
+    ]
+    camera = Camera.framing(np.concatenate(sampled), width=width, height=height)
     floor = Floor.seen_by(camera)
     fps = clips[0].fps
     frames = frame_count(clips)
+    skinned = [_Skinned(clip, body, offset) for clip, body, offset in staged]
 
-    def render(frame: int) -> np.ndarray:
-        posed = [v[min(round(frame / fps * clip.fps), len(v) - 1)] for v, clip in zip(vertices, clips, strict=True)]
+    def render(posed: list[np.ndarray]) -> np.ndarray:
         image = floor.with_shadows(np.array([p[:, :2].mean(0) for p in posed]))
         depth = floor.depth.copy()
         for points, body, shade in zip(posed, bodies, shades, strict=True):
@@ -101,8 +115,9 @@ def render_frames(
     workers = min(len(os.sched_getaffinity(0)), _RENDER_THREADS)
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="mp4-frame") as pool:
         pending: deque[Future[np.ndarray]] = deque()
-        for frame in range(frames):
-            pending.append(pool.submit(render, frame))
+        for frame in range(frames):  # meshes are looked up here, in order, and rendered in the pool
+            posed = [mesh.at(round(frame / fps * mesh.clip.fps)) for mesh in skinned]
+            pending.append(pool.submit(render, posed))
             if len(pending) > 2 * workers:
                 yield pending.popleft().result()
         while pending:
