@@ -31,6 +31,7 @@ from odoriko_core.evaluation.results.physical import (
     SEAM_FRAMES,
     SEAM_POP_LIMIT,
     SKATE_MARGIN,
+    seam_reading,
     summarise,
     summary_table,
     within_seam_limit,
@@ -55,16 +56,16 @@ LOCOMOTION = ("walk", "jog", "run")
 COST_SHARE = 10.0  # issue 39's target: the cleanup's cost, % of a one-body generate
 
 
-def corpus_clip(family: str, shape: Shape, seed: int) -> MotionClip:
+def corpus_clip(family: str, shape: Shape, seed: int, *, frames: int = FRAMES) -> MotionClip:
     subject = make_subject(shape)
     rng = np.random.default_rng([seed, 17])
     if family == "dance":
         music = track(SONG)
-        beats = music.dance_beats()[music.dance_beats() < FRAMES]
+        beats = music.dance_beats()[music.dance_beats() < frames]
         period = float(np.median(np.diff(music.dance_beats())))
-        segment = dance(rng, subject, frames=FRAMES, fps=MOTION_FPS, beats=beats, bpm=60 * MOTION_FPS / period)
+        segment = dance(rng, subject, frames=frames, fps=MOTION_FPS, beats=beats, bpm=60 * MOTION_FPS / period)
     else:
-        segment = FAMILIES[family].generate(rng, subject, frames=FRAMES, fps=MOTION_FPS)
+        segment = FAMILIES[family].generate(rng, subject, frames=frames, fps=MOTION_FPS)
     solved = solve(segment, subject.rig, fps=MOTION_FPS)
     return MotionClip(solved.global_orient, solved.body_pose, solved.transl, shape)
 
@@ -86,18 +87,25 @@ def family_rows(model: Odoriko, bodies: dict[str, BodyModel], seeds: int) -> dic
     return table
 
 
-def seam_rows(model: Odoriko, bodies: dict[str, BodyModel], seeds: int) -> dict[str, list[float]]:
-    """raw / cleaned -> the seam pop of each 14 s walk (seeds × bodies)."""
-    pops: dict[str, list[float]] = {}
+def seam_rows(model: Odoriko, bodies: dict[str, BodyModel], seeds: int) -> dict[str, list[tuple[float, float]]]:
+    """corpus / raw / cleaned -> the seam reading (`seam_reading`: the pop, and the share of frames away
+    from the seam reading over the limit) of each 14 s walk (seeds × bodies); the corpus, made in one
+    piece, is read at the frame where a generated walk's seam is."""
+    seams = window_seams(SEAM_FRAMES)
+    found: dict[str, list[tuple[float, float]]] = {"corpus": []}
+    for seed in range(seeds):
+        for shape in BODIES:
+            clip = corpus_clip("walk", shape, seed, frames=SEAM_FRAMES)
+            found["corpus"].append(seam_reading(clip, bodies[shape.gender], seams))
     for raw in (True, False):
-        found = pops.setdefault("raw" if raw else "cleaned", [])
+        readings = found.setdefault("raw" if raw else "cleaned", [])
         for seed in range(seeds):
             walks = model.generate(
                 text=PROMPTS["walk"], shapes=list(BODIES), num_frames=SEAM_FRAMES, seed=seed, raw=raw
             )
             for clip, shape in zip(walks, BODIES, strict=True):
-                found.append(physical_measures(clip, bodies[shape.gender], seams=window_seams(SEAM_FRAMES)).seam_pop)
-    return pops
+                readings.append(seam_reading(clip, bodies[shape.gender], seams))
+    return found
 
 
 def cost(model: Odoriko, bodies: dict[str, BodyModel]) -> tuple[float, float]:
@@ -115,7 +123,7 @@ def cost(model: Odoriko, bodies: dict[str, BodyModel]) -> tuple[float, float]:
 
 
 def targets(
-    table: dict[str, dict[str, dict[str, float]]], pops: dict[str, list[float]], share: float
+    table: dict[str, dict[str, dict[str, float]]], readings: dict[str, list[tuple[float, float]]], share: float
 ) -> list[tuple[str, str, str]]:
     """Issue 39's targets: (target, raw, cleaned), each figure followed by whether it is met."""
 
@@ -126,6 +134,7 @@ def targets(
         family = max(table, key=lambda f: sign * table[f][source][name])
         return family, table[family][source][name]
 
+    pops = {source: [pop for pop, _ in found] for source, found in readings.items()}
     rows = []
     for source in ("raw", "cleaned"):
         family, height = worst(source, "float_cm")
@@ -168,7 +177,7 @@ def main() -> None:
     model = Odoriko.from_pretrained(args.checkpoint)
     bodies = {shape.gender: BodyModel.load(shape.gender) for shape in BODIES}
     table = family_rows(model, bodies, args.seeds)
-    pops = seam_rows(model, bodies, args.seeds)
+    readings = seam_rows(model, bodies, args.seeds)
     generate_s, clean_s = cost(model, bodies)
     share = 100 * clean_s / generate_s
 
@@ -185,17 +194,23 @@ def main() -> None:
     )
     seconds = SEAM_FRAMES / MOTION_FPS
     print(f"\nSeam pop of {seconds:g} s walks (seam at frame {window_seams(SEAM_FRAMES)[0]}), per seed and body:\n")
-    print(f"| walks | seam pop | median | largest | within {SEAM_POP_LIMIT:g} × |\n|---|---|---:|---:|---:|")
-    for source, found in pops.items():
-        listed = " ".join(f"{p:.2f}" for p in found)
-        within = f"{within_seam_limit(found)}/{len(found)}"
-        print(f"| {source} | {listed} | {np.median(found):.2f} | {max(found):.2f} | {within} |")
+    print(
+        f"| walks | seam pop | median | largest | within {SEAM_POP_LIMIT:g} × | frames away from the seam over "
+        f"{SEAM_POP_LIMIT:g} × (%), median / mean |\n|---|---|---:|---:|---:|---:|"
+    )
+    for source, found in readings.items():
+        pops = [pop for pop, _ in found]
+        background = 100 * np.array([share for _, share in found])
+        print(
+            f"| {source} | {' '.join(f'{p:.2f}' for p in pops)} | {np.median(pops):.2f} | {max(pops):.2f} | "
+            f"{within_seam_limit(pops)}/{len(pops)} | {np.median(background):.0f} / {background.mean():.0f} |"
+        )
     print(
         f"\nCost, one body, {FRAMES} frames, median of 5: raw generate {generate_s:.3f} s, cleanup {clean_s:.3f} s "
         f"({share:.0f} %).\n"
     )
     print("| target | raw (`--raw`) | cleaned (default) |\n|---|---|---|")
-    for name, raw, cleaned in targets(table, pops, share):
+    for name, raw, cleaned in targets(table, readings, share):
         print(f"| {name} | {raw} | {cleaned} |")
 
 

@@ -3,6 +3,7 @@ section: every rule of docs/corpus.md, two bodies under one condition from the s
 
     python benchmarks/shape_rules_table.py --checkpoint assets/checkpoints/demo --seeds 5 --threads 1
     python benchmarks/shape_rules_table.py --seeds 5 --json runs/shape_rules.json
+    python benchmarks/shape_rules_table.py --seeds 10 --raw --json runs/shape_rules_raw.json   # no cleanup
 
 The sampling settings are the protocol's (`ResultsConfig`), so seeds 0..n-1 here give the section that
 `odoriko evaluate` writes with `shape_rule_seeds = n` (5 in `--quick`, 10 in the full protocol).
@@ -36,6 +37,7 @@ def main() -> None:
         default=None,
         help="keep the body out of guidance's unconditional pass (on) or in it (off); default: the protocol's",
     )
+    parser.add_argument("--raw", action="store_true", help="the network's motion, without the contact cleanup")
     args = parser.parse_args()
     if args.seeds < 1:
         parser.error("--seeds must be at least 1")
@@ -43,7 +45,7 @@ def main() -> None:
 
     started = time.perf_counter()
     model = Odoriko.from_pretrained(args.checkpoint)
-    config = dataclasses.replace(ResultsConfig(), shape_rule_seeds=args.seeds)
+    config = dataclasses.replace(ResultsConfig(), shape_rule_seeds=args.seeds, raw=args.raw)
     if args.guidance is not None:
         config = dataclasses.replace(config, guidance=args.guidance)
     if args.shape_guidance is not None:

@@ -76,4 +76,29 @@ def test_physical_section_measures_the_seam_of_long_walks(section: tuple[list[st
     assert seams["frames"] == 280 and len(seams["pops"]) == 2
     assert all(np.isfinite(p) and p > 0 for p in seams["pops"])
     assert seams["within_limit"] == sum(p <= 2.0 for p in seams["pops"])
+    assert len(seams["off_seam_over_limit"]) == 2 and all(0 <= b <= 1 for b in seams["off_seam_over_limit"])
     assert "Seam pop: 2 held-out walk captions generated 14 s long" in lines[-1]
+
+
+def _steady_walk(frames: int = 120) -> np.ndarray:
+    """(T, 22, 3) joints swinging with one period: an acceleration with a median well above zero."""
+    t = np.arange(frames)[:, None, None]
+    return np.concatenate([np.sin(2 * np.pi * t / 20 + np.arange(22)[None, :, None]) * 0.05] * 3, axis=-1)
+
+
+def test_seam_pop_reads_a_cut_and_the_background_reads_the_motion_around_it() -> None:
+    from odoriko_core.evaluation.physical import off_seam_pops, seam_pop
+
+    joints = _steady_walk()
+    assert seam_pop(joints, []) is None
+    smooth = seam_pop(joints, [60])
+    assert smooth is not None and 1.0 <= smooth <= 1.7  # a sine's peak over its median |Δ²|: π/2
+    cut = joints.copy()
+    cut[60:] += 0.05  # two windows that do not meet: a step of 5 cm at frame 60
+    popped = seam_pop(cut, [60])
+    assert popped is not None and popped > 5
+    background = off_seam_pops(cut, [60])
+    assert len(background) == 120 - 2 * 10 - 19 and background.max() <= 1.7  # the cut is not in it
+    heel_strike = joints.copy()
+    heel_strike[30] += 0.05  # a spike of one frame away from the seam shows in the background only
+    assert seam_pop(heel_strike, [90]) <= 1.7 and off_seam_pops(heel_strike, [90]).max() > 5

@@ -14,7 +14,8 @@ here and a foot held there agree about which frames are planted.
   over frames, so one bad frame shows and a spike of one joint for one frame does not decide it alone);
 - **seam pop**: at each seam of a long request, the largest acceleration (the mean over the joints of
   |Δ²p|) within two frames of it over the clip's median (about 1 where nothing happens there; a cut
-  between windows that do not meet shows as a spike of a few times the median).
+  between windows that do not meet shows as a spike of a few times the median); the same reading away
+  from the seams (`off_seam_pops`) says how often the motion itself reaches as high.
 """
 
 from __future__ import annotations
@@ -49,14 +50,32 @@ class PhysicalMeasures:
         return {f"physical.{name}": "" if value is None else f"{value:.4g}" for name, value in asdict(self).items()}
 
 
+def pop_profile(joints: np.ndarray) -> np.ndarray:
+    """(T - 2,) each frame's acceleration (the mean over the joints of |Δ²p|; entry t is frame t + 1) over
+    the clip's median: the reading a seam pop is the peak of."""
+    acceleration = np.linalg.norm(np.diff(joints, 2, axis=0), axis=-1).mean(axis=1)
+    median = float(np.median(acceleration))
+    return acceleration / median if median > 0 else np.full_like(acceleration, np.inf)
+
+
+def _pop_at(profile: np.ndarray, frame: int) -> float:
+    return float(profile[max(frame - 1 - SEAM_REACH, 0) : frame - 1 + SEAM_REACH + 1].max())
+
+
 def seam_pop(joints: np.ndarray, seams: Sequence[int]) -> float | None:
     """The largest acceleration within `SEAM_REACH` frames of any seam over the clip's median."""
     if not seams:
         return None
-    acceleration = np.linalg.norm(np.diff(joints, 2, axis=0), axis=-1).mean(axis=1)  # [t]: at frame t + 1
-    median = float(np.median(acceleration))
-    near = [acceleration[max(s - 1 - SEAM_REACH, 0) : s - 1 + SEAM_REACH + 1].max() for s in seams]
-    return float(max(near) / median) if median > 0 else float("inf")
+    profile = pop_profile(joints)
+    return max(_pop_at(profile, s) for s in seams)
+
+
+def off_seam_pops(joints: np.ndarray, seams: Sequence[int], *, clear: int = 10) -> np.ndarray:
+    """The seam pop's reading at every frame at least `clear` frames from any seam and from the clip's
+    ends: the clip's own motion, against which a seam is told apart (a heel strike reads 2-3 × anywhere)."""
+    profile = pop_profile(joints)
+    frames = [f for f in range(clear, len(joints) - clear) if all(abs(f - s) >= clear for s in seams)]
+    return np.array([_pop_at(profile, f) for f in frames])
 
 
 def physical_measures(clip: MotionClip, body: BodyModel, *, seams: Sequence[int] = ()) -> PhysicalMeasures:

@@ -11,11 +11,19 @@ from typing import Any
 
 import numpy as np
 
+from odoriko_core.body import BodyModel
 from odoriko_core.evaluation.demo_protocol import generate_for
-from odoriko_core.evaluation.physical import HOVER_HEIGHT, SKATE_SPEED, PhysicalMeasures, physical_measures
+from odoriko_core.evaluation.physical import (
+    HOVER_HEIGHT,
+    SKATE_SPEED,
+    PhysicalMeasures,
+    off_seam_pops,
+    physical_measures,
+    seam_pop,
+)
 from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS
-from odoriko_core.motion import MOTION_FPS, MotionClip
+from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints
 from odoriko_core.pipeline import Odoriko, window_seams
 
 PHYSICAL_TITLE = "Physical (feet on the floor)"
@@ -129,15 +137,25 @@ def within_seam_limit(pops: Sequence[float]) -> int:
     return sum(p <= SEAM_POP_LIMIT for p in pops)
 
 
-def seam_pops(model: Odoriko, held: HeldOut, config: ResultsConfig) -> list[float]:
-    """The seam pop of `config.seam_walks` held-out walk captions generated `SEAM_FRAMES` long on their
-    own bodies: each a request of two windows."""
-    pops = []
+def seam_reading(clip: MotionClip, body: BodyModel, seams: Sequence[int]) -> tuple[float, float]:
+    """The clip's seam pop, and the share of its frames away from any seam where the same reading is
+    over the target: a seam is only told apart from the motion around it when the second is small."""
+    joints = clip_joints(clip, body).numpy()[:, :22]
+    pop = seam_pop(joints, seams)
+    background = off_seam_pops(joints, seams)
+    return float("nan") if pop is None else pop, float(np.mean(background > SEAM_POP_LIMIT))
+
+
+def seam_pops(model: Odoriko, held: HeldOut, config: ResultsConfig) -> tuple[list[float], list[float]]:
+    """The seam readings (`seam_reading`) of `config.seam_walks` held-out walk captions generated
+    `SEAM_FRAMES` long on their own bodies: each a request of two windows."""
+    pops, backgrounds = [], []
     for sample in held.walks[: config.seam_walks]:
         (clip,) = generate_for(model, sample, [sample.clip.shape], config, num_frames=SEAM_FRAMES)
-        body = model.body(clip.shape.gender)
-        pops.append(physical_measures(clip, body, seams=window_seams(SEAM_FRAMES)).seam_pop)
-    return [float(p) for p in pops if p is not None]
+        pop, background = seam_reading(clip, model.body(clip.shape.gender), window_seams(SEAM_FRAMES))
+        pops.append(pop)
+        backgrounds.append(background)
+    return pops, backgrounds
 
 
 def physical(
@@ -169,16 +187,24 @@ def physical(
         if families:
             document["families"] = families
             lines += ["", *_family_lines(families)]
-    pops = seam_pops(model, held, config)
+    pops, backgrounds = seam_pops(model, held, config)
     if pops:
         within = within_seam_limit(pops)
-        document["seam_pop"] = {"frames": SEAM_FRAMES, "pops": pops, "within_limit": within}
+        document["seam_pop"] = {
+            "frames": SEAM_FRAMES,
+            "pops": pops,
+            "within_limit": within,
+            "off_seam_over_limit": backgrounds,
+        }
         lines += [
             "",
             f"Seam pop: {len(pops)} held-out walk captions generated {SEAM_FRAMES / MOTION_FPS:g} s long on their own "
             f"bodies (two windows, seam at frame {', '.join(map(str, window_seams(SEAM_FRAMES)))}); the largest "
             "acceleration within two frames of the seam over the clip's median: "
             + ", ".join(f"{p:.2f}" for p in pops)
-            + f" (median {np.median(pops):.2f}); {within} of {len(pops)} within the target of {SEAM_POP_LIMIT:g} ×.",
+            + f" (median {np.median(pops):.2f}); {within} of {len(pops)} within the target of {SEAM_POP_LIMIT:g} ×. "
+            f"The same reading away from the seam is over {SEAM_POP_LIMIT:g} × at "
+            + ", ".join(f"{100 * b:.0f}" for b in backgrounds)
+            + " % of each walk's frames.",
         ]
     return lines, document
