@@ -614,3 +614,22 @@ def test_an_export_reports_progress_frame_by_frame_and_a_raise_stops_it(
         [clip, dance_clip(SHORT)], format="bvh", body_models=[bodies["female"], bodies["male"]], progress=shares.append
     )
     assert shares == [0.5, 1.0]  # one file per body
+
+
+def test_mp4_labels_draw_every_character_the_studio_puts_in_them() -> None:
+    """β, the minus sign, accents and the selection mark each render as their own glyph, not as the font's
+    missing-glyph box (Pillow's default font has none of them)."""
+    from PIL import Image, ImageDraw
+
+    from odoriko_core.export.video import label_font
+
+    font = label_font(24)
+
+    def drawn(text: str) -> bytes:
+        image = Image.new("L", (48, 48))
+        ImageDraw.Draw(image).text((8, 8), text, font=font, fill=255)
+        return image.tobytes()
+
+    missing = drawn("\uffff")  # a noncharacter: every font's box
+    for character in "β−éÉ▶×·":
+        assert drawn(character) != missing, character

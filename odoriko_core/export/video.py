@@ -15,6 +15,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from PIL import Image, ImageDraw, ImageFont
 
 from odoriko_core.body.model import BodyModel
 from odoriko_core.export.placement import Colour, body_colours
@@ -46,13 +47,24 @@ class _Skinned:
         return self._chunk[index - start]
 
 
+LABEL_FONT = Path(__file__).resolve().parents[2] / "assets" / "fonts" / "DejaVuSans.ttf"
+"""The labels' font: DejaVu Sans has every glyph a label uses (β, −, é, ▶), which Pillow's bundled
+default lacks (each drawn as a box). Bitstream Vera licence, beside it in assets/fonts."""
+
+
+def label_font(size: int) -> ImageFont.FreeTypeFont:
+    """The labels' font at `size` pixels; Pillow's default when the bundled file is missing (an install
+    without the repository's assets), whose missing glyphs then show as boxes."""
+    if LABEL_FONT.is_file():
+        return ImageFont.truetype(str(LABEL_FONT), size=size)
+    return ImageFont.load_default(size=size)
+
+
 def _draw_labels(image: np.ndarray, labels: Sequence[str], anchors: np.ndarray, *, font_size: int) -> np.ndarray:
     """Each label centred above its anchor pixel (x, y), dark text on a light box, as the studio draws them."""
-    from PIL import Image, ImageDraw, ImageFont
-
     canvas = Image.fromarray(image)
     draw = ImageDraw.Draw(canvas)
-    font = ImageFont.load_default(size=font_size)
+    font = label_font(font_size)
     for label, (x, y) in zip(labels, anchors, strict=True):
         if not label or not np.isfinite([x, y]).all():
             continue
