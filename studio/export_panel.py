@@ -10,7 +10,7 @@ from pathlib import Path
 import viser
 
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes
+from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes, shape_name
 from odoriko_core.io import safe_filename
 from odoriko_core.motion import MotionClip
 from studio.bounds import chosen, on_choice
@@ -35,12 +35,16 @@ def format_label(format: str) -> str:
     return label
 
 
-def export_name(clips: Sequence[MotionClip], *, condition: str, beta_names: Sequence[str]) -> str:
-    """A file name from the condition and, for one body, its shape: "a_person_jumps_female_size_2.0"."""
-    if len(clips) == 1:
-        summary = clips[0].shape.summary(names=beta_names).replace("·", "").replace("β = 0", "beta0")
-        return safe_filename(f"{condition} {summary}")
-    return safe_filename(f"{condition} {len(clips)} bodies")
+BVH_UNITS = {"bvh": "cm", "bvh-m": "m"}
+"""BVH's two units end the file's name: both are .bvh files, which otherwise download under one name."""
+
+
+def export_name(clips: Sequence[MotionClip], *, condition: str, beta_names: Sequence[str], format: str) -> str:
+    """A file name from the condition and, for one body, its shape: "a_person_jumps_female_size_2.0";
+    a BVH's unit last ("…_cm", "…_m")."""
+    bodies = shape_name(clips[0].shape, names=beta_names) if len(clips) == 1 else f"{len(clips)} bodies"
+    unit = BVH_UNITS.get(format, "")
+    return safe_filename(f"{condition} {bodies} {unit}")
 
 
 VIDEO_SIZES = {"640 × 480": (640, 480), "1280 × 720 (HD)": (1280, 720), "1920 × 1080 (full HD)": (1920, 1080)}
@@ -90,7 +94,7 @@ def build_export(
         list(request.clips),
         format=format,
         body_models=list(request.bodies),
-        name=export_name(request.clips, condition=request.condition, beta_names=beta_names),
+        name=export_name(request.clips, condition=request.condition, beta_names=beta_names, format=format),
         size=size,
         colours=request.colours,
         labels=request.labels,

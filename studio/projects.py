@@ -17,10 +17,12 @@ from pathlib import Path
 import viser
 
 from odoriko_core.conditions.base import ConditionInputError
+from odoriko_core.io import safe_filename
 from odoriko_core.pipeline import Odoriko
 from studio.condition_panel import ConditionPanel
 from studio.jobs import JobContext
 from studio.lineup import Lineup
+from studio.markup import literal
 from studio.music_input import MusicInput
 from studio.project_file import (
     SUFFIX,
@@ -124,9 +126,13 @@ class Projects:
         def work(context: JobContext) -> bytes:
             return project_bytes(self.snapshot(), body_model_id=self._body_model_id)
 
+        with self._tab.lock:  # named after what the row was made from, as the exports are
+            made_from = self._lineup.origin(self._lineup.bodies) or "odoriko"
+        name = safe_filename(f"{made_from} project")
+
         def done(data: bytes) -> None:
-            self._tab.client.send_file_download(f"odoriko_project{SUFFIX}", data, save_immediately=True)
-            self._tab.set_status(f"Saved the project ({len(data) / 1024:.0f} KiB).")
+            self._tab.client.send_file_download(f"{name}{SUFFIX}", data, save_immediately=True)
+            self._tab.set_status(f"Saved the project as {literal(name + SUFFIX)} ({len(data) / 1024:.0f} KiB).")
 
         self._tab.submit(("project", self._tab.key), work, done, "Saving the project")
 

@@ -117,7 +117,10 @@ def test_comparison_npz_download_is_a_zip_of_identical_clips(comparison: tuple) 
     assert download.name == "a_dancer_spins_and_jumps_npz.zip"
     with zipfile.ZipFile(io.BytesIO(download.data)) as bundle:
         names = sorted(bundle.namelist())
-        assert names == ["a_dancer_spins_and_jumps_1_female.npz", "a_dancer_spins_and_jumps_2_male.npz"]
+        assert names == [  # each body by its shape: gender and the two largest βs
+            "a_dancer_spins_and_jumps_1_female_beta0_2.0_beta1_-1.0.npz",
+            "a_dancer_spins_and_jumps_2_male_beta0_-1.5_beta1_1.0.npz",
+        ]
         for name, clip in zip(names, clips, strict=True):
             with bundle.open(name) as member:
                 assert_identical(load_npz(io.BytesIO(member.read())), clip)
@@ -167,8 +170,8 @@ def test_bvh_round_trip_reproduces_joint_positions(tmp_path: Path, comparison: t
     clips, models = comparison
     paths = export_clips(clips, format="bvh", path=tmp_path, body_models=models)
     assert [path.name for path in paths] == [
-        "a_dancer_spins_and_jumps_1_female.bvh",
-        "a_dancer_spins_and_jumps_2_male.bvh",
+        "a_dancer_spins_and_jumps_1_female_beta0_2.0_beta1_-1.0.bvh",
+        "a_dancer_spins_and_jumps_2_male_beta0_-1.5_beta1_1.0.bvh",
     ]
     bone_lengths = []
     for path, clip, body in zip(paths, clips, models, strict=True):
@@ -553,7 +556,7 @@ def test_a_failed_export_leaves_nothing_behind(
     tmp_path: Path, comparison: tuple, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     clips, models = comparison
-    existing = tmp_path / "take_1_female.npz"
+    existing = tmp_path / "take_1_female_beta0_2.0_beta1_-1.0.npz"
     existing.write_bytes(b"old")
     calls = []
 
@@ -567,7 +570,7 @@ def test_a_failed_export_leaves_nothing_behind(
     with pytest.raises(OSError, match="disk full"):
         export_clips(clips, format="npz", path=tmp_path / "take.npz", body_models=models, overwrite=True)
     assert existing.read_bytes() == b"old"  # all or none: the first body's file was not replaced either
-    assert sorted(path.name for path in tmp_path.iterdir()) == ["take_1_female.npz"]
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["take_1_female_beta0_2.0_beta1_-1.0.npz"]
 
 
 def test_bodies_must_match_the_clips(bodies: dict[str, BodyModel]) -> None:
@@ -633,3 +636,24 @@ def test_mp4_labels_draw_every_character_the_studio_puts_in_them() -> None:
     missing = drawn("\uffff")  # a noncharacter: every font's box
     for character in "β−éÉ▶×·":
         assert drawn(character) != missing, character
+
+
+def test_studio_download_names_tell_bvh_units_and_shapes_apart() -> None:
+    """The studio's two BVHs (centimetres, metres) no longer download under one name, and one body's
+    file names its shape in the studio's β names."""
+    from studio.export_panel import export_name
+
+    clip = dance_clip(TALL)
+    names = ("size", "weight", *(f"β{index}" for index in range(2, 10)))
+    named = {
+        format: export_name([clip], condition="a dancer spins", beta_names=names, format=format)
+        for format in ("bvh", "bvh-m", "glb")
+    }
+    assert named == {
+        "bvh": "a_dancer_spins_female_size_2.0_weight_-1.0_cm",
+        "bvh-m": "a_dancer_spins_female_size_2.0_weight_-1.0_m",
+        "glb": "a_dancer_spins_female_size_2.0_weight_-1.0",
+    }
+    assert export_name([clip, clip], condition="a dancer spins", beta_names=names, format="mp4") == (
+        "a_dancer_spins_2_bodies"
+    )

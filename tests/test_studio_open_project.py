@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import struct
+import time
 import zipfile
 import zlib
 from collections.abc import Callable, Iterator
@@ -186,3 +187,23 @@ def test_the_project_of_these_cases_opens(tab: Session) -> None:
     assert tuple(rig.uid for rig in tab.viewport._rigs[:3]) == tuple(body.uid for body in tab.lineup.bodies)
     assert tab.tab.status.content == "Opened a project of 3 bodies."
     assert tab.conditions.seed.value == 11 and tab.condition is not None
+
+
+def test_a_saved_project_is_named_after_what_its_row_was_made_from(
+    tab: Session, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    sent: list[str] = []
+    monkeypatch.setattr(tab.tab.client, "send_file_download", lambda name, data, **_: sent.append(name))
+    tab.projects.open(_project())
+    tab.projects.save()
+    deadline = time.monotonic() + 30
+    while not sent and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert sent == ["comparison_project.odoriko"]  # two bodies waved, one was estimated
+    tab.row_edits.edit("Remove")  # the estimated one (selected) goes
+    sent.clear()
+    tab.projects.save()
+    while not sent and time.monotonic() < deadline + 30:
+        time.sleep(0.05)
+    assert sent == ["a_person_waves_project.odoriko"]
+    assert tab.tab.status.content.startswith(r"Saved the project as a\_person\_waves\_project\.odoriko")

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from odoriko_core.body.model import BodyModel
+from odoriko_core.body.shape import Shape
 from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export.bvh import bvh_text
 from odoriko_core.export.gltf import glb_bytes
@@ -84,6 +85,13 @@ def _as_list(clips: MotionClip | Sequence[MotionClip]) -> list[MotionClip]:
     return listed
 
 
+def shape_name(shape: Shape, *, names: Sequence[str] | None = None) -> str:
+    """A file-name part that tells bodies apart: "female_beta0_2.0_beta1_-1.0", gender and the two largest
+    βs (`Shape.summary`; `names` for the βs, as the studio labels them)."""
+    summary = shape.summary(names=names).replace("β = 0", "beta 0").replace("β", "beta").replace("−", "-")
+    return safe_filename(summary.replace("·", " "))
+
+
 def _default_stem(clips: list[MotionClip]) -> str:
     return safe_filename(clips[0].metadata.get("prompt", ""))
 
@@ -116,7 +124,7 @@ def _prepare(
     if format not in _ONE_FILE_PER_BODY or len(clips) == 1:
         return [_Job(stem, clips, bodies)]
     return [
-        _Job(f"{stem}_{index + 1}_{clip.shape.gender}", [clip], [body])
+        _Job(f"{stem}_{index + 1}_{shape_name(clip.shape)}", [clip], [body])
         for index, (clip, body) in enumerate(zip(clips, bodies, strict=True))
     ]
 
@@ -179,7 +187,7 @@ def export_clips(
 
     `path` is a folder (an existing one, or any path ending in a separator), where the file is named after
     the first clip's prompt, or a file path, whose name is kept (sanitised) and given the format's
-    extension. npz and BVH hold one body, so a comparison writes `<name>_<n>_<gender>.<ext>` per body.
+    extension. npz and BVH hold one body, so a comparison writes `<name>_<n>_<shape>.<ext>` per body (`shape_name`).
     `body_models` (one per clip) default to the bundled body, or to the SMPL files in `smpl_dir`.
     `spacing` (metres) separates compared bodies in GLB and MP4, which wear `colours` (sRGB 0–255, one per
     clip; default the palette). The MP4 is `size` (width, height), shows `labels` over the bodies, and
