@@ -205,8 +205,10 @@ class BodiesPanel:
         """List the lineup's bodies, load the selected one's shape into the controls, list its takes."""
         count = len(lineup)
         takes = lineup.selected_body.takes
-        self.take.options = tuple(take.title(len(takes) - i) for i, take in enumerate(takes)) or (NO_TAKES,)
-        self.take.value = self.take.options[0]
+        shown = self.take.value
+        titles = tuple(take.title(len(takes) - i, names=lineup.beta_names) for i, take in enumerate(takes))
+        self.take.options = titles or (NO_TAKES,)
+        self.take.value = shown if shown in self.take.options else self.take.options[0]  # a take just used stays
         self.show_bodies(
             [BodyRow(uid=body.uid, title=lineup.title(index, body)) for index, body in enumerate(lineup.bodies)],
             selected=lineup.selected,

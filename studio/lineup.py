@@ -37,9 +37,11 @@ class Take:
     male_probability: float | None = None
     source_keypoints: np.ndarray | None = None
 
-    def title(self, number: int) -> str:
+    def title(self, number: int, *, names: Sequence[str]) -> str:
+        """"take 2 · seed 3 · female · size +2.0 · a person walks": the shape too, since a body's takes
+        of one prompt differ by seed and by the shape they were made on."""
         seed = "estimate" if self.seed is None else f"seed {self.seed}"
-        return f"take {number} · {seed} · {self.clip.shape.gender} · {self.made_from[:40]}"
+        return f"take {number} · {seed} · {self.clip.shape.summary(names=names)} · {self.made_from[:40]}"
 
 
 @dataclass

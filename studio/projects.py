@@ -10,8 +10,9 @@ A tab that closes leaves its project with the studio (`ClosedTab`), so a reloade
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import viser
@@ -41,10 +42,11 @@ logger = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class ClosedTab:
-    """The project of the tab that closed last, as file bytes."""
+    """The project of the tab that closed last, as file bytes; offered to new tabs until one restores it."""
 
     data: bytes
     bodies: int
+    restored: threading.Event = field(default_factory=threading.Event, compare=False, repr=False)
 
 
 class Projects:
@@ -116,6 +118,8 @@ class Projects:
 
     def offer(self, closed: ClosedTab | None) -> None:
         """Show the Restore button for the tab that closed last (a reload of this one, most likely)."""
+        if closed is not None and closed.restored.is_set():  # another tab has taken it back already
+            closed = None
         self._closed_tab = closed
         if closed is not None:
             plural = "y" if closed.bodies == 1 else "ies"
@@ -169,6 +173,9 @@ class Projects:
             self._conditions.show_values(project.condition)
         count = len(project.bodies)
 
+        self._closed_tab = None  # the row is replaced: restoring a closed tab's now would replace it again
+        self._restore_button.visible = False
+
         def resume() -> None:
             self._on_resumed(project.condition is not None)
             self._tab.set_status(f"Opened a project of {count} bod{'y' if count == 1 else 'ies'}.")
@@ -212,6 +219,7 @@ class Projects:
         self._restore_button.visible = False
         if closed is not None:
             self.open(closed.data)
+            closed.restored.set()  # offered to no other tab
 
 
 def _discard(paths: dict[str, Path]) -> None:

@@ -84,6 +84,7 @@ class RowEdits:
             if not 0 <= index < len(source.takes):
                 return
             take = source.takes[index]
+            number = len(source.takes) - index
             if action == "Beside":
                 if len(self._lineup) >= MAX_BODIES:
                     self._tab.notify("Row is full", ROW_FULL, color="yellow")
@@ -94,12 +95,15 @@ class RowEdits:
                 body.takes = (take,)
                 self._lineup.selected = body.uid
                 self._viewport.layout()
+                status = f"Take {number} stands beside the row as body {len(self._lineup)}: Undo removes it."
             else:
                 source.version += 1  # a result still on its way for the body no longer lands on it
                 source.bring_back(take)
                 self._viewport.build(source)
+                status = f"Take {number} is back on body {self._lineup.index(source.uid) + 1}."
             self._viewport.sync_timeline()
             self._on_changed()
+        self._tab.set_status(status)
         self._viewport.frame_camera()
 
     def undo(self) -> None:

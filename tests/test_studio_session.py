@@ -204,6 +204,14 @@ def test_a_closed_tab_is_offered_back_and_restores(session: tuple[Studio, Sessio
     tab.projects._restore()
     _settle(studio, tab)
     assert _row(tab) == before and not tab.projects._restore_button.visible
+    tab.projects.offer(closed)  # a tab opened after it was restored is not offered it again
+    assert not tab.projects._restore_button.visible
+    fresh = tab.projects.closed_tab()
+    assert fresh is not None
+    tab.projects.offer(fresh)
+    tab.projects.open(fresh.data)  # opening a project takes the offer away
+    _settle(studio, tab)
+    assert not tab.projects._restore_button.visible
 
 
 def test_a_hostile_project_is_refused_and_the_row_stays(session: tuple[Studio, Session]) -> None:
@@ -269,11 +277,17 @@ def test_takes_keep_each_seed_s_motion_to_go_back_to_or_show_beside(session: tup
     body = tab.lineup.selected_body
     assert [take.seed for take in body.takes[:2]] == [12, 11]
     assert "seed 11" in tab.bodies_panel.take.options[1]
+    assert body.shape.summary(names=tab.lineup.beta_names) in tab.bodies_panel.take.options[1]  # the shape too
+    tab.bodies_panel.take.value = tab.bodies_panel.take.options[1]
     tab.row_edits.use_take("Bring back", 1)
     np.testing.assert_array_equal(tab.lineup.selected_body.clip.body_pose, poses[0])
+    number = len(body.takes) - 1
+    assert tab.tab.status.content == f"Take {number} is back on body {tab.lineup.index(body.uid) + 1}."
+    assert tab.bodies_panel.take.value == tab.bodies_panel.take.options[1]  # the take used stays chosen
     count = len(tab.lineup)
     tab.row_edits.use_take("Beside", 0)  # the seed-12 take beside, as a new body
     assert len(tab.lineup) == count + 1
+    assert tab.tab.status.content.startswith(f"Take {len(body.takes)} stands beside the row as body {count + 1}")
     np.testing.assert_array_equal(tab.lineup.bodies[-1].clip.body_pose, poses[1])
     tab.row_edits.undo()
     assert len(tab.lineup) == count
