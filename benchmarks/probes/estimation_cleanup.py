@@ -15,7 +15,7 @@ from odoriko_core.body import BodyModel
 from odoriko_core.data.corpus import generate_clip
 from odoriko_core.evaluation.estimation import mpjpe
 from odoriko_core.motion import MotionClip, clip_joints
-from odoriko_core.motion.cleanup import lifted, clean_contacts, support_offsets
+from odoriko_core.motion.cleanup import clean_contacts, lifted, support_offsets
 from odoriko_core.motion.contacts import CONTACT_SPEED, foot_contacts
 from odoriko_core.pipeline import ESTIMATION_CONTACT_SPEED, Odoriko
 
