@@ -38,7 +38,7 @@ class Take:
     source_keypoints: np.ndarray | None = None
 
     def title(self, number: int, *, names: Sequence[str]) -> str:
-        """"take 2 · seed 3 · female · size +2.0 · a person walks": the shape too, since a body's takes
+        """ "take 2 · seed 3 · female · size +2.0 · a person walks": the shape too, since a body's takes
         of one prompt differ by seed and by the shape they were made on."""
         seed = "estimate" if self.seed is None else f"seed {self.seed}"
         return f"take {number} · {seed} · {self.clip.shape.summary(names=names)} · {self.made_from[:40]}"
