@@ -13,7 +13,7 @@ from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
 from studio.bounds import chosen, on_choice, within
 from studio.lineup import Lineup
-from studio.measures import PLOTTED, BodyMeasures, measures_table, plotted
+from studio.measures import PLOTTED, BodyMeasures, measures_csv, measures_table, plotted
 
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"
@@ -71,6 +71,11 @@ def _plot_series(x_label: str, y_label: str) -> tuple[uplot.Series, uplot.Series
         uplot.Series(label=x_label),
         uplot.Series(label=y_label, stroke=PLOT_STROKE, width=2, points={"show": True, "size": 8}),
     )
+
+
+def _plot_axes(x_label: str, y_label: str) -> tuple[uplot.Axis, uplot.Axis]:
+    """Axis titles: the swept β under the x axis, the measure beside the y axis."""
+    return ({"label": x_label}, {"label": y_label})
 
 
 def _padded_range(values: np.ndarray) -> tuple[float, float]:
@@ -136,12 +141,15 @@ class BodiesPanel:
         self.tools = gui.add_button_group("Shape", ("Randomise", "Reset"))
         with gui.add_folder("Measures", expand_by_default=True):
             self.measures = gui.add_markdown("Generate a motion to measure it.")
+            self.measures_download = gui.add_button("Download the measures (CSV)", visible=False)
+            self.measures_download.on_click(self._download_measures)
             self.plot_measure = gui.add_dropdown(
                 "Plot", tuple(PLOTTED), visible=False, hint="The measure the sweep plot shows against the swept β"
             )
             self.plot = gui.add_uplot(
                 data=(np.zeros(2), np.zeros(2)),
                 series=_plot_series("β", "measure"),
+                axes=_plot_axes("β", "measure"),
                 scales=_plot_scales(np.array([-BETA_RANGE, BETA_RANGE]), np.zeros(1)),  # set with each sweep's points
                 title="After a sweep: a measure against the swept β",
                 aspect=1.6,
@@ -149,6 +157,7 @@ class BodiesPanel:
             )
             self.plot_note = gui.add_markdown("", visible=False)
         self._plotted: list[tuple[float, BodyMeasures]] = []
+        self._measured: list[tuple[str, BodyMeasures]] = []
         self._swept_label = ""
         with gui.add_folder("Takes", expand_by_default=False):
             self.take = gui.add_dropdown(
@@ -220,11 +229,9 @@ class BodiesPanel:
 
     def show_measures(self, rows: Sequence[tuple[str, Shape, BodyMeasures]], *, swept_beta: int | None) -> None:
         """The Measures table and, while the row is a β sweep, the chosen measure against that β."""
-        self.measures.content = (
-            measures_table([(title, measures) for title, _, measures in rows])
-            if rows
-            else "Generate a motion to measure it."
-        )
+        self._measured = [(title, measures) for title, _, measures in rows]
+        self.measures.content = measures_table(self._measured) if rows else "Generate a motion to measure it."
+        self.measures_download.visible = bool(rows)
         self._plotted = (
             sorted(((shape.betas[swept_beta], measures) for _, shape, measures in rows), key=lambda row: row[0])
             if swept_beta is not None
@@ -267,6 +274,11 @@ class BodiesPanel:
         series = _plot_series(self._swept_label, label)
         if self.plot.series != series:  # new series rebuild the browser's chart: only when the labels change
             self.plot.series = series
+            self.plot.axes = _plot_axes(self._swept_label, label)
+
+    def _download_measures(self, event: viser.GuiEvent) -> None:
+        if event.client is not None and self._measured:
+            event.client.send_file_download("odoriko_measures.csv", measures_csv(self._measured), save_immediately=True)
 
     def show_shape(self, shape: Shape) -> None:
         self._shape = shape

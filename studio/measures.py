@@ -8,8 +8,10 @@ re-implemented here.
 
 from __future__ import annotations
 
+import csv
+import io
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -20,7 +22,7 @@ from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.motion import MotionClip, clip_joints
 from studio.markup import literal
 
-__all__ = ["PLOTTED", "BodyMeasures", "measure", "measures_table"]
+__all__ = ["PLOTTED", "BodyMeasures", "measure", "measures_csv", "measures_table"]
 
 
 @dataclass(frozen=True)
@@ -129,3 +131,16 @@ def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
         ],
     )
     return "\n".join(gait) + "\n\n" + "\n".join(hips_and_feet)
+
+
+def measures_csv(rows: Sequence[tuple[str, BodyMeasures]]) -> bytes:
+    """The table for a spreadsheet: one row per body, every figure in SI units under its field's name
+    (skate a share, float in cm as the table has it), empty where a measure does not apply."""
+    names = [field.name for field in fields(BodyMeasures)]
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["body", *names])
+    for title, measures in rows:
+        values = [asdict(measures)[name] for name in names]
+        writer.writerow([title, *("" if v is None or np.isnan(v) else f"{v:.6g}" for v in values)])
+    return text.getvalue().encode("utf-8")

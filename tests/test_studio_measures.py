@@ -10,7 +10,7 @@ from odoriko_core.data.corpus import generate_clip
 from odoriko_core.evaluation.kinematics import gait_parameters
 from odoriko_core.motion import clip_joints
 from odoriko_core.motion.cleanup import clean_contacts
-from studio.measures import measure, measures_table
+from studio.measures import measure, measures_csv, measures_table
 
 
 def _walk_and_still() -> tuple:
@@ -50,3 +50,18 @@ def test_the_table_says_how_the_feet_meet_the_floor() -> None:
     assert 0.0 <= walking.skate < 0.2 and standing.skate == 0.0
     header = measures_table([("1", walking)]).split("\n\n")[1].splitlines()[0]
     assert "float cm" in header and "skate %" in header
+
+
+def test_the_measures_leave_the_studio_as_csv() -> None:
+    """Every figure of every body, in a file a spreadsheet reads; a measure that does not apply is empty,
+    and a title holding a comma stays one cell."""
+    import csv
+    import io
+
+    walk, still = _walk_and_still()
+    body = BodyModel.load(walk.shape.gender)
+    walking, standing = measure(walk, body), measure(still, body)
+    rows = list(csv.reader(io.StringIO(measures_csv([("1 · female, β0 +1.0", walking), ("2", standing)]).decode())))
+    assert rows[0][:4] == ["body", "height_m", "stride_m", "cadence_spm"] and len(rows) == 3
+    assert rows[1][0] == "1 · female, β0 +1.0" and float(rows[1][2]) == pytest.approx(walking.stride_m, rel=1e-5)
+    assert rows[2][2] == "" and rows[2][rows[0].index("beat_hits")] == ""
