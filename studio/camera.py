@@ -26,6 +26,10 @@ DEFAULT_FOV = np.radians(75.0)
 NARROW_FOV = np.radians(5.0)
 EYE_HEIGHT_M = 0.95
 """Where the views look: about a standing body's hips, so the whole body is centred."""
+PANEL_SHIFT = 0.2
+"""How far left of the window's centre the preset views put the row's centre, as a share of the view's
+half-width: the control panel covers the window's right side, and a row framed on the whole window left
+its last body under it."""
 
 
 @dataclass(frozen=True)
@@ -76,10 +80,14 @@ def view_pose(view: str, paths: Sequence[np.ndarray], *, count: int, narrow: boo
         across, height, axis = max(size[0], size[1]), max(size[0], size[1]) * 0.75, np.array([0.0, 0.01, 1.0])
     else:  # front, and the framing views through the narrow lens
         across, height, axis = size[0], 2.0, np.array([0.0, 1.0, 0.0])
+    axis = axis / np.linalg.norm(axis)
     half = 1.3 * (max(across / 1.6, height) / 2 + 0.2)  # a 16:10 view, fit the wider way, room for the panel
-    distance = half / np.tan(fov / 2)
-    target = np.array([centre[0], centre[1], EYE_HEIGHT_M])
-    eye = target + axis / np.linalg.norm(axis) * distance
+    depth = float(np.abs(size @ axis))  # the row's extent along the view: the eye stands outside it
+    distance = half / np.tan(fov / 2) + depth / 2
+    right = np.cross(-axis, [0.0, 0.0, 1.0])  # the screen's right, where the control panel is
+    right /= np.linalg.norm(right)
+    target = np.array([centre[0], centre[1], EYE_HEIGHT_M]) + PANEL_SHIFT * 1.6 * half * right
+    eye = target + axis * distance
     return CameraPose(tuple(eye.tolist()), tuple(target.tolist()), fov)  # type: ignore[arg-type]
 
 

@@ -62,3 +62,28 @@ def test_follow_moves_the_camera_with_the_row() -> None:
     moved = follow_pose(start, start_centre=np.array([0.0, 0.0, 0.95]), centre=np.array([1.5, 4.0, 0.9]))
     np.testing.assert_allclose(np.asarray(moved.position) - start.position, [1.5, 4.0, 0.0])
     np.testing.assert_allclose(np.asarray(moved.look_at) - start.look_at, [1.5, 4.0, 0.0])
+
+
+def test_preset_views_stand_outside_the_row_and_keep_it_left_of_the_panel() -> None:
+    """Side looks along the row, so its eye must be beyond the last body (it stood inside the first); in
+    every preset view each body, head to toe, projects left of the control panel (the window's right 30 %)
+    and inside the window."""
+    from studio.camera import view_pose
+    from studio.scene import lane_offsets
+
+    for count in (1, 3, 6):
+        lanes = lane_offsets(count)
+        side = view_pose("Side", [], count=count)
+        assert side.position[0] > lanes[:, 0].max() + 0.5, count
+        for view in ("Front", "Side", "Top"):
+            pose = view_pose(view, [], count=count)
+            eye, target = np.asarray(pose.position), np.asarray(pose.look_at)
+            forward = (target - eye) / np.linalg.norm(target - eye)
+            right = np.cross(forward, [0.0, 0.0, 1.0])
+            right /= np.linalg.norm(right)
+            half_width = np.tan(pose.fov / 2) * 1.6
+            for x, y, _ in lanes:
+                for z in (0.0, 1.9):
+                    relative = np.array([x, y, z]) - eye
+                    screen_x = (relative @ right) / (relative @ forward) / half_width
+                    assert -1.0 < screen_x < 0.4, (view, count, x, screen_x)
