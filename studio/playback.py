@@ -144,13 +144,13 @@ def beat_strip_html(*, num_frames: int, beat_frames: Sequence[int], frame: int, 
     def x(value: float) -> float:
         return width * value / max(num_frames - 1, 1)
 
+    shown = [beat for beat in beat_frames if 0 <= beat < num_frames]  # the clip's beats, not the song's
     ticks = "".join(
         f'<line x1="{x(beat):.2f}" x2="{x(beat):.2f}" y1="2" y2="14" stroke="#e76f51" stroke-width="0.6"/>'
-        for beat in beat_frames
-        if 0 <= beat < num_frames
+        for beat in shown
     )
     playhead = f'<line x1="{x(frame):.2f}" x2="{x(frame):.2f}" y1="0" y2="16" stroke="#222" stroke-width="0.8"/>'
-    caption = f"{len(beat_frames)} beats · {tempo_bpm:.0f} BPM" if tempo_bpm else f"{len(beat_frames)} beats"
+    caption = f"{len(shown)} beats · {tempo_bpm:.0f} BPM" if tempo_bpm else f"{len(shown)} beats"
     return (
         '<div style="padding:0 0.6em 0.4em 0.6em;font-size:0.75em;color:#666">'
         f'<svg viewBox="0 0 {width} 16" preserveAspectRatio="none" style="width:100%;height:16px;'

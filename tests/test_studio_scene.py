@@ -147,3 +147,12 @@ def test_the_skeleton_takes_the_mesh_s_bone_poses_at_every_frame_of_playback() -
             np.testing.assert_allclose(mesh.bones[0].position, rig._track.frame(frame, in_place=frame % 2 == 1)[1][0])
     finally:
         server.stop()
+
+
+def test_the_beat_strip_counts_the_clip_s_beats_not_the_song_s() -> None:
+    """A 6 s clip of a 30 s song: its strip ticks and counts the beats under the clip alone."""
+    from studio.playback import beat_strip_html
+
+    song_beats = list(range(0, 600, 10))  # a beat every half second for 30 s
+    strip = beat_strip_html(num_frames=120, beat_frames=song_beats, frame=0, tempo_bpm=120.0)
+    assert strip.count('stroke="#e76f51"') == 12 and "12 beats · 120 BPM" in strip
