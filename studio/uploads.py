@@ -39,7 +39,8 @@ def save_upload(folder: Path, name: str, content: bytes) -> Path:
 
 def unpack_openpose(archive: Path, *, cancelled: Callable[[], bool] = lambda: False) -> Path:
     """The archive's keypoint files in a folder beside it; the archive itself is removed either way."""
-    folder = archive.with_name(f"{archive.stem}_openpose")
+    stem = archive.stem.removesuffix("_openpose")  # "walk_openpose.zip" unpacks to walk_openpose, once
+    folder = archive.with_name(f"{stem}_openpose")
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir()
     try:

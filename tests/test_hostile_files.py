@@ -324,6 +324,19 @@ def test_a_lying_openpose_zip_is_refused_and_leaves_nothing(
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize(
+    ("upload", "folder"), [("poses.zip", "poses_openpose"), ("walk_openpose.zip", "walk_openpose")]
+)
+def test_an_openpose_zip_unpacks_beside_itself_under_one_suffix(tmp_path: Path, upload: str, folder: str) -> None:
+    """The folder (and so the status and the estimate's name) says "openpose" once, whatever the upload."""
+    from studio.uploads import unpack_openpose
+
+    archive = tmp_path / upload
+    archive.write_bytes(_openpose())
+    unpacked = unpack_openpose(archive)
+    assert unpacked.name == folder and len(list(unpacked.iterdir())) == 30 and not archive.exists()
+
+
 # --------------------------------------------------------------------- body model files and datasets
 def _body_npz(path: Path) -> None:
     from conftest import toy_body_arrays
