@@ -55,6 +55,9 @@ SURFACES: dict[str, str] = {
     "test_an_error_no_check_foresaw_is_one_message_in_the_tab": "Studio socket values",
     "test_a_project_that_cannot_open_leaves_the_tab_as_it_was": "Studio project opening",
     "test_loopback_hosts": "Studio launch",
+    "test_a_bad_launch_flag_ends_at_parsing_in_one_line": "Studio launch",
+    "test_a_host_it_cannot_listen_on_ends_the_launch_before_the_model_loads": "Studio launch",
+    "test_an_openpose_zip_unpacks_beside_itself_under_one_suffix": "Uploads: OpenPose zips",
 }
 
 HOW: dict[str, str] = {
@@ -73,6 +76,8 @@ HOW: dict[str, str] = {
     "test_an_absurd_value_is_refused_with_its_reason": "ProjectError, no cast warning",
     "test_an_ill_formed_manifest_is_refused_with_its_reason": "ProjectError",
     "test_a_lying_openpose_zip_is_refused_and_leaves_nothing": "ConditionInputError, no file left",
+    "test_a_bad_launch_flag_ends_at_parsing_in_one_line": "exit 2 at parsing, one line",
+    "test_a_host_it_cannot_listen_on_ends_the_launch_before_the_model_loads": "exit 2 before the model loads",
     "test_a_value_outside_a_controls_options_is_refused_and_changes_nothing": "one tab message, row unchanged",
     "test_an_estimate_under_a_seed_no_control_allows_is_refused_before_a_job": "one tab message, no job",
     "test_a_project_that_cannot_open_leaves_the_tab_as_it_was": "'Cannot open the project', tab unchanged",
