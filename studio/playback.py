@@ -217,6 +217,25 @@ class PlaybackPanel:
             self.frame_camera = gui.add_button(
                 "Frame bodies", icon=viser.Icon.FOCUS_CENTERED, hint="Point the camera at the bodies again"
             )
+        # Keys (viser's command palette hotkeys, not taken while a text box has the focus): space plays and
+        # pauses, the arrows step one frame (pausing), Home goes to the first frame.
+        self.keys = {
+            "space": gui.add_command("Play or pause", description="All bodies", hotkey="space"),
+            "arrowleft": gui.add_command("Previous frame", description="Pauses", hotkey="arrowleft"),
+            "arrowright": gui.add_command("Next frame", description="Pauses", hotkey="arrowright"),
+            "home": gui.add_command("First frame", hotkey="home"),
+        }
+
+        def step(delta: int) -> None:
+            if self.scrubber.disabled:
+                return
+            on_play(False)
+            on_seek(min(max(int(self.scrubber.value) + delta, 0), int(self.scrubber.max)))
+
+        self.keys["space"].on_trigger(lambda _: None if self.play.disabled else on_play(self.play.label == "Play"))
+        self.keys["arrowleft"].on_trigger(lambda _: step(-1))
+        self.keys["arrowright"].on_trigger(lambda _: step(1))
+        self.keys["home"].on_trigger(lambda _: None if self.scrubber.disabled else on_seek(0))
         self.play.on_click(lambda _: on_play(self.play.label == "Play"))
         self.scrubber.on_update(lambda event: on_seek(int(self.scrubber.value)) if event.client is not None else None)
         on_choice(self.speed, "Speed", lambda speed: on_speed(float(speed.rstrip("×"))), refused=on_refused)

@@ -12,7 +12,7 @@ from typing import Any
 
 import msgspec
 import viser
-from viser._messages import GuiUpdateMessage, ViewerCameraMessage
+from viser._messages import CommandTriggerMessage, GuiUpdateMessage, ViewerCameraMessage
 from websockets.sync.client import ClientConnection, connect
 
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_SHAPE_GUIDANCE
@@ -122,4 +122,11 @@ def send_value(session: Session, control: Any, value: object) -> None:
     """Send `control` a value over the bare tab's socket, as a hand-made browser message would: the
     server's own casting and callbacks run, in viser's callback threads (wait for their effect)."""
     message = GuiUpdateMessage(control._impl.uuid, {"value": value})
+    _SOCKETS[session.key].send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
+
+def trigger_command(session: Session, command: Any) -> None:
+    """Press a command's hotkey over the bare tab's socket, as the page does (its callback runs in viser's
+    callback threads: wait for its effect)."""
+    message = CommandTriggerMessage(command._impl.uuid)
     _SOCKETS[session.key].send(msgspec.msgpack.encode(message.as_serializable_dict()))

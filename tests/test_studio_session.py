@@ -6,11 +6,11 @@ from __future__ import annotations
 import re
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
-from studio_clients import bare_tab, free_port, text_spec
+from studio_clients import bare_tab, free_port, text_spec, trigger_command
 
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
@@ -453,3 +453,31 @@ def test_playing_frames_hold_while_an_edit_s_motion_is_sampled_and_resume_howeve
     assert shown
     gate.set()
     _settle(studio, tab)
+
+
+def test_keys_play_pause_and_step_frames(session: tuple[Studio, Session]) -> None:
+    """Space plays and pauses, the arrows step one frame and pause, Home goes to the first frame."""
+    studio, tab = session
+    _generate_short(studio, tab, "a person waves")
+    keys, viewport = tab.viewport.panel.keys, tab.viewport
+
+    def wait_for(condition: Callable[[], bool]) -> None:
+        deadline = time.monotonic() + WAIT_S
+        while not condition():
+            assert time.monotonic() < deadline, "the key had no effect"
+            time.sleep(0.02)
+
+    viewport.play(False)
+    viewport.clock.seek(5)
+    trigger_command(tab, keys["arrowright"])
+    wait_for(lambda: viewport.clock.frame == 6)
+    trigger_command(tab, keys["arrowleft"])
+    trigger_command(tab, keys["arrowleft"])
+    wait_for(lambda: viewport.clock.frame == 4)
+    assert not viewport.clock.playing
+    trigger_command(tab, keys["space"])
+    wait_for(lambda: viewport.clock.playing)
+    trigger_command(tab, keys["space"])
+    wait_for(lambda: not viewport.clock.playing)
+    trigger_command(tab, keys["home"])
+    wait_for(lambda: viewport.clock.frame == 0)
