@@ -182,7 +182,10 @@ class Odoriko:
         self.music_encoder = MusicEncoder(precomputed=bundled_music())
         self.keypoint_encoder = KeypointEncoder()
         self._bodies: dict[str, BodyModel] = {}
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
+        """Serialises calls across threads. Re-entrant, so that a caller's progress callback may itself
+        call the model on the same thread (the studio runs another tab's short job between the denoising
+        steps of a long one); the model holds no state between steps."""
         self._loading = threading.Lock()
         """Held while a lazily loaded part (the text encoder, a body) is made: two threads asking at once
         (the studio's warm-up and a caller) would each build one, and transformers' lazy imports are not

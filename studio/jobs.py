@@ -8,10 +8,11 @@ newer one; errors of current jobs are delivered to `on_error` instead of killing
 
 Jobs have owners (a session each) and the owners take turns: the next job is the oldest of the owner after
 the one that ran last, so a tab that queues many jobs delays another tab's next job by at most one of its
-own. A long job that holds nothing between its steps (an export, frame by frame) reports them with
-`JobContext.step`, where the jobs other owners queued meanwhile run before it goes on, so one tab's
-30 s video does not keep another tab's β edit waiting. Every job's cost is bounded by the ranges its
-inputs are checked against: the controls' own (`studio.bounds`), then `Odoriko.generate`'s.
+own. A long job reports its steps with `JobContext.step` (an export after each frame, a generation after
+each denoising step), where the jobs other owners queued meanwhile run before it goes on, so one tab's
+30 s video or six-body generation does not keep another tab's β edit waiting. Every job's cost is
+bounded by the ranges its inputs are checked against: the controls' own (`studio.bounds`), then
+`Odoriko.generate`'s.
 """
 
 from __future__ import annotations
@@ -72,8 +73,9 @@ class JobContext:
             self.job.on_progress(min(max(float(fraction), 0.0), 1.0))
 
     def step(self, fraction: float) -> None:
-        """`progress`, then run the jobs other owners have queued since: for work that holds no lock
-        between its steps (never from inside a generation, which holds the model's)."""
+        """`progress`, then run the jobs other owners have queued since, here on the worker thread: for
+        work that holds nothing between its steps but what those jobs may take again on this thread (the
+        model's lock is re-entrant: a generation steps at each denoising step)."""
         self.progress(fraction)
         if self.queue is not None:
             self.queue.run_others(self.job)

@@ -79,7 +79,7 @@ class PoseInput:
             return
 
         def work(context: JobContext) -> EstimationResult:
-            return self._model.estimate(**inputs, seed=seed, smoothing=smoothing, raw=raw, progress=context.progress)
+            return self._model.estimate(**inputs, seed=seed, smoothing=smoothing, raw=raw, progress=context.step)
 
         self._tab.submit(
             ("estimate", self._tab.key),

@@ -245,7 +245,7 @@ class Session:
         release = self.viewport.hold() if edit_started is not None else None
 
         def work(context: JobContext) -> list[MotionClip]:
-            return sample(self.model, spec, shapes, noise, progress=context.progress)
+            return sample(self.model, spec, shapes, noise, progress=context.step)
 
         def done(clips: list[MotionClip]) -> None:
             self._deliver(

@@ -112,7 +112,7 @@ class ShapeEdits:
         steps = min(DRAFT_STEPS, spec.steps)
 
         def work(context: JobContext) -> MotionClip:  # progress: a released slider cancels it between steps
-            return sample(self._model, spec, [shape], noise, steps=steps, progress=context.progress)[0]
+            return sample(self._model, spec, [shape], noise, steps=steps, progress=context.step)[0]
 
         def done(clip: MotionClip) -> None:
             with self._tab.lock:

@@ -22,7 +22,8 @@ from studio.session import Session
 
 WAIT_S = 60.0
 _SOCKETS: dict[int, ClientConnection] = {}
-"""The bare client's socket of each open bare tab, by the session's key."""
+"""The bare client's socket of each open bare tab, by the session object's id (client ids start at 0 in
+every studio, so two studios' tabs share keys)."""
 
 
 def text_spec(text: str, *, num_frames: int, steps: int) -> ConditionSpec:
@@ -109,11 +110,11 @@ def bare_tab(studio: Studio) -> Iterator[Session]:
         client.close()
         raise TimeoutError(f"the bare client's tab did not open within {WAIT_S:.0f} s")
     session = studio.sessions[opened.pop()]
-    _SOCKETS[session.key] = client
+    _SOCKETS[id(session)] = client
     try:
         yield session
     finally:
-        _SOCKETS.pop(session.key, None)
+        _SOCKETS.pop(id(session), None)
         stop.set()
         client.close()
 
@@ -122,11 +123,11 @@ def send_value(session: Session, control: Any, value: object) -> None:
     """Send `control` a value over the bare tab's socket, as a hand-made browser message would: the
     server's own casting and callbacks run, in viser's callback threads (wait for their effect)."""
     message = GuiUpdateMessage(control._impl.uuid, {"value": value})
-    _SOCKETS[session.key].send(msgspec.msgpack.encode(message.as_serializable_dict()))
+    _SOCKETS[id(session)].send(msgspec.msgpack.encode(message.as_serializable_dict()))
 
 
 def trigger_command(session: Session, command: Any) -> None:
     """Press a command's hotkey over the bare tab's socket, as the page does (its callback runs in viser's
     callback threads: wait for its effect)."""
     message = CommandTriggerMessage(command._impl.uuid)
-    _SOCKETS[session.key].send(msgspec.msgpack.encode(message.as_serializable_dict()))
+    _SOCKETS[id(session)].send(msgspec.msgpack.encode(message.as_serializable_dict()))

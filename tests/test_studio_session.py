@@ -16,6 +16,7 @@ from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.condition_panel import ConditionSpec
+from studio.jobs import JobContext
 from studio.sampling import noise_for
 from studio.session import Session
 from studio.shape_edits import DEBOUNCE_S, DRAFT_STEPS
@@ -481,3 +482,34 @@ def test_keys_play_pause_and_step_frames(session: tuple[Studio, Session]) -> Non
     wait_for(lambda: not viewport.clock.playing)
     trigger_command(tab, keys["home"])
     wait_for(lambda: viewport.clock.frame == 0)
+
+
+def test_a_long_generation_lets_another_tabs_short_one_through(session: tuple[Studio, Session]) -> None:
+    """Between the denoising steps of one tab's long generation the queue runs another tab's short one,
+    on the same worker thread inside the model's re-entrant lock, and both deliver."""
+    studio, _ = session
+    model, delivered = studio.model, {}
+    started = threading.Event()
+
+    def long_job(context: JobContext) -> float:
+        started.set()
+        model.generate(
+            text="a person walks", shapes=[Shape("female")] * 3, num_frames=600, steps=50, progress=context.step
+        )
+        return time.monotonic()
+
+    def short_job(context: JobContext) -> float:
+        model.generate(text="a person waves", num_frames=20, steps=2, progress=context.step)
+        return time.monotonic()
+
+    first = studio.jobs.submit(
+        "long", long_job, owner="tab a", on_done=lambda t: delivered.update(long=t), on_error=print
+    )
+    assert started.wait(WAIT_S)
+    submitted = time.monotonic()
+    second = studio.jobs.submit(
+        "short", short_job, owner="tab b", on_done=lambda t: delivered.update(short=t), on_error=print
+    )
+    assert second.wait(WAIT_S) and first.wait(WAIT_S)
+    assert delivered["short"] < delivered["long"]  # it did not wait for the long one to end
+    assert delivered["short"] - submitted < 2.0, delivered["short"] - submitted
