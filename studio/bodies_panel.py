@@ -227,13 +227,16 @@ class BodiesPanel:
             "the scene to select it. *Randomise* draws β in [−2, 2]; *Reset* sets β = 0.",
         )
 
-    def show_measures(self, rows: Sequence[tuple[str, Shape, BodyMeasures]], *, swept_beta: int | None) -> None:
-        """The Measures table and, while the row is a β sweep, the chosen measure against that β."""
-        self._measured = [(title, measures) for title, _, measures in rows]
-        self.measures.content = measures_table(self._measured) if rows else "Generate a motion to measure it."
+    def show_measures(self, rows: Sequence[tuple[str, str, Shape, BodyMeasures]], *, swept_beta: int | None) -> None:
+        """The Measures table and, while the row is a β sweep, the chosen measure against that β. Each row
+        is (number, title, shape, measures): the table names a body by its number, as the scene labels
+        it (a whole title wrapped over four lines of the panel), the CSV by its title."""
+        self._measured = [(title, measures) for _, title, _, measures in rows]
+        table = [(number, measures) for number, _, _, measures in rows]
+        self.measures.content = measures_table(table) if rows else "Generate a motion to measure it."
         self.measures_download.visible = bool(rows)
         self._plotted = (
-            sorted(((shape.betas[swept_beta], measures) for _, shape, measures in rows), key=lambda row: row[0])
+            sorted(((shape.betas[swept_beta], measures) for _, _, shape, measures in rows), key=lambda row: row[0])
             if swept_beta is not None
             else []
         )

@@ -106,8 +106,12 @@ def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
     dance = any(measures.beat_hits is not None for _, measures in rows)
 
     def table(header: tuple[str, ...], cells_of: Callable[[BodyMeasures], list[str]]) -> list[str]:
-        lines = ["| body | " + " | ".join(header) + " |", "|---" * (len(header) + 1) + "|"]
-        return lines + ["| " + " | ".join([literal(title), *cells_of(m)]) + " |" for title, m in rows]
+        # Figures right-aligned, each after an en space: viser's tables have no cell padding, and two
+        # neighbouring figures ran together ("0.1412.5").
+        lines = ["| body | " + " | ".join(header) + " |", "|---" + "|---:" * len(header) + "|"]
+        return lines + [
+            "| " + " | ".join([literal(title), *(f"&ensp;{cell}" for cell in cells_of(m))]) + " |" for title, m in rows
+        ]
 
     gait = table(
         ("height m", "stride m", "steps/min", "m/s", "jump cm", *(("beat hits",) if dance else ())),

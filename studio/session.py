@@ -351,7 +351,7 @@ class Session:
                 measures = measure(body.clip, self.body_model(body.shape), music_beats=own_beats)
                 previous = _Measured(body.clip, body.shape.gender, own_beats, measures)
             self._measured[body.uid] = previous
-            rows.append((self.lineup.title(index, body), body.shape, previous.measures))
+            rows.append((f"{index + 1}", self.lineup.title(index, body), body.shape, previous.measures))
         self.bodies_panel.show_measures(rows, swept_beta=self.lineup.swept_beta)
 
     # ----------------------------------------------------------------------------------------- projects

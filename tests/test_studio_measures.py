@@ -36,7 +36,8 @@ def test_a_walk_has_a_gait_and_a_still_body_has_none() -> None:
     table = measures_table([("<b>1</b> · female", walking), ("2 · male", standing)])
     gait, hips_and_feet = (part.splitlines() for part in table.split("\n\n"))
     assert len(gait) == len(hips_and_feet) == 4 and "beat hits" in gait[0] and "<b>" not in table
-    assert f"{expected.stride_length:.2f}" in gait[2] and "| – |" in gait[3]
+    assert f"| &ensp;{expected.stride_length:.2f} |" in gait[2] and "| &ensp;– |" in gait[3]
+    assert gait[1] == "|---" + "|---:" * 6 + "|"  # figures right-aligned
     assert "HEA cm" in hips_and_feet[0] and f"{100 * walking.hip_ellipse_m:.1f}" in hips_and_feet[2]
 
 
