@@ -363,10 +363,21 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     clip = session.lineup.bodies[0].clip
     assert clip.num_frames == 60 and clip.metadata["prompt"] == "a person jumps in place twice"
     wait_until(lambda: session.viewport.clock.playing, what="playback")
-    pause_at(page, session, 5)
-    early = scene_shot(page, "02_generated_frame5")
-    pause_at(page, session, 45)
-    late = scene_shot(page, "03_generated_frame45")
+    # Two frames that differ for this motion whatever the checkpoint's timing: the pelvis lowest and
+    # highest (fixed frames 5 and 45 both caught a run-23 jumper standing, 0.2 % of the view apart).
+    heights = clip.transl[:, 2]
+    early_frame, late_frame = sorted((int(np.argmin(heights)), int(np.argmax(heights))))
+    pause_at(page, session, early_frame)
+    early = scene_shot(page, "02_generated_low")
+    pause_at(page, session, late_frame)
+    # The frame's label can show before its bone poses are drawn (a software-WebGL page under load draws
+    # seconds late), so the view is read again until it changes, for as long as a draw may take.
+    deadline = time.monotonic() + SHOW_WAIT_S
+    late = scene_shot(page, None)
+    while changed_fraction(early, late) <= 0.002 and time.monotonic() < deadline:
+        page.wait_for_timeout(250)
+        late = scene_shot(page, None)
+    late = scene_shot(page, "03_generated_high")
     assert changed_fraction(early, late) > 0.002, "two playback frames look the same"
 
     # Dragging a β slider regenerates this body's motion under the same condition and noise.
@@ -387,7 +398,7 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     edited = session.lineup.bodies[0].clip
     assert edited.metadata["prompt"] == clip.metadata["prompt"] and edited.num_frames == clip.num_frames
     assert not np.allclose(edited.body_pose, clip.body_pose)
-    pause_at(page, session, 45)
+    pause_at(page, session, late_frame)
     assert changed_fraction(late, scene_shot(page, "04_after_beta_edit")) > 0.002
 
     # Add: a second body, in its own colour, under the same condition.
