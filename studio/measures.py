@@ -45,7 +45,8 @@ class BodyMeasures:
 
 
 def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | None = None) -> BodyMeasures:
-    joints = clip_joints(clip, body).numpy()[:, :22]
+    all_joints = clip_joints(clip, body).numpy()
+    joints = all_joints[:, :22]
     rest = body.shaped_vertices(clip.shape.betas_array())[0, :, 1]  # SMPL's rest pose stands along +y
     try:
         gait = gait_parameters(joints, fps=clip.fps)
@@ -57,7 +58,7 @@ def measure(clip: MotionClip, body: BodyModel, *, music_beats: Sequence[int] | N
     if music_beats is not None and len(music_beats):
         beats = np.asarray(music_beats)
         hits = beat_hit_rate(kinematic_beats(joints), beats[beats < clip.num_frames])
-    physical = physical_measures(clip, body)
+    physical = physical_measures(clip, body, joints=all_joints)
     return BodyMeasures(
         height_m=float(rest.max() - rest.min()),
         stride_m=stride,

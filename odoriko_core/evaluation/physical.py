@@ -78,9 +78,12 @@ def off_seam_pops(joints: np.ndarray, seams: Sequence[int], *, clear: int = 10) 
     return np.array([_pop_at(profile, f) for f in frames])
 
 
-def physical_measures(clip: MotionClip, body: BodyModel, *, seams: Sequence[int] = ()) -> PhysicalMeasures:
-    """The clip's physical measures; `seams` are the frames where a generation window took over."""
-    joints = clip_joints(clip, body).numpy()
+def physical_measures(
+    clip: MotionClip, body: BodyModel, *, seams: Sequence[int] = (), joints: np.ndarray | None = None
+) -> PhysicalMeasures:
+    """The clip's physical measures; `seams` are the frames where a generation window took over. `joints`
+    (T, 24, 3), when the caller has them, saves a forward pass."""
+    joints = clip_joints(clip, body).numpy() if joints is None else joints
     contacts = foot_contacts(clip, body, joints=joints)
     flat_speeds = contacts.speed[contacts.flat]
     bearing = contacts.contact.any(axis=1)
