@@ -165,7 +165,14 @@ def _assemble(args: argparse.Namespace) -> int:
 def _export(args: argparse.Namespace) -> int:
     from odoriko_core.export import load_npz
 
-    _write([load_npz(Path(path)) for path in args.inputs], args)
+    clips = [load_npz(Path(path)) for path in args.inputs]
+    song, offset = args.music, args.music_offset
+    if song is None and args.format == "mp4":  # the song the clips were made from, where it still is
+        recorded = {(clip.metadata.get("music", ""), clip.metadata.get("music_offset_s", "")) for clip in clips}
+        (path, recorded_offset), *others = recorded
+        if not others and path and Path(path).is_file():
+            song, offset = path, float(recorded_offset or 0.0) if offset is None else offset
+    _write(clips, args, soundtrack=song, soundtrack_offset_s=offset or 0.0)
     return 0
 
 
@@ -591,6 +598,17 @@ def build_parser() -> argparse.ArgumentParser:
     export = commands.add_parser("export", help="convert AMASS-style .npz clips to BVH, GLB or MP4")
     export.add_argument("inputs", nargs="+", help=".npz clips (several make a comparison in GLB/MP4)")
     export.add_argument("--smpl-dir", default=None, help="folder with real SMPL files (default: the bundled body)")
+    export.add_argument(
+        "--music",
+        default=None,
+        help="the MP4's soundtrack (default: the song the clips were generated from, if it is still there)",
+    )
+    export.add_argument(
+        "--music-offset",
+        type=_finite,
+        default=None,
+        help="seconds into the song where the motion starts (default: the clips' recorded offset, else 0)",
+    )
     _add_output_flags(export)
     export.set_defaults(handler=_export)
 

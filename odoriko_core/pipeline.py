@@ -389,6 +389,7 @@ class Odoriko:
         metadata = {
             "prompt": text or "",
             "music": "" if encoded_music is None else str(encoded_music.extras.get("source", "")),
+            "music_offset_s": "" if encoded_music is None else f"{music_offset_s:g}",
             "seed": str(seed),
             "sampler": sampler,
             "steps": str(steps),

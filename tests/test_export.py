@@ -17,6 +17,7 @@ import subprocess
 import sys
 import threading
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -657,3 +658,33 @@ def test_studio_download_names_tell_bvh_units_and_shapes_apart() -> None:
     assert export_name([clip, clip], condition="a dancer spins", beta_names=names, format="mp4") == (
         "a_dancer_spins_2_bodies"
     )
+
+
+def _pcm(ffmpeg: str, path: Path, *, start_s: float = 0.0, seconds: float = 1.0) -> np.ndarray:
+    """`seconds` of a file's audio from `start_s`, mono 8 kHz float32, decoded by ffmpeg."""
+    command = [ffmpeg, "-hide_banner", "-loglevel", "error", "-ss", f"{start_s}", "-t", f"{seconds}", "-i", str(path)]
+    raw = subprocess.run([*command, "-ac", "1", "-ar", "8000", "-f", "f32le", "-"], capture_output=True, check=True)
+    return np.frombuffer(raw.stdout, dtype=np.float32)
+
+
+def test_cli_export_plays_the_recorded_song_from_where_the_dance_began(tmp_path: Path) -> None:
+    """A dance generated 2 s into its song keeps the song and the offset in its npz; `odoriko export` to MP4
+    then plays the song from 2 s (before, from 0 s: picture and sound 2 s apart), or as --music-offset says."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs imageio-ffmpeg")
+    from odoriko_core.cli import main
+    from odoriko_core.export.npz import npz_bytes
+
+    ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
+    song = REPO / "assets" / "audio" / "happy_electronic_1.ogg"
+    clip = dance_clip(TALL, frames=30)
+    clip = replace(clip, metadata={**clip.metadata, "music": str(song), "music_offset_s": "2"})
+    (tmp_path / "dance.npz").write_bytes(npz_bytes(clip, body_model_id="test"))
+    for name, flags, offset in (("recorded", [], 2.0), ("given", ["--music-offset", "5"], 5.0)):
+        out = tmp_path / f"{name}.mp4"
+        command = ["export", str(tmp_path / "dance.npz"), "--format", "mp4", "--video-size", "64x48"]
+        assert main([*command, "--out", str(out), *flags]) == 0
+        heard = _pcm(ffmpeg, out, seconds=1.0)
+        matches = {
+            start: np.corrcoef(heard, _pcm(ffmpeg, song, start_s=start)[: len(heard)])[0, 1] for start in (0.0, offset)
+        }
+        assert matches[offset] > 0.9 and matches[offset] > matches[0.0] + 0.3, matches
