@@ -688,3 +688,19 @@ def test_cli_export_plays_the_recorded_song_from_where_the_dance_began(tmp_path:
             start: np.corrcoef(heard, _pcm(ffmpeg, song, start_s=start)[: len(heard)])[0, 1] for start in (0.0, offset)
         }
         assert matches[offset] > 0.9 and matches[offset] > matches[0.0] + 0.3, matches
+
+
+def test_labels_of_bodies_standing_close_are_stacked_not_overlapped() -> None:
+    """Six labels 40 px apart, each 90 px wide: every box clear of every other, each still centred over its
+    body, the first where it always was."""
+    from odoriko_core.export.video import label_boxes
+
+    anchors = np.array([[100.0 + 40 * i, 300.0] for i in range(6)])
+    boxes = label_boxes([(90.0, 30.0)] * 6, anchors)
+    assert boxes[0] == (55.0, 266.0, 145.0, 296.0)
+    for i, a in enumerate(boxes):
+        assert (a[0] + a[2]) / 2 == anchors[i, 0]
+        for b in boxes[i + 1 :]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], (a, b)
+    apart = label_boxes([(90.0, 30.0)] * 2, np.array([[100.0, 300.0], [300.0, 300.0]]))
+    assert apart[0][1] == apart[1][1]  # far enough apart: side by side, at one height

@@ -60,19 +60,42 @@ def label_font(size: int) -> ImageFont.FreeTypeFont:
     return ImageFont.load_default(size=size)
 
 
+def label_boxes(
+    sizes: Sequence[tuple[float, float]], anchors: np.ndarray, *, gap: float = 4.0
+) -> list[tuple[float, float, float, float]]:
+    """(left, top, right, bottom) of each label of `sizes` (width, height), centred above its anchor pixel
+    (x, y); a label that would cover one already placed moves up above it, so that the labels of bodies
+    standing close (six in a row, a long estimated title) stay legible instead of overlapping."""
+    boxes: list[tuple[float, float, float, float]] = []
+    for (width, height), (x, y) in zip(sizes, anchors, strict=True):
+        box = (x - width / 2, y - height - gap, x + width / 2, y - gap)
+        while any(
+            box[0] < b[2] + gap and b[0] < box[2] + gap and box[1] < b[3] + gap and b[1] < box[3] + gap for b in boxes
+        ):
+            lowest_top = min(b[1] for b in boxes if box[0] < b[2] + gap and b[0] < box[2] + gap)
+            box = (box[0], lowest_top - gap - height, box[2], lowest_top - gap)
+        boxes.append(box)
+    return boxes
+
+
 def _draw_labels(image: np.ndarray, labels: Sequence[str], anchors: np.ndarray, *, font_size: int) -> np.ndarray:
-    """Each label centred above its anchor pixel (x, y), dark text on a light box, as the studio draws them."""
+    """Each label centred above its anchor pixel (x, y), dark text on a light box, as the studio draws them;
+    labels that would overlap are stacked (`label_boxes`)."""
     canvas = Image.fromarray(image)
     draw = ImageDraw.Draw(canvas)
     font = label_font(font_size)
-    for label, (x, y) in zip(labels, anchors, strict=True):
-        if not label or not np.isfinite([x, y]).all():
-            continue
+    shown = [
+        (label, anchor) for label, anchor in zip(labels, anchors, strict=True) if label and np.isfinite(anchor).all()
+    ]
+    sizes = []
+    for label, _ in shown:
         left, top, right, bottom = draw.multiline_textbbox((0, 0), label, font=font, align="center")
-        origin = (x - (right - left) / 2, y - (bottom - top) - 4)
-        box = draw.multiline_textbbox(origin, label, font=font, align="center")
-        draw.rounded_rectangle((box[0] - 4, box[1] - 3, box[2] + 4, box[3] + 3), radius=4, fill=(255, 255, 255))
-        draw.multiline_text(origin, label, font=font, fill=(30, 30, 30), align="center")
+        sizes.append((right - left + 8, bottom - top + 6))  # the box's padding: 4 px a side, 3 px above and below
+    for (label, _), box in zip(shown, label_boxes(sizes, np.array([a for _, a in shown]).reshape(-1, 2)), strict=True):
+        draw.rounded_rectangle(box, radius=4, fill=(255, 255, 255))
+        draw.multiline_text(
+            ((box[0] + box[2]) / 2, box[1] + 3), label, font=font, fill=(30, 30, 30), align="center", anchor="ma"
+        )
     return np.asarray(canvas)
 
 
