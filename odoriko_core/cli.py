@@ -22,7 +22,7 @@ from odoriko_core.motion.clip import check_fps
 if TYPE_CHECKING:
     from odoriko_core.model.config import OdorikoConfig
 
-EXPORT_FORMATS = ("npz", "bvh", "bvh-m", "glb", "mp4")  # bvh-m: BVH in metres, for Blender
+EXPORT_FORMATS = ("npz", "bvh-m", "bvh", "glb", "mp4")  # bvh-m: BVH in metres (Blender's unit); bvh: centimetres
 _ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
@@ -166,6 +166,10 @@ def _export(args: argparse.Namespace) -> int:
     from odoriko_core.export import load_npz
 
     clips = [load_npz(Path(path)) for path in args.inputs]
+    if args.fps is not None:
+        from odoriko_core.motion import resample
+
+        clips = [resample(clip, args.fps) for clip in clips]
     song, offset = args.music, args.music_offset
     if song is None and args.format == "mp4":  # the song the clips were made from, where it still is
         recorded = {(clip.metadata.get("music", ""), clip.metadata.get("music_offset_s", "")) for clip in clips}
@@ -551,7 +555,12 @@ def _add_guidance_flags(parser: argparse.ArgumentParser) -> None:
 
 def _add_output_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="output file or folder")
-    parser.add_argument("--format", choices=EXPORT_FORMATS, default="npz", help="file format (default: npz)")
+    parser.add_argument(
+        "--format",
+        choices=EXPORT_FORMATS,
+        default="npz",
+        help="file format (default: npz); bvh-m is BVH in metres (Blender's unit), bvh in centimetres",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace existing files")
     parser.add_argument(
         "--video-size", type=_video_size, default=(640, 480), help="MP4 width x height (default: 640x480)"
@@ -608,6 +617,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_finite,
         default=None,
         help="seconds into the song where the motion starts (default: the clips' recorded offset, else 0)",
+    )
+    export.add_argument(
+        "--fps",
+        type=_fps,
+        default=None,
+        help="frame rate of the file, e.g. 24, 30 or 60 for an editor's scene (default: the clip's, 20): "
+        "rotations slerped, the same duration",
     )
     _add_output_flags(export)
     export.set_defaults(handler=_export)

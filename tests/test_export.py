@@ -704,3 +704,50 @@ def test_labels_of_bodies_standing_close_are_stacked_not_overlapped() -> None:
             assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], (a, b)
     apart = label_boxes([(90.0, 30.0)] * 2, np.array([[100.0, 300.0], [300.0, 300.0]]))
     assert apart[0][1] == apart[1][1]  # far enough apart: side by side, at one height
+
+
+def test_a_clip_resampled_to_an_editor_s_rate_keeps_its_duration_and_its_poses() -> None:
+    """20 → 60 fps: every third frame is an original one, frames between lie on the great arc between their
+    neighbours (slerp, not a blend of axis-angles), and the root moves linearly; 20 → 24 fps keeps the
+    duration. The CLI's --fps writes BVH at the asked rate."""
+    from scipy.spatial.transform import Rotation
+
+    from odoriko_core.motion import resample
+
+    clip = dance_clip(TALL, frames=40)
+    fast = resample(clip, 60)
+    assert fast.fps == 60 and fast.num_frames == 120 and fast.duration == clip.duration
+    np.testing.assert_allclose(fast.body_pose[-2:], clip.body_pose[[-1, -1]], atol=1e-9)  # past the last frame: held
+    np.testing.assert_allclose(fast.body_pose[::3], clip.body_pose, atol=1e-9)
+    np.testing.assert_allclose(fast.transl[1], (2 * clip.transl[0] + clip.transl[1]) / 3, atol=1e-12)
+    a, b = (Rotation.from_rotvec(clip.body_pose[i, 5]) for i in (0, 1))
+    between = Rotation.from_rotvec(fast.body_pose[1, 5])
+    assert abs((a.inv() * between).magnitude() - (a.inv() * b).magnitude() / 3) < 1e-9
+    film = resample(clip, 24)
+    assert film.num_frames == 48 and film.duration == clip.duration and film.metadata == clip.metadata
+    with pytest.raises(ValueError, match="fps"):
+        resample(clip, 0)
+
+
+def test_cli_export_writes_bvh_at_the_frame_rate_asked(tmp_path: Path) -> None:
+    from odoriko_core.cli import main
+    from odoriko_core.export.npz import npz_bytes
+
+    (tmp_path / "clip.npz").write_bytes(npz_bytes(dance_clip(TALL, frames=40), body_model_id="test"))
+    assert (
+        main(
+            [
+                "export",
+                str(tmp_path / "clip.npz"),
+                "--format",
+                "bvh-m",
+                "--fps",
+                "30",
+                "--out",
+                str(tmp_path / "at30.bvh"),
+            ]
+        )
+        == 0
+    )
+    text = (tmp_path / "at30.bvh").read_text()
+    assert "Frames: 60" in text and "Frame Time: 0.0333333" in text

@@ -29,8 +29,8 @@ from odoriko_core.motion.clip import MotionClip
 
 MEDIA_TYPES = {
     "npz": "application/octet-stream",
-    "bvh": "text/plain",
     "bvh-m": "text/plain",
+    "bvh": "text/plain",
     "glb": "model/gltf-binary",
     "mp4": "video/mp4",
 }

@@ -12,6 +12,7 @@ from odoriko_core.motion.representation import (
     decode,
     encode,
 )
+from odoriko_core.motion.resample import resample
 
 __all__ = [
     "ESTIMATION_MOTION_DIM",
@@ -31,5 +32,6 @@ __all__ = [
     "decode",
     "encode",
     "ground",
+    "resample",
     "transform_ground_plane",
 ]
