@@ -92,8 +92,10 @@ def _video_size(text: str) -> tuple[int, int]:
 def _write(
     clips: list, args: argparse.Namespace, *, soundtrack: str | None = None, soundtrack_offset_s: float = 0.0
 ) -> None:
-    """Export `clips` as the output flags ask; an MP4 of a dance carries its song from where the dance began."""
+    """Export `clips` as the output flags ask; an MP4 of a dance carries its song from where the dance began,
+    and labels each body as the studio does."""
     from odoriko_core.export import export_clips
+    from odoriko_core.export.placement import body_label
 
     # args.out stays a str: Path() would drop the trailing "/" that marks a folder not made yet
     for path in export_clips(
@@ -105,6 +107,7 @@ def _write(
         size=args.video_size,
         soundtrack=soundtrack,
         soundtrack_offset_s=soundtrack_offset_s,
+        labels=[body_label(index, clip.shape) for index, clip in enumerate(clips)],
     ):
         print(path)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from odoriko_core.body import Shape
+from odoriko_core.export.placement import body_label
 from odoriko_core.motion import MotionClip
 from studio.scene import palette_color
 
@@ -185,11 +186,11 @@ class Lineup:
     def label(self, index: int, body: BodyState, *, mark_selected: bool = True) -> str:
         """Two short lines over the body in the scene (and the MP4), narrow enough not to cover its
         neighbours."""
-        gender, _, betas = body.shape.summary(names=self.beta_names).partition(" · ")
+        first, betas = body_label(index, body.shape, names=self.beta_names).split("\n")
         if body.male_probability is not None:
-            gender = f"{gender}, estimated (p male {body.male_probability:.2f})"
+            first = f"{first}, estimated (p male {body.male_probability:.2f})"
         marker = "▶ " if mark_selected and body.uid == self.selected else ""
-        return f"{marker}{index + 1} · {gender}\n{betas}"
+        return f"{marker}{first}\n{betas}"
 
     def origin(self, bodies: Sequence[BodyState]) -> str:
         """What `bodies` were made from, for an export name: their common origin, else "comparison"."""

@@ -751,3 +751,16 @@ def test_cli_export_writes_bvh_at_the_frame_rate_asked(tmp_path: Path) -> None:
     )
     text = (tmp_path / "at30.bvh").read_text()
     assert "Frames: 60" in text and "Frame Time: 0.0333333" in text
+
+
+def test_cli_mp4s_label_bodies_as_the_studio_does(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import odoriko_core.export
+    from odoriko_core.cli import main
+    from odoriko_core.export.npz import npz_bytes
+
+    asked: dict = {}
+    monkeypatch.setattr(odoriko_core.export, "export_clips", lambda clips, **options: asked.update(options) or [])
+    for name, shape in (("a.npz", TALL), ("b.npz", SHORT)):
+        (tmp_path / name).write_bytes(npz_bytes(dance_clip(shape, frames=4), body_model_id="test"))
+    assert main(["export", str(tmp_path / "a.npz"), str(tmp_path / "b.npz"), "--format", "mp4", "--out", "x.mp4"]) == 0
+    assert asked["labels"] == ["1 · female\nβ0 +2.0, β1 -1.0", "2 · male\nβ0 -1.5, β1 +1.0"]

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from odoriko_core.body.shape import Shape
 from odoriko_core.rotations import SMPL_REST_TO_WORLD
 
 WORLD_TO_Y_UP = np.asarray(SMPL_REST_TO_WORLD, dtype=np.float64).T
@@ -38,6 +39,13 @@ def body_colours(count: int, colours: Sequence[Colour] = ()) -> list[Colour]:
             raise ValueError(f"need {count} sRGB colours of three 0–255 values, got {list(colours)}")
         return [tuple(int(v) for v in colour) for colour in colours]  # type: ignore[misc]
     return [BODY_COLOURS[index % len(BODY_COLOURS)] for index in range(count)]
+
+
+def body_label(index: int, shape: Shape, *, names: Sequence[str] | None = None) -> str:
+    """Two short lines over the `index`-th body, as the studio and the CLI's MP4s label it: "2 · female"
+    and its largest βs ("size +2.0, weight −1.0", `names` for the βs)."""
+    gender, _, betas = shape.summary(names=names).partition(" · ")
+    return f"{index + 1} · {gender}\n{betas}"
 
 
 def to_y_up(vectors: np.ndarray) -> np.ndarray:
