@@ -275,20 +275,22 @@ def test_glb_structure_skin_and_animation(comparison: tuple) -> None:
 
 def test_a_comparison_glb_has_one_armature_per_body(comparison: tuple) -> None:
     """Blender makes one armature per plain node above a skin's joints: each body needs its own, or the
-    importer merges every body into one 48-bone armature."""
+    importer merges every body into one 48-bone armature. Each skinned mesh stands at the scene's root
+    beside its armature (glTF ignores a skinned mesh node's transform; the validator warns of one under a
+    parent), and Blender's importer puts it under the armature of its skin."""
     clips, models = comparison
     gltf = pygltflib.GLTF2.load_from_bytes(export_to_bytes(clips, format="glb", body_models=models).data)
     roots = gltf.scenes[gltf.scene].nodes
-    assert len(roots) == len(gltf.skins) == 2
+    assert len(roots) == 2 * len(gltf.skins) == 4
     joints_of = [set(skin.joints) for skin in gltf.skins]
     assert not joints_of[0] & joints_of[1]
-    for root, skin, joints in zip(roots, gltf.skins, joints_of, strict=True):
-        armature = gltf.nodes[root]
-        assert armature.mesh is None and armature.skin is None and root not in joints
-        joint_children = [child for child in armature.children if child in joints]
-        mesh_children = [child for child in armature.children if gltf.nodes[child].skin is not None]
-        assert joint_children == [skin.skeleton] == [skin.joints[0]]  # the pelvis, the one root joint
-        assert [gltf.nodes[child].skin for child in mesh_children] == [gltf.skins.index(skin)]
+    for (armature_index, mesh_index), skin, joints in zip(
+        zip(roots[::2], roots[1::2], strict=True), gltf.skins, joints_of, strict=True
+    ):
+        armature, mesh = gltf.nodes[armature_index], gltf.nodes[mesh_index]
+        assert armature.mesh is None and armature.skin is None and armature_index not in joints
+        assert armature.children == [skin.skeleton] == [skin.joints[0]]  # the pelvis, the one root joint
+        assert mesh.mesh is not None and mesh.skin == gltf.skins.index(skin) and not mesh.children
 
 
 def test_glb_bodies_wear_the_colours_asked_for(comparison: tuple) -> None:
@@ -328,7 +330,7 @@ def test_glb_passes_the_khronos_validator(tmp_path: Path, comparison: tuple, nod
         ["node", str(JS / "validate_gltf.mjs"), str(path)], capture_output=True, text=True, timeout=60, check=True
     )
     report = json.loads(result.stdout)
-    assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report["issues"]["messages"]
     assert report["info"]["hasSkins"] and report["info"]["animationCount"] == 1
 
 

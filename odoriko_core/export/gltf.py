@@ -169,10 +169,11 @@ def _add_body(
             },
         )
     )
-    gltf.nodes.append(
-        pygltflib.Node(name=f"{prefix}armature" if prefix else "armature", children=[first_joint, len(gltf.nodes) - 1])
-    )
-    gltf.scenes[0].nodes.append(len(gltf.nodes) - 1)
+    mesh_node = len(gltf.nodes) - 1
+    gltf.nodes.append(pygltflib.Node(name=f"{prefix}armature" if prefix else "armature", children=[first_joint]))
+    # The skinned mesh at the scene's root, beside its armature: its joints place it, and glTF ignores a
+    # skinned mesh node's own transform (the validator warns of one under a parent, NODE_SKINNED_MESH_NON_ROOT).
+    gltf.scenes[0].nodes.extend([len(gltf.nodes) - 1, mesh_node])
 
     frames = clip.num_frames
     local = np.tile(np.eye(3), (frames, NUM_SMPL_JOINTS, 1, 1))
