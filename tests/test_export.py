@@ -766,3 +766,11 @@ def test_cli_mp4s_label_bodies_as_the_studio_does(tmp_path: Path, monkeypatch: p
         (tmp_path / name).write_bytes(npz_bytes(dance_clip(shape, frames=4), body_model_id="test"))
     assert main(["export", str(tmp_path / "a.npz"), str(tmp_path / "b.npz"), "--format", "mp4", "--out", "x.mp4"]) == 0
     assert asked["labels"] == ["1 · female\nβ0 +2.0, β1 -1.0", "2 · male\nβ0 -1.5, β1 +1.0"]
+
+
+def test_the_cli_offers_every_export_format_in_the_library_s_order() -> None:
+    """The CLI keeps its own list (parsing flags must not import the exporters); it must not drift."""
+    from odoriko_core.cli import EXPORT_FORMATS
+    from odoriko_core.export import FORMATS
+
+    assert EXPORT_FORMATS == FORMATS
