@@ -12,7 +12,7 @@ import viser
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes, shape_name
 from odoriko_core.io import safe_filename
-from odoriko_core.motion import MotionClip
+from odoriko_core.motion import MotionClip, resample
 from studio.bounds import chosen, on_choice
 from studio.jobs import JobContext
 from studio.lineup import Lineup
@@ -48,6 +48,8 @@ def export_name(clips: Sequence[MotionClip], *, condition: str, beta_names: Sequ
 
 
 VIDEO_SIZES = {"640 × 480": (640, 480), "1280 × 720 (HD)": (1280, 720), "1920 × 1080 (full HD)": (1920, 1080)}
+FRAME_RATES = {"20 fps (as made)": None, "24 fps (film, Blender's default)": 24.0, "30 fps": 30.0, "60 fps": 60.0}
+"""The file's frame rate: the clips resampled (`motion.resample`), the same duration, for an editor's scene."""
 
 
 @dataclass(frozen=True)
@@ -88,10 +90,13 @@ def build_export(
     format: str,
     size: tuple[int, int],
     beta_names: Sequence[str],
+    fps: float | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> ExportedFile:
+    """The download; `fps` resamples the clips to that rate first (None: their own)."""
+    clips = list(request.clips) if fps is None else [resample(clip, fps) for clip in request.clips]
     return export_to_bytes(
-        list(request.clips),
+        clips,
         format=format,
         body_models=list(request.bodies),
         name=export_name(request.clips, condition=request.condition, beta_names=beta_names, format=format),
@@ -104,13 +109,19 @@ def build_export(
 
 
 def submit_export(
-    tab: Tab, request: ExportRequest, *, format: str, size: tuple[int, int], beta_names: Sequence[str]
+    tab: Tab,
+    request: ExportRequest,
+    *,
+    format: str,
+    size: tuple[int, int],
+    beta_names: Sequence[str],
+    fps: float | None = None,
 ) -> None:
     """Write the file on the job worker, then hand it to the browser as a download. Each frame is a step
     of the queue: Cancel stops the export there, and other tabs' jobs run between frames."""
 
     def work(context: JobContext) -> ExportedFile:
-        return build_export(request, format=format, size=size, beta_names=beta_names, progress=context.step)
+        return build_export(request, format=format, size=size, beta_names=beta_names, fps=fps, progress=context.step)
 
     def done(exported: ExportedFile) -> None:
         tab.client.send_file_download(exported.name, exported.data, save_immediately=True)
@@ -142,6 +153,12 @@ class ExportPanel:
             visible=False,
             hint="Larger videos take longer to render",
         )
+        self.frame_rate = gui.add_dropdown(
+            "Frame rate",
+            tuple(FRAME_RATES),
+            initial_value=next(iter(FRAME_RATES)),
+            hint="The file's rate: the motion resampled to it, as long as before (an editor's scene rate)",
+        )
         self.selected = gui.add_button("Download selected body", icon=viser.Icon.DOWNLOAD)
         self.everyone = gui.add_button("Download all bodies", icon=viser.Icon.DOWNLOAD, color="gray")
         self.note = gui.add_markdown(
@@ -149,7 +166,7 @@ class ExportPanel:
             "GLB and MP4 place every body side by side, in its colour here; the MP4 shows each body's "
             "label and carries the song of a dance. **Blender**: import "
             "GLB as it is (one armature per body); for BVH choose *BVH in metres* and, in the importer, "
-            "tick *Update Scene FPS* (the clips run at 20 fps)."
+            "tick *Update Scene FPS* (the clips run at 20 fps; *Frame rate* resamples them to 24, 30 or 60)."
         )
         with gui.add_folder("Project"):
             self.save_project = gui.add_button(
@@ -169,6 +186,7 @@ class ExportPanel:
 
         on_choice(self.format, "Format", show_size, refused=on_refused)
         on_choice(self.video_size, "Video size", lambda _: None, refused=on_refused)
+        on_choice(self.frame_rate, "Frame rate", lambda _: None, refused=on_refused)
         self.save_project.on_click(lambda _: on_save_project())
         self.open_project.on_upload(
             lambda _: on_open_project(self.open_project.value.name, self.open_project.value.content)
@@ -177,6 +195,10 @@ class ExportPanel:
         self.selected.on_click(lambda _: on_export(False))
         self.everyone.on_click(lambda _: on_export(True))
 
-    def choice(self) -> tuple[str, tuple[int, int]]:
-        """The chosen format and video size; a value outside the lists is a `ConditionInputError`."""
-        return self._labels[chosen(self.format, "Format")], VIDEO_SIZES[chosen(self.video_size, "Video size")]
+    def choice(self) -> tuple[str, tuple[int, int], float | None]:
+        """The chosen format, video size and frame rate; a value outside the lists is a `ConditionInputError`."""
+        return (
+            self._labels[chosen(self.format, "Format")],
+            VIDEO_SIZES[chosen(self.video_size, "Video size")],
+            FRAME_RATES[chosen(self.frame_rate, "Frame rate")],
+        )

@@ -383,7 +383,7 @@ class Session:
     # ------------------------------------------------------------------------------------------- export
     def export(self, everyone: bool) -> None:
         try:
-            format, size = self.export_panel.choice()
+            format, size, fps = self.export_panel.choice()
         except ConditionInputError as error:
             self.tab.refuse(str(error))
             return
@@ -392,7 +392,7 @@ class Session:
         if request is None:
             self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
             return
-        submit_export(self.tab, request, format=format, size=size, beta_names=self.lineup.beta_names)
+        submit_export(self.tab, request, format=format, size=size, beta_names=self.lineup.beta_names, fps=fps)
 
     # ------------------------------------------------------------------------------------------ tab
     def _mode_changed(self, mode: Mode) -> None:

@@ -774,3 +774,24 @@ def test_the_cli_offers_every_export_format_in_the_library_s_order() -> None:
     from odoriko_core.export import FORMATS
 
     assert EXPORT_FORMATS == FORMATS
+
+
+def test_the_studio_exports_at_the_frame_rate_chosen(bodies: dict[str, BodyModel]) -> None:
+    from studio.export_panel import FRAME_RATES, ExportRequest, build_export
+
+    clip = dance_clip(TALL, frames=40)
+    request = ExportRequest(
+        clips=(clip,),
+        bodies=(bodies["female"],),
+        condition="a dance",
+        colours=((86, 148, 220),),
+        labels=("1",),
+        soundtrack=None,
+    )
+    names = ("size", "weight", *(f"β{index}" for index in range(2, 10)))
+    as_made = build_export(
+        request, format="bvh-m", size=(640, 480), beta_names=names, fps=FRAME_RATES["20 fps (as made)"]
+    )
+    film = build_export(request, format="bvh-m", size=(640, 480), beta_names=names, fps=24.0)
+    assert b"Frames: 40" in as_made.data and b"Frame Time: 0.05" in as_made.data
+    assert b"Frames: 48" in film.data and b"Frame Time: 0.04166667" in film.data
