@@ -561,12 +561,21 @@ def test_an_export_stopped_by_sigterm_leaves_no_temporary_file(tmp_path: Path) -
     command = [sys.executable, "-m", "odoriko_core.cli", "export", str(tmp_path / "long.npz"), "--format", "mp4"]
     process = subprocess.Popen([*command, "--out", str(out / "long.mp4")], stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 300
-        while not list(out.iterdir()) and process.poll() is None and time.monotonic() < deadline:
+        # Frames going into the temporary file: past the rasteriser's first compile (numba, tens of seconds
+        # on a fresh clone, where a signal waits for the compile to return).
+        deadline = time.monotonic() + 600
+
+        def writing() -> bool:
+            try:
+                return any(p.name.startswith(".long.mp4.") and p.stat().st_size > 0 for p in out.iterdir())
+            except FileNotFoundError:  # listed, then gone
+                return False
+
+        while not writing() and process.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert [p.name.startswith(".long.mp4.") for p in out.iterdir()] == [True], "no temporary file appeared"
+        assert writing(), "no frame reached the temporary file"
         process.send_signal(signal.SIGTERM)
-        _, errors = process.communicate(timeout=60)
+        _, errors = process.communicate(timeout=120)
     finally:
         process.kill()
     assert process.returncode == 130 and "interrupted" in errors, errors

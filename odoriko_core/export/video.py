@@ -203,8 +203,8 @@ def write_mp4(
         audio_path=None if soundtrack is None else str(soundtrack),
         audio_codec=None if soundtrack is None else "aac",
     )
-    writer.send(None)
-    try:
+    try:  # started inside: a signal while ffmpeg starts still closes it
+        writer.send(None)
         frames = frame_count(clips)
         images = render_frames(clips, bodies, offsets=offsets, size=size, colours=colours, labels=labels)
         for index, image in enumerate(images):
