@@ -174,11 +174,12 @@ def _export(args: argparse.Namespace) -> int:
 
         clips = [resample(clip, args.fps) for clip in clips]
     song, offset = args.music, args.music_offset
-    if song is None and args.format == "mp4":  # the song the clips were made from, where it still is
-        recorded = {(clip.metadata.get("music", ""), clip.metadata.get("music_offset_s", "")) for clip in clips}
-        (path, recorded_offset), *others = recorded
-        if not others and path and Path(path).is_file():
-            song, offset = path, float(recorded_offset or 0.0) if offset is None else offset
+    recorded = {(clip.metadata.get("music", ""), clip.metadata.get("music_offset_s", "")) for clip in clips}
+    if song is None and args.format == "mp4" and len(recorded) == 1:  # the clips' own song, where it still is
+        ((path, recorded_offset),) = recorded
+        if path and Path(path).is_file():
+            song = path
+            offset = float(recorded_offset or 0.0) if offset is None else offset
     _write(clips, args, soundtrack=song, soundtrack_offset_s=offset or 0.0)
     return 0
 

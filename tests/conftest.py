@@ -109,3 +109,15 @@ def smooth_turning_clip(*, frames: int = 196, seed: int = 0, shape: Shape | None
         transl=transl,
         shape=shape or Shape(gender="male", betas=rng.normal(size=10)),
     )
+
+
+def noisy_clip(shape: Shape, frames: int = 12, *, metadata: dict[str, str] | None = None) -> MotionClip:
+    """A clip of small random poses (seed 0): any body's motion, for files that store and restore one."""
+    rng = np.random.default_rng(0)
+    return MotionClip(
+        global_orient=rng.normal(size=(frames, 3)) * 0.1,
+        body_pose=rng.normal(size=(frames, 21, 3)) * 0.1,
+        transl=rng.normal(size=(frames, 3)),
+        shape=shape,
+        metadata=metadata or {},
+    )

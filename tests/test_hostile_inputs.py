@@ -250,6 +250,10 @@ def _one_clip(tmp_path: Path) -> Path:
     return path
 
 
+def _bvh_export(tmp_path: Path, out: Path, *flags: str) -> list[str]:
+    return ["export", str(_one_clip(tmp_path)), "--format", "bvh", "--out", str(out), *flags]
+
+
 def _cli_case(tmp_path: Path, case: str) -> list[str]:
     import numpy as np
 
@@ -263,33 +267,17 @@ def _cli_case(tmp_path: Path, case: str) -> list[str]:
         (tmp_path / "notes.npz").write_text("hello")
         return ["export", str(tmp_path / "notes.npz"), "--out", str(tmp_path / "out")]
     if case == "an output name too long":
-        return ["export", str(_one_clip(tmp_path)), "--format", "bvh", "--out", str(tmp_path / ("x" * 300))]
+        return _bvh_export(tmp_path, tmp_path / ("x" * 300))
     if case == "a device as the output":
         return ["export", str(_one_clip(tmp_path)), "--out", os.devnull, "--overwrite"]
     if case == "a device's name without the extension":  # would write /dev/null.npz beside it
         return ["export", str(_one_clip(tmp_path)), "--format", "npz", "--out", os.devnull]
     if case == "a pipe as the output":
         os.mkfifo(tmp_path / "pipe.bvh")
-        return [
-            "export",
-            str(_one_clip(tmp_path)),
-            "--format",
-            "bvh",
-            "--out",
-            str(tmp_path / "pipe.bvh"),
-            "--overwrite",
-        ]
+        return _bvh_export(tmp_path, tmp_path / "pipe.bvh", "--overwrite")
     if case == "a folder where the file would go":
         (tmp_path / "clip_out.bvh").mkdir()
-        return [
-            "export",
-            str(_one_clip(tmp_path)),
-            "--format",
-            "bvh",
-            "--out",
-            str(tmp_path / "clip_out"),
-            "--overwrite",
-        ]
+        return _bvh_export(tmp_path, tmp_path / "clip_out", "--overwrite")
     raise AssertionError(case)
 
 

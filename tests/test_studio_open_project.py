@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import noisy_clip
 from studio_clients import bare_tab, untrained_studio
 
 import studio.project_file as project_file
@@ -20,7 +21,6 @@ import studio.projects as projects
 import studio.session as session_module
 import studio.uploads as uploads
 from odoriko_core.body import Shape
-from odoriko_core.motion import MotionClip
 from studio.app import Studio
 from studio.project_file import Project, ProjectBody, ProjectCondition, project_bytes
 from studio.session import Session
@@ -39,16 +39,6 @@ def tab(studio: Studio) -> Iterator[Session]:
         session.row_edits.edit("Add")
         session.tab.set_status("Before opening.")
         yield session
-
-
-def _clip(shape: Shape, frames: int = 12) -> MotionClip:
-    rng = np.random.default_rng(0)
-    return MotionClip(
-        global_orient=rng.normal(size=(frames, 3)) * 0.1,
-        body_pose=rng.normal(size=(frames, 21, 3)) * 0.1,
-        transl=rng.normal(size=(frames, 3)),
-        shape=shape,
-    )
 
 
 def _project(*, keypoint_frames: int = 12, noise_seed: int = 3, song: bytes | None = None) -> bytes:
@@ -71,7 +61,7 @@ def _project(*, keypoint_frames: int = 12, noise_seed: int = 3, song: bytes | No
             shape=shape,
             color=(86, 148, 220),
             noise_seed=noise_seed if index == 1 else index,
-            clip=_clip(shape),
+            clip=noisy_clip(shape),
             made_from="estimated from clip" if index == 2 else "a person waves",
             male_probability=0.2 if index == 2 else None,
             source_keypoints=keypoints if index == 2 else None,

@@ -8,10 +8,10 @@ import zipfile
 
 import numpy as np
 import pytest
+from conftest import noisy_clip
 
 import studio.project_file as project_file
 from odoriko_core.body import Shape
-from odoriko_core.motion import MotionClip
 from studio.project_file import (
     Project,
     ProjectBody,
@@ -23,17 +23,6 @@ from studio.project_file import (
 )
 
 TALL = Shape("female", [2.0, -1.0] + [0.0] * 8)
-
-
-def _clip(shape: Shape, frames: int = 12) -> MotionClip:
-    rng = np.random.default_rng(0)
-    return MotionClip(
-        global_orient=rng.normal(size=(frames, 3)) * 0.1,
-        body_pose=rng.normal(size=(frames, 21, 3)) * 0.1,
-        transl=rng.normal(size=(frames, 3)),
-        shape=shape,
-        metadata={"prompt": "a person waves"},
-    )
 
 
 def _project() -> Project:
@@ -58,7 +47,7 @@ def _project() -> Project:
             color=(86, 148, 220),
             noise_seed=0,
             made_from="a person waves",
-            clip=_clip(TALL),
+            clip=noisy_clip(TALL, metadata={"prompt": "a person waves"}),
             song="song.ogg",
         ),
         ProjectBody(

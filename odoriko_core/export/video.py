@@ -12,6 +12,7 @@ import os
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,16 @@ def label_font(size: int) -> ImageFont.FreeTypeFont:
     if LABEL_FONT.is_file():
         return ImageFont.truetype(str(LABEL_FONT), size=size)
     return ImageFont.load_default(size=size)
+
+
+def _sampled_vertices(clip: MotionClip, body: BodyModel, offset: np.ndarray) -> np.ndarray:
+    """(≤ 20, V, 3) the mesh at about twenty frames spread over the clip, skinned in one call: what the
+    camera frames."""
+    frames = np.arange(0, clip.num_frames, max(1, clip.num_frames // 20))
+    picked = replace(
+        clip, global_orient=clip.global_orient[frames], body_pose=clip.body_pose[frames], transl=clip.transl[frames]
+    )
+    return clip_vertices(picked, body).numpy() + offset
 
 
 def label_boxes(
@@ -122,12 +133,8 @@ def render_frames(
     width, height = size
     shades = [np.array(colour) / 255.0 for colour in body_colours(len(clips), colours)]
     staged = list(zip(clips, bodies, offsets, strict=True))
-    sampled = [
-        _Skinned(clip, body, offset).at(index)
-        for clip, body, offset in staged
-        for index in range(0, clip.num_frames, max(1, clip.num_frames // 20))
-    ]
-    camera = Camera.framing(np.concatenate(sampled), width=width, height=height)
+    sampled = [_sampled_vertices(clip, body, offset) for clip, body, offset in staged]
+    camera = Camera.framing(np.concatenate(sampled).reshape(-1, 3), width=width, height=height)
     floor = Floor.seen_by(camera)
     fps = clips[0].fps
     frames = frame_count(clips)
