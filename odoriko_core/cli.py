@@ -215,6 +215,7 @@ def _train(args: argparse.Namespace) -> int:
         low_noise_probability=args.low_noise_probability,
         text_token_drop_probability=args.text_token_drop_probability,
         paired_shape_weight=args.paired_shape_weight,
+        foot_step_loss_weight=args.foot_step_loss_weight,
         train_only=tuple(args.train_only or ()),
     )
     init_distributed()
@@ -272,6 +273,7 @@ def _train(args: argparse.Namespace) -> int:
         out_dir=Path(args.out),
         body_model_id=body_model_id,
         device=device,
+        smpl_dir=None if args.smpl_dir is None else Path(args.smpl_dir),
     )
     if trainer.resume():
         print(f"resuming {args.out} at step {trainer.step}")
@@ -699,6 +701,13 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=_seed, default=0)
     train.add_argument(
         "--velocity-loss-weight", type=_finite, default=0.0, help="MDM's velocity term (default 0, the paper's loss)"
+    )
+    train.add_argument(
+        "--foot-step-loss-weight",
+        type=_finite,
+        default=0.0,
+        help="weight of the foot term: the feet's steps to the next frame against the target's, m² "
+        "(default 0, the paper's loss)",
     )
     train.add_argument(
         "--speed-loss-weight",

@@ -90,9 +90,9 @@ def test_a_paired_run_shares_noise_and_dropout_within_each_pair(paired_data, tmp
     seen = {}
     original = trainer.objective._loss
 
-    def spy(network, batch, generator):
+    def spy(network, batch, generator, **options):
         seen["batch"] = batch
-        return original(network, batch, generator)
+        return original(network, batch, generator, **options)
 
     trainer.objective._loss = spy
     terms = trainer.train_step()

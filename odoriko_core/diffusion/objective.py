@@ -14,7 +14,14 @@ move's exact pose: a model that cannot fit a corpus of dances can still learn to
 The paired-shape term is not in the paper either (`paired_difference_loss`): for one performance on two
 bodies, denoised from the same noise at the same timestep, the difference of the two predictions
 against the difference of the two targets. x0 L2 sees a body's effect on the motion only beside the far
-larger variance between performances; this term sees nothing else."""
+larger variance between performances; this term sees nothing else.
+
+The foot term is not in the paper either (`foot_step_loss`), though MDM's geometric losses are its kin:
+the feet's world steps, read off both vectors through the body's skeleton, against each other. x0 L2
+charges a hip or knee angle by its 6D distance whatever it does to the foot; a gait's timing is *when*
+each foot plants and lifts, which that per-joint error barely sees (the demo generator's stride times
+vary 0.26–0.29 against the corpus's 0.03). A planted foot's target step is zero, so this also charges
+sliding."""
 
 from __future__ import annotations
 
@@ -24,8 +31,10 @@ from torch import Tensor
 
 from odoriko_core.model.inputs import ShapeBatch, ShapeMode
 from odoriko_core.model.outputs import DenoiserOutput
+from odoriko_core.motion.feature_kinematics import joint_steps
+from odoriko_core.skeleton import FOOT_JOINTS
 
-__all__ = ["diffusion_loss", "paired_difference_loss", "shape_loss"]
+__all__ = ["diffusion_loss", "foot_step_loss", "paired_difference_loss", "shape_loss"]
 
 
 def diffusion_loss(
@@ -85,6 +94,21 @@ def paired_difference_loss(prediction: Tensor, target: Tensor, frame_mask: Tenso
     valid = (frame_mask[:half] & frame_mask[half:])[..., None].expand_as(error)
     per_pair = torch.where(valid, error**2, 0.0).sum(dim=(1, 2)) / valid.sum(dim=(1, 2)).clamp_min(1)
     return per_pair.mean()
+
+
+def foot_step_loss(prediction: Tensor, target: Tensor, rest_joints: Tensor, frame_mask: Tensor) -> Tensor:
+    """Per sample: mean over valid frame pairs and the four foot joints (ankles, toe bases) of the squared
+    distance (m²) between their predicted and their target step to the next frame.
+
+    prediction, target: (B, T, ≥136) raw features; rest_joints: (B, 22, 3), each row's body."""
+    if prediction.shape != target.shape or frame_mask.shape != target.shape[:2]:
+        raise ValueError("prediction, target and frame_mask shapes disagree")
+    feet = list(FOOT_JOINTS)
+    predicted, wanted = (joint_steps(x.float(), rest_joints)[:, :, feet] for x in (prediction, target))
+    error = predicted - wanted
+    pairs = frame_mask[:, 1:] & frame_mask[:, :-1]
+    squared = torch.where(pairs, error.square().sum(dim=-1).mean(dim=-1), 0.0)
+    return squared.sum(dim=1) / pairs.sum(dim=1).clamp_min(1)
 
 
 def _speed_error(prediction: Tensor, target: Tensor, pair_mask: Tensor) -> Tensor:

@@ -25,13 +25,17 @@ import torch.distributed as dist
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
+from odoriko_core.body import BodyModel
 from odoriko_core.checkpoint import Checkpoint, save_checkpoint
 from odoriko_core.diffusion.guidance import condition_dropout
-from odoriko_core.diffusion.objective import diffusion_loss, paired_difference_loss, shape_loss
+from odoriko_core.diffusion.objective import diffusion_loss, foot_step_loss, paired_difference_loss, shape_loss
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.io import atomic_path
 from odoriko_core.model.config import OdorikoConfig
+from odoriko_core.model.inputs import Gender
 from odoriko_core.model.odoriko import OdorikoModel
+from odoriko_core.motion import MotionStats
+from odoriko_core.motion.feature_kinematics import RestJointBasis
 from odoriko_core.training.batching import Batch, estimation_batch, generation_batch
 from odoriko_core.training.prepared import PreparedData
 
@@ -93,6 +97,9 @@ class TrainConfig:
     """λ of the paired-shape term (`paired_difference_loss`); above 0, every generation batch is half
     clips and half their partners (`training.partners`), each pair denoised from one noise and timestep.
     0 is the paper's objective and draws batches exactly as before."""
+    foot_step_loss_weight: float = 0.0
+    """λ of the foot term on the generator's x0 (`foot_step_loss`, in m² per frame pair); 0 is the paper's
+    objective."""
     dance_fraction: float | None = None
     """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
     m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
@@ -110,8 +117,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Ranges checked where a bad value would otherwise fail deep in a step (a zero `save_every`
         divides by zero, a zero batch builds an empty tensor) or quietly train nothing."""
-        if not (math.isfinite(self.paired_shape_weight) and self.paired_shape_weight >= 0):
-            raise ValueError(f"paired_shape_weight must be a number >= 0, got {self.paired_shape_weight}")
+        for name in ("paired_shape_weight", "foot_step_loss_weight"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be a number >= 0, got {getattr(self, name)}")
         if self.paired_shape_weight > 0 and self.batch_size % 2:
             raise ValueError(
                 f"a paired batch holds clips and their partners: batch_size must be even, got {self.batch_size}"
@@ -179,8 +187,15 @@ class TrainingObjective(nn.Module):
         music_high_noise_probability: float = 0.0,
         low_noise_probability: float = 0.0,
         paired_shape_weight: float = 0.0,
+        foot_step_loss_weight: float = 0.0,
+        foot_skeletons: RestJointBasis | None = None,
+        generation_stats: MotionStats | None = None,
     ) -> None:
+        """`foot_skeletons` and `generation_stats` (to read raw features off the normalised ones) are
+        needed when `foot_step_loss_weight` > 0."""
         super().__init__()
+        if foot_step_loss_weight > 0 and (foot_skeletons is None or generation_stats is None):
+            raise ValueError("the foot term needs the bodies' rest joints and the generation statistics")
         for name, probability in (
             ("music_high_noise_probability", music_high_noise_probability),
             ("low_noise_probability", low_noise_probability),
@@ -195,6 +210,9 @@ class TrainingObjective(nn.Module):
         self.music_high_noise_probability = music_high_noise_probability
         self.low_noise_probability = low_noise_probability
         self.paired_shape_weight = paired_shape_weight
+        self.foot_step_loss_weight = foot_step_loss_weight
+        self.foot_skeletons = foot_skeletons
+        self.generation_stats = generation_stats
 
     def _timesteps(self, batch: Batch, generator: torch.Generator) -> Tensor:
         """Uniform timesteps, except that music samples move to the upper half, and then any sample to the
@@ -213,8 +231,11 @@ class TrainingObjective(nn.Module):
             timesteps = torch.where(chosen, low, timesteps)
         return timesteps.to(batch.x0.device)
 
-    def _loss(self, network: nn.Module, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
-        """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`)."""
+    def _loss(
+        self, network: nn.Module, batch: Batch, generator: torch.Generator, *, feet: bool = False
+    ) -> dict[str, Tensor]:
+        """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`), with the
+        foot term when `feet` (generation batches: their features are the 136-d ones the stats describe)."""
         timesteps = self._timesteps(batch, generator)
         noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
         if batch.paired:  # a clip and its partner share the noise and the timestep
@@ -238,6 +259,15 @@ class TrainingObjective(nn.Module):
         if batch.paired:
             terms["paired"] = paired_difference_loss(prediction.x0, batch.x0, batch.frame_mask)
             terms["total"] = terms["total"] + self.paired_shape_weight * terms["paired"]
+        if feet and self.foot_step_loss_weight > 0:
+            rest_joints = self.foot_skeletons.to(batch.x0.device)(batch.shape.gender, batch.shape.betas)
+            terms["feet"] = foot_step_loss(
+                self.generation_stats.denormalize(prediction.x0.float()),
+                self.generation_stats.denormalize(batch.x0.float()),
+                rest_joints,
+                batch.frame_mask,
+            ).mean()
+            terms["total"] = terms["total"] + self.foot_step_loss_weight * terms["feet"]
         return terms
 
     def _shape_readout(self, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
@@ -259,12 +289,13 @@ class TrainingObjective(nn.Module):
         terms: dict[str, Tensor] = {}
         total = torch.zeros((), device=next(self.model.parameters()).device)
         if generation is not None:
-            loss = self._loss(self.model.generator, generation, generator)
+            loss = self._loss(self.model.generator, generation, generator, feet=True)
             terms.update(
                 generation=loss["diffusion"], generation_velocity=loss["velocity"], generation_speed=loss["speed"]
             )
-            if "paired" in loss:
-                terms["generation_paired"] = loss["paired"]
+            for name in ("paired", "feet"):
+                if name in loss:
+                    terms[f"generation_{name}"] = loss[name]
             total = total + loss["total"]
         if estimation is not None:
             loss = self._loss(self.model.estimator, estimation, generator)
@@ -273,6 +304,11 @@ class TrainingObjective(nn.Module):
             total = total + loss["total"] + readout["total"]
         terms["total"] = total
         return terms
+
+
+def _foot_skeletons(smpl_dir: Path | None) -> RestJointBasis:
+    genders = sorted(Gender, key=int)
+    return RestJointBasis.of([BodyModel.load(gender.name.lower(), smpl_dir=smpl_dir) for gender in genders])
 
 
 def learning_rate_at(step: int, config: TrainConfig) -> float:
@@ -303,7 +339,9 @@ class Trainer:
         out_dir: Path,
         body_model_id: str,
         device: torch.device | str = "cpu",
+        smpl_dir: Path | None = None,
     ) -> None:
+        """`smpl_dir` names the body files the foot term reads its skeletons from (the bundled ones if None)."""
         self.data, self.config, self.out_dir = data, train_config, Path(out_dir)
         self.model_config, self.body_model_id = model_config, body_model_id
         torch.manual_seed(train_config.seed)
@@ -322,6 +360,9 @@ class Trainer:
             music_high_noise_probability=train_config.music_high_noise_probability,
             low_noise_probability=train_config.low_noise_probability,
             paired_shape_weight=train_config.paired_shape_weight,
+            foot_step_loss_weight=train_config.foot_step_loss_weight,
+            foot_skeletons=_foot_skeletons(smpl_dir) if train_config.foot_step_loss_weight > 0 else None,
+            generation_stats=data.generation_stats,
         )
         self.rank, self.world_size = _distributed()
         if self.world_size > 1:
