@@ -28,9 +28,9 @@ div:has(#{MARKER_ID}):not(.mantine-ScrollArea-viewport):not(.mantine-ScrollArea-
 </style>"""
 
 
-def add_pinned_folder(gui: viser.GuiApi, label: str) -> viser.GuiFolderHandle:
+def add_pinned_folder(gui: viser.GuiApi, label: str, *, visible: bool = True) -> viser.GuiFolderHandle:
     """A folder that stays at the top of the panel while the rest scrolls; add to it with `with folder:`."""
-    folder = gui.add_folder(label, expand_by_default=True)
+    folder = gui.add_folder(label, expand_by_default=True, visible=visible)
     with folder:
         gui.add_html(_STYLE)
     return folder

@@ -88,7 +88,10 @@ class Session:
         gui.set_panel_label("Odoriko Studio")
         self.banner = gui.add_markdown(UNTRAINED_BANNER, visible=untrained)
         restore = gui.add_button("Restore the last closed tab", icon=viser.Icon.HISTORY, visible=False)
-        timeline = add_pinned_folder(gui, "Timeline")
+        # The controls stay hidden until every handler behind them exists (the end of this constructor):
+        # viser sends each control the moment it is added, and a click on one whose handler, or whose
+        # handler's collaborators, were not in place yet was lost.
+        timeline = add_pinned_folder(gui, "Timeline", visible=False)
         with timeline:
             self.tab = Tab(client, jobs=jobs, workdir=workdir)
         self.viewport = Viewport(
@@ -100,7 +103,7 @@ class Session:
             shadows=shadows,
         )
         guarded = self.tab.guarded
-        tabs = gui.add_tab_group()
+        tabs = gui.add_tab_group(visible=False)
         with tabs.add_tab("Condition", viser.Icon.SPARKLES):
             self.conditions = ConditionPanel(
                 gui,
@@ -151,7 +154,6 @@ class Session:
             on_taken_back=self._rebuild_row,
             on_resumed=self._project_resumed,
         )
-        self.projects.offer(closed_tab)
         self.row_edits = RowEdits(
             self.tab,
             lineup=self.lineup,
@@ -174,6 +176,10 @@ class Session:
         )
         with self.tab.lock:
             self._rebuild()
+        self.controls: tuple[viser.GuiFolderHandle, viser.GuiTabGroupHandle] = (timeline, tabs)
+        for container in self.controls:
+            container.visible = True
+        self.projects.offer(closed_tab)
 
     @property
     def key(self) -> int:

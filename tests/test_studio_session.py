@@ -417,6 +417,39 @@ def test_a_tab_is_lit_by_a_hemisphere_not_the_environment_map(monkeypatch: pytes
         studio.stop()
 
 
+def test_a_new_tab_shows_its_controls_only_once_every_handler_is_in_place(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A click that reached a control before the session behind it was built was lost (one of three first
+    clicks in a new tab); the panel now stays hidden until the constructor's last step is done."""
+    import viser
+
+    import studio.session as session_module
+
+    containers: list[object] = []
+    add_tab_group, add_pinned_folder = viser.GuiApi.add_tab_group, session_module.add_pinned_folder
+    monkeypatch.setattr(
+        viser.GuiApi,
+        "add_tab_group",
+        lambda self, **options: containers.append(add_tab_group(self, **options)) or containers[-1],
+    )
+    monkeypatch.setattr(
+        session_module,
+        "add_pinned_folder",
+        lambda gui, label, **options: containers.append(add_pinned_folder(gui, label, **options)) or containers[-1],
+    )
+    during: list[list[bool]] = []
+    rebuild = Session._rebuild
+    monkeypatch.setattr(
+        Session, "_rebuild", lambda self: during.append([c.visible for c in containers]) or rebuild(self)
+    )
+    studio = Studio(Odoriko.untrained(), untrained=True, port=free_port())
+    try:
+        with bare_tab(studio) as tab:
+            assert len(containers) == 2 and during[0] == [False, False]
+            assert [c.visible for c in containers] == [True, True] and tab.controls == tuple(containers)
+    finally:
+        studio.stop()
+
+
 def test_a_tab_opens_without_shadows_by_default(session: tuple[Studio, Session]) -> None:
     _, tab = session
     assert not tab.viewport.panel.shadows.value
