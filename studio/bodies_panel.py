@@ -13,6 +13,7 @@ from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
 from studio.bounds import chosen, on_choice, within
 from studio.lineup import Lineup
+from studio.markup import literal
 from studio.measures import PLOTTED, BodyMeasures, measures_csv, measures_table, plotted
 
 BETA_RANGE = 3.0
@@ -123,7 +124,17 @@ class BodiesPanel:
         self.summary = gui.add_markdown("")
         self.body = gui.add_dropdown("Selected", ("1",), hint="The body the controls below edit (or click it)")
         # Button groups carry no hints: their tooltips stayed up after a click, over the dropdown above.
-        self.edit = gui.add_button_group("Row", ("Add", "Duplicate", "Remove", "Undo"))
+        self.edit = gui.add_button_group("Row", ("Add", "Duplicate", "Remove"))
+        self.history = gui.add_button_group("History", ("Undo", "Redo"))
+        self.history_note = gui.add_markdown("")
+        # Ctrl+Z and Ctrl+Shift+Z (Cmd on a Mac), as viser's command palette hotkeys: not taken while a
+        # text box has the focus, where the browser's own undo of the typing applies.
+        self.history_keys = {
+            "Undo": gui.add_command("Undo", description="The last change of the row", hotkey="Z", modifier="cmd/ctrl"),
+            "Redo": gui.add_command(
+                "Redo", description="The last undone change", hotkey="Z", modifier="cmd/ctrl+shift"
+            ),
+        }
         self.gender = gui.add_dropdown("Gender", GENDERS, initial_value="female")
         self.betas = [
             gui.add_slider(
@@ -184,6 +195,9 @@ class BodiesPanel:
         on_choice(self.body, "Selected", self._selected, refused=on_refused, from_client_only=True)
         on_choice(self.take, "Take", lambda _: None, refused=on_refused)
         on_choice(self.edit, "Row", on_edit, refused=on_refused)
+        on_choice(self.history, "History", on_edit, refused=on_refused)
+        for action, command in self.history_keys.items():
+            command.on_trigger(lambda _, action=action: on_edit(action))
         self.gender.on_update(self._edited)
         for slider in self.betas:
             slider.on_update(self._edited)
@@ -211,8 +225,15 @@ class BodiesPanel:
         self.summary.content = note
 
     def show_lineup(self, lineup: Lineup) -> None:
-        """List the lineup's bodies, load the selected one's shape into the controls, list its takes."""
+        """List the lineup's bodies, load the selected one's shape into the controls, list its takes, and
+        name what Undo and Redo would do."""
         count = len(lineup)
+        steps = [
+            f"{what}: {literal(name)}"
+            for what, name in (("Undo", lineup.next_undo), ("Redo", lineup.next_redo))
+            if name
+        ]
+        self.history_note.content = f"<small>{' · '.join(steps) or 'Nothing to undo yet.'}</small>"
         takes = lineup.selected_body.takes
         shown = self.take.value
         titles = tuple(take.title(len(takes) - i, names=lineup.beta_names) for i, take in enumerate(takes))

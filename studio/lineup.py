@@ -1,9 +1,12 @@
-"""The bodies a tab compares side by side, as plain state: who they are, which one is selected, the rows
-Undo can bring back, and the words that name each body. No GUI and no model here; the session shows
-what this holds and the viewport draws it.
+"""The bodies a tab compares side by side, as plain state: who they are, which one is selected, the
+condition their motions were made under, the history Undo and Redo walk, and the words that name each
+body. No GUI and no model here; the session shows what this holds and the viewport draws it.
 
 Every request for new motion bumps a body's `version`; a result is shown only for bodies whose version it
 was computed for, so a late result can never overwrite a newer edit.
+
+The history is one list of named steps. Every change of the row is a step, a Generate included: an Undo
+that skipped a Generate brought back motions made under another condition, under the new one.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +22,9 @@ from odoriko_core.body import Shape
 from odoriko_core.export.placement import body_label
 from odoriko_core.motion import MotionClip
 from studio.scene import palette_color
+
+if TYPE_CHECKING:
+    from studio.condition_panel import ConditionSpec
 
 MAX_BODIES = 6
 UNDO_DEPTH = 20
@@ -94,6 +101,27 @@ class BodyState:
         self.source_keypoints = take.source_keypoints
 
 
+@dataclass(frozen=True)
+class RowState:
+    """Everything a history step puts back: the bodies (motions, colours, takes), the selection, the
+    sweep's axis, and the conditions the row was shown and requested under."""
+
+    bodies: tuple[BodyState, ...]
+    selected: int
+    swept_beta: int | None
+    condition: ConditionSpec | None
+    requested: ConditionSpec | None
+
+
+@dataclass(frozen=True)
+class HistoryStep:
+    """A named change of the row and the row on its far side: before it on the Undo list, after it on
+    the Redo list."""
+
+    name: str
+    row: RowState
+
+
 class Lineup:
     """The row of bodies. Callers hold the tab's lock around every use."""
 
@@ -104,10 +132,15 @@ class Lineup:
         self._next_uid = 1
         self.swept_beta: int | None = None
         """The β a sweep made this row along (its Measures plot's axis); None for any other row."""
-        self._undo: list[tuple[list[BodyState], int, int | None]] = []
+        self.condition: ConditionSpec | None = None
+        """The condition the shown motions were generated under; None before the first generation."""
+        self.requested: ConditionSpec | None = None
+        """The condition of the latest Generate or sweep, shown or still running: what edits generate under."""
+        self._undo: list[HistoryStep] = []
+        self._redo: list[HistoryStep] = []
         self.undo_version = 0
-        """Moves on at every remember and restore: a gesture that remembered the row at one version
-        continues only while nothing else has touched the Undo history since."""
+        """Moves on at every remember, undo and redo: a gesture that remembered the row at one version
+        continues only while nothing else has touched the history since."""
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -152,29 +185,73 @@ class Lineup:
             self.add(shape)
         self.selected = self.bodies[0].uid
 
-    def remember(self) -> None:
-        """Keep the row as it is now, for Undo (a shape edit, a sweep, an added or removed body)."""
-        self._undo.append(([replace(body) for body in self.bodies], self.selected, self.swept_beta))
+    def remember(self, name: str) -> None:
+        """Keep the row as it is now, before the change `name` ("Generate: a person walks"), for Undo;
+        what Redo held is gone, since the row now goes another way."""
+        self._undo.append(HistoryStep(name, self._state()))
         del self._undo[:-UNDO_DEPTH]
+        self._redo.clear()
         self.undo_version += 1
+
+    def rename_last(self, name: str) -> None:
+        """A change still going on (a drag) names its step by where it has got to."""
+        if self._undo:
+            self._undo[-1] = replace(self._undo[-1], name=name)
+
+    @property
+    def next_undo(self) -> str | None:
+        return self._undo[-1].name if self._undo else None
+
+    @property
+    def next_redo(self) -> str | None:
+        return self._redo[-1].name if self._redo else None
 
     def take_back(self) -> None:
-        """Bring back the last remembered row as it was, versions included: the replacement it made way
-        for never showed (an opened project that failed), so results still on their way for it land."""
-        bodies, self.selected, self.swept_beta = self._undo.pop()
-        self.bodies = bodies
+        """Forget the last step and bring back its row as it was, versions included: the replacement it
+        made way for never showed (an opened project that failed), so results still on their way for it
+        land, and there is nothing to redo."""
+        self._put(self._undo.pop().row)
 
-    def restore(self) -> bool:
-        """Bring back the last remembered row, motions included; False when there is none. Versions move
-        on, so no result still on its way lands on a restored body."""
-        if not self._undo:
-            return False
-        bodies, self.selected, self.swept_beta = self._undo.pop()
+    def undo(self) -> str | None:
+        """Bring back the row before the last step; its name, or None when there is none."""
+        return self._walk(self._undo, self._redo)
+
+    def redo(self) -> str | None:
+        """Bring back the row after the last undone step; its name, or None when there is none."""
+        return self._walk(self._redo, self._undo)
+
+    def _walk(self, source: list[HistoryStep], target: list[HistoryStep]) -> str | None:
+        """Versions move on past every version the row or its history has held, so no result still on
+        its way lands on a body brought back."""
+        if not source:
+            return None
+        step = source.pop()
+        target.append(HistoryStep(step.name, self._state()))
+        top = max(
+            body.version
+            for row in (self._state(), *(s.row for s in self._undo + self._redo + [step]))
+            for body in row.bodies
+        )
+        self._put(step.row)
+        for body in self.bodies:
+            top += 1
+            body.version = top
         self.undo_version += 1
-        for body in bodies:
-            body.version += 1
-        self.bodies = bodies
-        return True
+        return step.name
+
+    def _state(self) -> RowState:
+        return RowState(
+            bodies=tuple(replace(body) for body in self.bodies),
+            selected=self.selected,
+            swept_beta=self.swept_beta,
+            condition=self.condition,
+            requested=self.requested,
+        )
+
+    def _put(self, row: RowState) -> None:
+        self.bodies = [replace(body) for body in row.bodies]
+        self.selected, self.swept_beta = row.selected, row.swept_beta
+        self.condition, self.requested = row.condition, row.requested
 
     def title(self, index: int, body: BodyState) -> str:
         """One line for the panel: "2 · female · size 1.5"."""
@@ -182,6 +259,20 @@ class Lineup:
         if body.male_probability is not None:
             summary = f"estimated {summary} (p male {body.male_probability:.2f})"
         return f"{index + 1} · {summary}"
+
+    def shape_change(self, uid: int, before: Shape, after: Shape) -> str:
+        """A shape edit's name in the history: "β0 (size) of body 2: 0.0 → 1.5"."""
+        where = f"body {self.index(uid) + 1}" if self.find(uid) is not None else "a body"
+        if before.gender != after.gender:
+            return f"gender of {where}: {before.gender} → {after.gender}"
+        changed = [k for k, (a, b) in enumerate(zip(before.betas, after.betas, strict=True)) if a != b]
+        if not changed:
+            return f"shape of {where}"
+        if len(changed) > 1:
+            return f"{len(changed)} βs of {where}"
+        k = changed[0]
+        name = f" ({self.beta_names[k]})" if k < len(self.beta_names) else ""
+        return f"β{k}{name} of {where}: {before.betas[k]:.1f} → {after.betas[k]:.1f}"
 
     def label(self, index: int, body: BodyState, *, mark_selected: bool = True) -> str:
         """Two short lines over the body in the scene (and the MP4), narrow enough not to cover its

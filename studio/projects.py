@@ -140,7 +140,7 @@ class Projects:
 
         self._tab.submit(("project", self._tab.key), work, done, "Saving the project")
 
-    def open(self, data: bytes) -> None:
+    def open(self, data: bytes, *, name: str = "a project") -> None:
         """Replace the row by a project's (Undo brings the row back); its condition fills the panel. Any
         failure is one message, and the row, the scene, the panel and the status stay as they were."""
         try:
@@ -152,7 +152,7 @@ class Projects:
             self._refuse(error)
             return
         with self._tab.lock:
-            self._lineup.remember()
+            self._lineup.remember(f"Open {name}")
             self._lineup.replace_all([saved.shape for saved in project.bodies])
             for body, saved in zip(self._lineup.bodies, project.bodies, strict=True):
                 body.color, body.noise_seed, body.clip = saved.color, saved.noise_seed, saved.clip

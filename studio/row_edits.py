@@ -1,7 +1,8 @@
-"""Edits of the row itself: add, duplicate and remove bodies, bring back a take, and Undo.
+"""Edits of the row itself: add, duplicate and remove bodies, bring back a take, and Undo and Redo.
 
-Each edit is remembered by the lineup first, so Undo brings back the row as it was, motions included. An
-added body that needs motion asks the session for it under the condition edits generate under.
+Each edit is remembered by the lineup first, under its name, so Undo brings back the row as it was,
+motions included, and Redo the row after it. An added body that needs motion asks the session for it
+under the condition edits generate under.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from collections.abc import Callable
 from odoriko_core.body import Shape
 from studio.condition_panel import ConditionSpec
 from studio.lineup import MAX_BODIES, BodyState, Lineup
+from studio.markup import literal
 from studio.tab import Tab
 from studio.viewport import Viewport
 
@@ -18,7 +20,7 @@ ROW_FULL = f"Compare at most {MAX_BODIES} bodies; remove one first."
 
 
 class RowEdits:
-    """The Bodies buttons (Add, Duplicate, Remove, Undo) and the takes' Bring back and Beside."""
+    """The Bodies buttons (Add, Duplicate, Remove, Undo, Redo) and the takes' Bring back and Beside."""
 
     def __init__(
         self,
@@ -29,18 +31,21 @@ class RowEdits:
         requested: Callable[[], ConditionSpec | None],
         submit_motion: Callable[[ConditionSpec, list[BodyState]], None],
         on_changed: Callable[[], None],
+        on_history: Callable[[], None],
     ) -> None:
-        """`on_changed` refreshes what shows the row (labels, lists, measures) after an edit."""
+        """`on_changed` refreshes what shows the row (labels, lists, measures) after an edit; `on_history`
+        shows a row Undo or Redo brought back whole (the scene, its music, the lists)."""
         self._tab = tab
         self._lineup = lineup
         self._viewport = viewport
         self._requested = requested
         self._submit_motion = submit_motion
         self._on_changed = on_changed
+        self._on_history = on_history
 
     def edit(self, action: str) -> None:
-        if action == "Undo":
-            self.undo()
+        if action in ("Undo", "Redo"):
+            self.walk_history(redo=action == "Redo")
             return
         with self._tab.lock:
             lineup = self._lineup
@@ -51,7 +56,7 @@ class RowEdits:
                 if len(lineup) == 1:
                     self._tab.notify("One body stays", "The last body cannot be removed.", color="yellow")
                     return
-                lineup.remember()
+                lineup.remember(f"Remove body {lineup.index(lineup.selected) + 1}")
                 lineup.remove(lineup.selected)
                 lineup.selected = lineup.bodies[-1].uid
                 self._viewport.layout()
@@ -64,8 +69,9 @@ class RowEdits:
     def _add(self, *, duplicate: bool) -> None:
         """A body of the other gender, or a duplicate, which keeps the motion when all bodies share noise."""
         lineup, spec = self._lineup, self._requested()
-        lineup.remember()
         source = lineup.selected_body
+        where = lineup.index(source.uid) + 1
+        lineup.remember(f"Duplicate body {where}" if duplicate else f"Add body {len(lineup) + 1}")
         other = "male" if source.shape.gender == "female" else "female"
         body = lineup.add(source.shape if duplicate else Shape(other))
         lineup.selected = body.uid
@@ -89,7 +95,7 @@ class RowEdits:
                 if len(self._lineup) >= MAX_BODIES:
                     self._tab.notify("Row is full", ROW_FULL, color="yellow")
                     return
-                self._lineup.remember()
+                self._lineup.remember(f"Take {number} beside the row")
                 body = self._lineup.add(take.clip.shape)
                 body.bring_back(take)
                 body.takes = (take,)
@@ -97,6 +103,8 @@ class RowEdits:
                 self._viewport.layout()
                 status = f"Take {number} stands beside the row as body {len(self._lineup)}: Undo removes it."
             else:
+                where = self._lineup.index(source.uid) + 1
+                self._lineup.remember(f"Take {number} back on body {where}")
                 source.version += 1  # a result still on its way for the body no longer lands on it
                 source.bring_back(take)
                 self._viewport.build(source)
@@ -106,20 +114,25 @@ class RowEdits:
         self._tab.set_status(status)
         self._viewport.frame_camera()
 
-    def undo(self) -> None:
-        """Bring back the row before the last shape edit, sweep, addition, removal, take or opened project."""
+    def walk_history(self, *, redo: bool) -> None:
+        """Undo the last step of the row's history (or Redo the last undone one), and say which it was."""
         with self._tab.lock:
-            if not self._lineup.restore():
+            name = self._lineup.redo() if redo else self._lineup.undo()
+            if name is None:
                 self._tab.notify(
-                    "Nothing to undo",
-                    "Undo brings back the row before a shape edit, a sweep, an added or a removed body, or an "
-                    "opened project.",
+                    f"Nothing to {'redo' if redo else 'undo'}",
+                    "Redo brings back what Undo took back, until the row changes again."
+                    if redo
+                    else "Undo takes back a Generate, a shape edit, a sweep, an added or a removed body, a take "
+                    "or an opened project, one at a time.",
                     color="yellow",
                 )
                 return
             self._tab.jobs.cancel(lambda key: self._tab.owns(key) and key[0] != "export")
-            self._viewport.rebuild_all()
-            self._on_changed()
-            count = len(self._lineup)
+            self._on_history()
+            waiting = [body for body in self._lineup.bodies if body.clip is None]
+            spec = self._lineup.requested
+            if waiting and spec is not None:  # a motion that was still on its way when the step was left
+                self._submit_motion(spec, waiting)
         self._viewport.frame_camera()
-        self._tab.set_status(f"Undone: the row of {count} bod{'y' if count == 1 else 'ies'} is back.")
+        self._tab.set_status(f"{'Redone' if redo else 'Undone'}: {literal(name)}.")

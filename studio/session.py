@@ -77,10 +77,6 @@ class Session:
         `shadows` is the View panel's first setting."""
         self.model = model
         self.lineup = Lineup(Shape("female"), beta_names=model.body("neutral").data.beta_names)
-        self.condition: ConditionSpec | None = None
-        """The condition the shown motions were generated under; None before the first generation."""
-        self._requested: ConditionSpec | None = None
-        """The condition of the latest Generate or sweep, shown or still running: what edits generate under."""
         self._measured: dict[int, _Measured] = {}
         """Per body uid, what was measured last and its measures."""
 
@@ -132,7 +128,7 @@ class Session:
                 gui,
                 on_export=guarded(self.export),
                 on_save_project=guarded(lambda: self.projects.save()),
-                on_open_project=guarded(lambda name, data: self.projects.open(data)),
+                on_open_project=guarded(lambda name, data: self.projects.open(data, name=name)),
                 on_refused=self.tab.refuse,
             )
         self.songs = MusicInput(
@@ -158,16 +154,17 @@ class Session:
             self.tab,
             lineup=self.lineup,
             viewport=self.viewport,
-            requested=lambda: self._requested,
+            requested=lambda: self.lineup.requested,
             submit_motion=lambda spec, bodies: self._submit_motion(spec, bodies, whole=False),
             on_changed=self._refresh_row,
+            on_history=self._history_walked,
         )
         self.shape_edits = ShapeEdits(
             self.tab,
             model=model,
             lineup=self.lineup,
             viewport=self.viewport,
-            requested=lambda: self._requested,
+            requested=lambda: self.lineup.requested,
             submit_motion=lambda spec, bodies, started: self._submit_motion(
                 spec, bodies, whole=False, edit_started=started
             ),
@@ -182,6 +179,11 @@ class Session:
         self.projects.offer(closed_tab)
 
     @property
+    def condition(self) -> ConditionSpec | None:
+        """The condition the shown motions were generated under (the row's: Undo brings it back with them)."""
+        return self.lineup.condition
+
+    @property
     def key(self) -> int:
         return self.tab.key
 
@@ -194,6 +196,7 @@ class Session:
         spec = self._panel_condition("Cannot generate yet")
         if spec is not None:
             with self.tab.lock:
+                self.lineup.remember(f"Generate: {spec.describe()[:60]}")
                 self._submit_motion(spec, list(self.lineup.bodies), whole=True)
 
     def _panel_condition(self, refusal: str) -> ConditionSpec | None:
@@ -217,7 +220,7 @@ class Session:
         with self.tab.lock:
             shapes = self.bodies_panel.sweep_shapes(axis, start, stop, count, self.lineup.selected_body.shape)
             replaced = len(self.lineup)
-            self.lineup.remember()
+            self.lineup.remember(f"Sweep of {axis} over {count} bodies")
             self.lineup.replace_all(shapes, swept_beta=self.bodies_panel.swept_beta(axis))
             self._rebuild()
             self._submit_motion(spec, list(self.lineup.bodies), whole=True)
@@ -241,7 +244,7 @@ class Session:
         shapes = [body.shape for body in bodies]
         noise = noise_for(spec, bodies)
         if whole:
-            self._requested = spec
+            self.lineup.requested = spec
             self.shape_edits.cancel()
             self.tab.jobs.cancel(lambda key: self.tab.owns(key, "body"))
         key = self.tab.job_key("motion") if whole else self.tab.job_key("body", bodies[0].uid)
@@ -274,7 +277,7 @@ class Session:
             if not current:
                 return
             if spec is not None:
-                self.condition = spec
+                self.lineup.condition = spec
             for body in current:
                 body.clip = clips[body.uid]
                 if spec is not None:
@@ -301,6 +304,7 @@ class Session:
     def _estimated(self, result: EstimationResult, source: Path) -> None:
         """An estimate joins the row as a new, selected body (the last one gives way when the row is full)."""
         with self.tab.lock:
+            self.lineup.remember(f"Estimate from {source.stem}")
             if len(self.lineup) >= MAX_BODIES:
                 self.lineup.remove(self.lineup.selected)
             body = self.lineup.add(result.shape)
@@ -344,7 +348,7 @@ class Session:
         """The Measures table (and a sweep's plot): every body with a motion, measured on its own body. A
         body's measures are kept until its clip, its gender or the beats change: an edit of one body in a
         row of six measures one clip, not six."""
-        music = self.condition.music if self.condition is not None else None
+        music = self.lineup.condition.music if self.lineup.condition is not None else None
         beats = music.beat_frames if music is not None else None
         kept, self._measured = self._measured, {}
         rows = []
@@ -366,9 +370,18 @@ class Session:
         the measures are made first: if either fails, the tab's condition is still its own."""
         with self.tab.lock:
             self._rebuild_row()
-            self.condition = self._requested = None
+            self.lineup.condition = self.lineup.requested = None
             self.viewport.use_music(None, None)
         self.viewport.frame_camera()
+
+    def _history_walked(self) -> None:
+        """Undo or Redo brought back a row: its scene, its lists and measures, and the song its motions
+        dance to (the shown condition came back with them); a gesture in progress ends."""
+        self.shape_edits.cancel()
+        self._rebuild_row()
+        music = self.lineup.condition.music if self.lineup.condition is not None else None
+        self.viewport.use_music(music, None if music is None else self.songs.samples.get(music.path))
+        self.viewport.sync_timeline()
 
     def _rebuild_row(self) -> None:
         """The scene, the lists and the measures of the row as it is now."""
@@ -380,7 +393,7 @@ class Session:
         """The opened project's condition (and song) is in the panel: edits regenerate under it."""
         spec = self._panel_condition("The project's condition cannot generate") if has_condition else None
         with self.tab.lock:
-            self.condition = self._requested = spec
+            self.lineup.condition = self.lineup.requested = spec
             if spec is not None and spec.music is not None:
                 self.viewport.use_music(spec.music, self.songs.samples.get(spec.music.path))
             self._refresh_measures()

@@ -63,6 +63,8 @@ class ShapeEdits:
         self._gesture: int | None = None
         """The row's `undo_version` once this gesture (a drag, a run of typed values) remembered the row
         before it; None when no gesture is open."""
+        self._shape_before: Shape | None = None
+        """The edited body's shape before the open gesture, for its name in the history."""
         self._edit_started = float("-inf")
         self._last_draft = 0.0
         self._debouncer = Debouncer(self._commit, delay_s=DEBOUNCE_S)
@@ -80,8 +82,10 @@ class ShapeEdits:
                 and now - self._edit_started <= GESTURE_GAP_S
             )
             if not gesture_goes_on:
-                self._lineup.remember()  # Undo brings back the shape and motion from before the gesture
+                self._lineup.remember("shape edit")  # Undo brings back the shape and motion from before it
                 self._gesture = self._lineup.undo_version
+                self._shape_before = body.shape
+            self._lineup.rename_last(self._lineup.shape_change(body.uid, self._shape_before, shape))
             # A full motion queued or running for the shape before this edit would only hold up the drafts.
             superseded = self._tab.job_key("body", body.uid)
             self._tab.jobs.cancel(lambda key: key == superseded)

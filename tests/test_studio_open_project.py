@@ -107,7 +107,7 @@ def _state(session: Session) -> tuple:
         tuple(rig.uid for rig in session.viewport._rigs if rig.uid is not None),  # the bodies the scene shows
         session.bodies_panel.body.options,
         session.condition,
-        session._requested,
+        session.lineup.requested,
     )
 
 

@@ -76,7 +76,7 @@ def _expected(studio: Studio, session: Session, shape: Shape, steps: int) -> np.
 
 def test_a_draft_shows_the_dragged_shape(session: tuple[Studio, Session]) -> None:
     studio, tab = session
-    tab._requested = _spec()
+    tab.lineup.requested = _spec()
     dragged = Shape("female", [1.5] + [0.0] * 9)
     tab.shape_edits._last_draft = 0.0
     tab.shape_edits.edit(dragged)
@@ -95,7 +95,7 @@ def test_a_draft_never_replaces_a_newer_full_result(
     shown: list[str] = []
     set_status = tab.tab.set_status
     monkeypatch.setattr(tab.tab, "set_status", lambda text: (shown.append(text), set_status(text)))
-    tab._requested = _spec()
+    tab.lineup.requested = _spec()
     gate = threading.Event()
     studio.jobs.submit("hold", lambda _: gate.wait(WAIT_S), owner="test", on_done=lambda _: None, on_error=print)
     released = Shape("female", [-1.0] + [0.0] * 9)
@@ -136,12 +136,55 @@ def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Sessio
     tab.sweep(beta_label(0, tab.lineup.beta_names[0]), -1.0, 1.0, 3)
     assert len(tab.lineup.bodies) == 3
     _settle(studio, tab)
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
     _settle(studio, tab)  # the sweep's result, if still on its way, does not land on the restored row
     assert [(body.uid, body.shape, body.clip) for body in tab.lineup.bodies] == before
-    tab.row_edits.undo()  # nothing left: a message, no change
+    tab.row_edits.walk_history(redo=False)  # nothing left: a message, no change
     assert [body.uid for body in tab.lineup.bodies] == [uid for uid, _, _ in before]
+
+
+def test_undo_and_redo_across_a_generate_restore_exactly_what_was_there(session: tuple[Studio, Session]) -> None:
+    """An Undo that skipped a Generate brought an old walk back under the new condition; each Generate is
+    now a step of the history, and Redo brings back what Undo took, condition and all."""
+    studio, tab = session
+    _generate_short(studio, tab, "a person walks")
+    walk_row, walk_condition = _row(tab), tab.lineup.condition
+    _generate_short(studio, tab, "a person jumps")
+    jump_row, jump_condition = _row(tab), tab.lineup.condition
+    assert jump_row != walk_row and tab.lineup.next_undo == "Generate: a person jumps"
+    assert "Undo: Generate: a person jumps" in tab.bodies_panel.history_note.content
+    tab.row_edits.walk_history(redo=False)
+    _settle(studio, tab)
+    assert _row(tab) == walk_row and tab.lineup.condition == tab.lineup.requested == walk_condition
+    assert tab.tab.status.content == "Undone: Generate: a person jumps."
+    tab.row_edits.walk_history(redo=True)
+    _settle(studio, tab)
+    assert _row(tab) == jump_row and tab.lineup.condition == jump_condition
+    assert tab.tab.status.content == "Redone: Generate: a person jumps."
+    tab.row_edits.walk_history(redo=True)  # nothing more: a message, no change
+    assert _row(tab) == jump_row
+
+
+def test_ctrl_z_and_ctrl_shift_z_undo_and_redo(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    _generate_short(studio, tab, "a person waves")
+    count = len(tab.lineup)
+    tab.row_edits.edit("Add")
+    _settle(studio, tab)
+    assert len(tab.lineup) == count + 1 and tab.lineup.next_undo == f"Add body {count + 1}"
+    trigger_command(tab, tab.bodies_panel.history_keys["Undo"])
+    _wait(lambda: len(tab.lineup) == count, what="Ctrl+Z to take the added body back")
+    trigger_command(tab, tab.bodies_panel.history_keys["Redo"])
+    _wait(lambda: len(tab.lineup) == count + 1, what="Ctrl+Shift+Z to bring it back")
+    tab.row_edits.walk_history(redo=False)
+
+
+def _wait(condition: Callable[[], bool], *, what: str) -> None:
+    deadline = time.monotonic() + WAIT_S
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
 
 
 def test_undo_brings_back_the_shape_and_motion_from_before_an_edit(session: tuple[Studio, Session]) -> None:
@@ -155,7 +198,7 @@ def test_undo_brings_back_the_shape_and_motion_from_before_an_edit(session: tupl
     time.sleep(2 * DEBOUNCE_S)
     _settle(studio, tab)
     assert tab.lineup.selected_body.shape.betas[1] == 1.5 and _row(tab) != before
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     assert _row(tab) == before
     assert tab.bodies_panel.betas[1].value == before[[b.uid for b in tab.lineup.bodies].index(body.uid)][0].betas[1]
 
@@ -186,9 +229,9 @@ def test_a_saved_project_reopens_equal_and_undo_brings_the_row_back(session: tup
     tab.projects.open(data)
     _settle(studio, tab)
     assert _row(tab) == saved_row
-    assert tab.conditions.prompt.value == "a person jumps" and tab._requested is not None
-    assert tab._requested.text == "a person jumps" and tab.conditions.shape_guidance.value
-    tab.row_edits.undo()
+    assert tab.conditions.prompt.value == "a person jumps" and tab.lineup.requested is not None
+    assert tab.lineup.requested.text == "a person jumps" and tab.conditions.shape_guidance.value
+    tab.row_edits.walk_history(redo=False)
     assert _row(tab) == changed_row
 
 
@@ -261,7 +304,7 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
     assert len(panel.plot.data[0]) == 3  # never an empty series: it breaks the browser's chart for good
     panel.plot_measure.value = "height (m)"
     assert panel.plot.visible and not panel.plot_note.visible
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     _settle(studio, tab)
     assert tab.lineup.swept_beta is None
 
@@ -290,14 +333,14 @@ def test_takes_keep_each_seed_s_motion_to_go_back_to_or_show_beside(session: tup
     assert len(tab.lineup) == count + 1
     assert tab.tab.status.content.startswith(f"Take {len(body.takes)} stands beside the row as body {count + 1}")
     np.testing.assert_array_equal(tab.lineup.bodies[-1].clip.body_pose, poses[1])
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     assert len(tab.lineup) == count
 
 
 def test_an_edit_drops_the_full_motion_queued_for_the_shape_before_it(session: tuple[Studio, Session]) -> None:
     """A pause mid-drag queues a full motion; the next value makes it moot, so it never runs or shows."""
     studio, tab = session
-    tab._requested = _spec()
+    tab.lineup.requested = _spec()
     tab.lineup.selected = tab.lineup.bodies[0].uid
     gate = threading.Event()
     studio.jobs.submit("hold", lambda _: gate.wait(WAIT_S), owner="test", on_done=lambda _: None, on_error=print)
@@ -325,11 +368,11 @@ def test_a_gesture_ends_when_undo_or_a_pause_comes_between_edits(
     body = tab.lineup.selected_body
     edits = tab.shape_edits
     edits.edit(body.shape.with_beta(2, 0.5))
-    tab.row_edits.undo()  # undone at once ...
+    tab.row_edits.walk_history(redo=False)  # undone at once ...
     edits.edit(tab.lineup.selected_body.shape.with_beta(2, 1.0))  # ... and edited again: a new gesture
     time.sleep(2 * DEBOUNCE_S)
     _settle(studio, tab)
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     _settle(studio, tab)
     assert _row(tab) == original
 
@@ -338,9 +381,9 @@ def test_a_gesture_ends_when_undo_or_a_pause_comes_between_edits(
     for shape in (first, second):
         edits.edit(shape)
     edits._debouncer.cancel()
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     assert tab.lineup.selected_body.shape == first
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
     assert _row(tab) == original
 
 
@@ -368,8 +411,8 @@ def test_an_edit_of_one_body_measures_that_body_alone(
     _settle(studio, tab)
     assert len(measured) == 1
     assert len(tab.bodies_panel.measures.content.splitlines()) >= 5  # the table still lists all three bodies
-    tab.row_edits.undo()
-    tab.row_edits.undo()
+    tab.row_edits.walk_history(redo=False)
+    tab.row_edits.walk_history(redo=False)
     _settle(studio, tab)
 
 
