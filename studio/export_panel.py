@@ -79,7 +79,7 @@ def export_request(lineup: Lineup, *, body_model: Callable[[Shape], BodyModel], 
         bodies=tuple(body_model(body.shape) for _, body, _ in shown),
         condition=lineup.origin([body for _, body, _ in shown]),
         colours=tuple(body.color for _, body, _ in shown),
-        labels=tuple(lineup.label(index, body, mark_selected=False) for index, body, _ in shown),
+        labels=tuple(lineup.label(index, body, in_scene=False) for index, body, _ in shown),
         soundtrack=songs.pop() if len(songs) == 1 else None,
     )
 

@@ -73,6 +73,9 @@ class BodyState:
     """An estimated body's input keypoints (`EstimationResult.keypoints`), shown beside it."""
     takes: tuple[Take, ...] = ()
     """The last `TAKES_KEPT` motions shown, newest first (a tuple: Undo's copies never share it)."""
+    draft: bool = False
+    """The shown motion stands in until the body's full motion arrives (a few-step draft while a slider
+    moves, or the motion from before the edit on the new shape): its label says so."""
 
     @property
     def estimated(self) -> bool:
@@ -274,14 +277,15 @@ class Lineup:
         name = f" ({self.beta_names[k]})" if k < len(self.beta_names) else ""
         return f"β{k}{name} of {where}: {before.betas[k]:.1f} → {after.betas[k]:.1f}"
 
-    def label(self, index: int, body: BodyState, *, mark_selected: bool = True) -> str:
+    def label(self, index: int, body: BodyState, *, in_scene: bool = True) -> str:
         """Two short lines over the body in the scene (and the MP4), narrow enough not to cover its
-        neighbours."""
+        neighbours; `in_scene` adds what only the live scene shows: the selection and a draft."""
         first, betas = body_label(index, body.shape, names=self.beta_names).split("\n")
         if body.male_probability is not None:
             first = f"{first}, estimated (p male {body.male_probability:.2f})"
-        marker = "▶ " if mark_selected and body.uid == self.selected else ""
-        return f"{marker}{first}\n{betas}"
+        marker = "▶ " if in_scene and body.uid == self.selected else ""
+        draft = " · draft" if in_scene and body.draft else ""
+        return f"{marker}{first}{draft}\n{betas}"
 
     def origin(self, bodies: Sequence[BodyState]) -> str:
         """What `bodies` were made from, for an export name: their common origin, else "comparison"."""

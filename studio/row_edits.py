@@ -130,7 +130,7 @@ class RowEdits:
                 return
             self._tab.jobs.cancel(lambda key: self._tab.owns(key) and key[0] != "export")
             self._on_history()
-            waiting = [body for body in self._lineup.bodies if body.clip is None]
+            waiting = [body for body in self._lineup.bodies if body.clip is None or body.draft]
             spec = self._lineup.requested
             if waiting and spec is not None:  # a motion that was still on its way when the step was left
                 self._submit_motion(spec, waiting)

@@ -298,6 +298,11 @@ class BodyRig:
                 self._scene, self._root, keypoints=keypoints, note=note, offset=self._offset, frame=frame
             )
 
+    @property
+    def label(self) -> str:
+        """The text over the body, as the scene shows it."""
+        return "" if self._label is None else self._label.text
+
     def set_label(self, text: str) -> None:
         if self._label is not None:
             self._label.text = text

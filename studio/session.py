@@ -279,7 +279,7 @@ class Session:
             if spec is not None:
                 self.lineup.condition = spec
             for body in current:
-                body.clip = clips[body.uid]
+                body.clip, body.draft = clips[body.uid], False
                 if spec is not None:
                     body.male_probability = body.source_keypoints = None
                     body.made_from = spec.describe()

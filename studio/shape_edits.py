@@ -123,6 +123,7 @@ class ShapeEdits:
                 if body not in self._lineup.bodies or body.version != version:
                     return
                 body.clip = clip if body.shape == shape else self._retarget(clip, body.shape, "first_frame")
+                body.draft = True
                 self._viewport.build(body)  # the mesh takes the dragged shape with its draft motion
                 self._viewport.sync_timeline()
                 self._tab.set_status(
@@ -148,6 +149,7 @@ class ShapeEdits:
                 draft = self._tab.job_key("draft", body.uid)
                 self._tab.jobs.cancel(lambda key: key == draft)
                 self._submit_motion(spec, [body], self._edit_started)
+                body.draft = body.clip is not None  # the old motion on the new body, until the new one comes
             if body.clip is not None:
                 body.clip = self._retarget(body.clip, body.shape, "all_frames" if body.estimated else "first_frame")
             self._viewport.build(body)

@@ -132,6 +132,10 @@ class Viewport:
         for index, body in enumerate(self._lineup.bodies):
             self._rigs[index].set_label(self._lineup.label(index, body))
 
+    def shown_label(self, index: int) -> str:
+        """The label the scene shows over the body at `index` of the row."""
+        return self._rigs[index].label
+
     def frame_camera(self) -> None:
         """The camera of the chosen view over every place the bodies reach (their lanes alone when they play
         in place); Follow starts from the row where it stands at the first frame."""

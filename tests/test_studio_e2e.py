@@ -250,13 +250,22 @@ def changed_fraction(first: np.ndarray, second: np.ndarray) -> float:
     return float((np.abs(first - second).max(axis=-1) > 12).mean())
 
 
-def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
+def _coloured(pixels: np.ndarray, colour: tuple[int, int, int]) -> np.ndarray:
     """Saturated pixels with a body colour's hue: shading changes brightness, not the channel ratios much."""
     pixels = pixels.astype(np.float64) + 1.0
     target = np.asarray(colour, dtype=np.float64) + 1.0
     chroma = pixels / pixels.sum(axis=-1, keepdims=True) - target / target.sum()
     saturated = pixels.max(axis=-1) - pixels.min(axis=-1) > 40  # not the grey floor, the sky or the labels
-    return int((saturated & (np.abs(chroma).max(axis=-1) < 0.05)).sum())
+    return saturated & (np.abs(chroma).max(axis=-1) < 0.05)
+
+
+def coloured_pixels(pixels: np.ndarray, colour: tuple[int, int, int]) -> int:
+    return int(_coloured(pixels, colour).sum())
+
+
+def coloured_column(pixels: np.ndarray, colour: tuple[int, int, int]) -> float:
+    """The mean column of a body colour's pixels: where across the view that body stands."""
+    return float(np.nonzero(_coloured(pixels, colour))[1].mean())
 
 
 def sent_frame(session: Session) -> int | None:
@@ -399,7 +408,10 @@ def test_generate_edit_add_export_sweep(tab, studio, monkeypatch) -> None:  # no
     assert edited.metadata["prompt"] == clip.metadata["prompt"] and edited.num_frames == clip.num_frames
     assert not np.allclose(edited.body_pose, clip.body_pose)
     pause_at(page, session, late_frame)
-    assert changed_fraction(late, scene_shot(page, "04_after_beta_edit")) > 0.002
+    after_edit = scene_shot(page, "04_after_beta_edit")
+    assert changed_fraction(late, after_edit) > 0.002
+    colour = session.lineup.bodies[0].color  # the edited body stays in its lane, whatever its new size
+    assert abs(coloured_column(after_edit, colour) - coloured_column(late, colour)) < 40
 
     # Add: a second body, in its own colour, under the same condition.
     page.get_by_role("button", name="Add", exact=True).click()

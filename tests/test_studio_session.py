@@ -86,6 +86,12 @@ def test_a_draft_shows_the_dragged_shape(session: tuple[Studio, Session]) -> Non
         tab.lineup.bodies[0].clip.body_pose, _expected(studio, tab, dragged, DRAFT_STEPS), atol=1e-5
     )
     assert "Draft" in tab.tab.status.content
+    body = tab.lineup.bodies[0]
+    assert body.draft and "draft" in tab.viewport.shown_label(0)  # said on the body too
+    tab.shape_edits._commit()  # released: the draft stays until the full motion replaces it
+    assert body.draft
+    _settle(studio, tab)
+    assert not body.draft and "draft" not in tab.viewport.shown_label(0)
 
 
 def test_a_draft_never_replaces_a_newer_full_result(
