@@ -11,7 +11,8 @@ from viser import uplot
 
 from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
-from studio.bounds import chosen, on_choice, within
+from studio.arrival import ArrivalOrder
+from studio.bounds import check_chosen, check_within, chosen, on_choice, within
 from studio.lineup import Lineup
 from studio.markup import literal
 from studio.measures import PLOTTED, BodyMeasures, measures_csv, measures_table, plotted
@@ -121,6 +122,8 @@ class BodiesPanel:
         self._rows: list[BodyRow] = []
         self._on_shape = on_shape
         self._shape = Shape()
+        self._in_order = ArrivalOrder(name="bodies-panel")
+        """The selection and the shape controls: a β typed right after a selection edits the new body."""
         self.summary = gui.add_markdown("")
         self.body = gui.add_dropdown("Selected", ("1",), hint="The body the controls below edit (or click it)")
         # Button groups carry no hints: their tooltips stayed up after a click, over the dropdown above.
@@ -192,15 +195,15 @@ class BodiesPanel:
                 hint="Replace the bodies by the sweep, generated in one batch",
             )
 
-        on_choice(self.body, "Selected", self._selected, refused=on_refused, from_client_only=True)
+        on_choice(self.body, "Selected", self._selected, refused=on_refused, order=self._in_order)
         on_choice(self.take, "Take", lambda _: None, refused=on_refused)
         on_choice(self.edit, "Row", on_edit, refused=on_refused)
         on_choice(self.history, "History", on_edit, refused=on_refused)
         for action, command in self.history_keys.items():
             command.on_trigger(lambda _, action=action: on_edit(action))
-        self.gender.on_update(self._edited)
-        for slider in self.betas:
-            slider.on_update(self._edited)
+        self._in_order.on_update(self.gender, lambda value: self._edited(gender=value))
+        for index, slider in enumerate(self.betas):
+            self._in_order.on_update(slider, lambda value, index=index: self._edited(beta=(index, value)))
         on_choice(
             self.preset,
             "Preset",
@@ -328,18 +331,24 @@ class BodiesPanel:
         if uid is not None:
             self._on_select(uid)
 
-    def _edited(self, event: viser.GuiEvent) -> None:
-        if event.client is None:
-            return
+    def _edited(self, *, gender: object = None, beta: tuple[int, object] | None = None) -> None:
+        """One control's value as it arrived, applied to the selected body's shape as it is now: a
+        selection handled since the page sent the value has loaded another body's shape."""
         try:
-            gender = chosen(self.gender, "Gender")
-            betas = [within(slider, f"β{index}") for index, slider in enumerate(self.betas)]
+            new_gender = self._shape.gender if gender is None else check_chosen(self.gender, gender, "Gender")
+            betas = list(self._shape.betas)
+            if beta is not None:
+                index, value = beta
+                betas[index] = check_within(self.betas[index], value, f"β{index}")
         except ConditionInputError as error:
             self.show_shape(self._shape)  # back to the body's last valid shape
             self._on_refused(str(error))
             return
-        self._shape = Shape(gender=gender, betas=betas)
+        self._shape = Shape(gender=new_gender, betas=betas)
         self._on_shape(self._shape)
+
+    def close(self) -> None:
+        self._in_order.close()
 
     def _sweep(self, on_sweep: Callable[[str, float, float, int], None]) -> None:
         try:

@@ -16,8 +16,9 @@ from typing import Any
 import viser
 
 from odoriko_core.conditions.base import ConditionInputError
+from studio.arrival import ArrivalOrder
 
-__all__ = ["MAX_SEED_IN_STUDIO", "check_within", "chosen", "on_choice", "shown", "within"]
+__all__ = ["MAX_SEED_IN_STUDIO", "check_chosen", "check_within", "chosen", "on_choice", "shown", "within"]
 
 MAX_SEED_IN_STUDIO = 2**31 - 1
 """The Seed box's largest value; a body's own noise seed is at most this too, so their sum stays a seed."""
@@ -48,9 +49,14 @@ def within(control: Any, label: str) -> float:
 
 def chosen(control: Any, label: str) -> str:
     """A dropdown's or button group's value, if it is one of its options."""
-    if control.value not in control.options:
-        raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {shown(control.value)}")
-    return control.value
+    return check_chosen(control, control.value, label)
+
+
+def check_chosen(control: Any, value: object, label: str) -> str:
+    """`value`, if it is one of the control's options."""
+    if value not in control.options:
+        raise ConditionInputError(f"{label} must be one of {', '.join(control.options)}, got {shown(value)}")
+    return value  # type: ignore[return-value]
 
 
 def on_choice(
@@ -60,20 +66,22 @@ def on_choice(
     *,
     refused: Callable[[str], None],
     from_client_only: bool = False,
+    order: ArrivalOrder | None = None,
 ) -> None:
     """Call `handler` with the value each time `control` (a dropdown, or a button group when clicked) takes
     one of its options; `from_client_only` ignores the values the server sets itself. Any other value is
     refused: `refused` gets the message, the handler never sees it, and a dropdown shows its last valid
-    value again without calling the handler for it."""
+    value again without calling the handler for it. With `order`, the page's values are handled in the
+    order they arrived, each as it arrived (and the server's own are ignored)."""
     last = control.value
     reverting = False
 
-    def changed(event: viser.GuiEvent) -> None:
+    def changed(event: viser.GuiEvent | None, arrived: object = None) -> None:
         nonlocal last, reverting
         if reverting:
             return
         try:
-            value = chosen(control, label)
+            value = check_chosen(control, control.value if event is not None else arrived, label)
         except ConditionInputError as error:
             if not isinstance(control, viser.GuiButtonGroupHandle) and last in control.options:
                 reverting = True
@@ -84,10 +92,18 @@ def on_choice(
             refused(str(error))
             return
         last = value
-        if not from_client_only or event.client is not None:
+        if not from_client_only or event is None or event.client is not None:
             handler(value)
 
-    if isinstance(control, viser.GuiButtonGroupHandle):
+    def set_by_server(event: viser.GuiEvent) -> None:
+        nonlocal last
+        if event.client is None and not reverting and control.value in control.options:
+            last = control.value
+
+    if order is not None:
+        order.on_update(control, lambda value: changed(None, value))
+        control.on_update(set_by_server)  # the value a refusal puts back
+    elif isinstance(control, viser.GuiButtonGroupHandle):
         control.on_click(changed)
     else:
         control.on_update(changed)

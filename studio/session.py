@@ -422,6 +422,7 @@ class Session:
         with self.tab.lock:
             self.tab.closed = True
         self.shape_edits.cancel()
+        self.bodies_panel.close()
         self.viewport.close()
         self.tab.jobs.cancel(lambda key: self.tab.owns(key))
         shutil.rmtree(self.tab.workdir, ignore_errors=True)

@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
-from studio_clients import bare_tab, free_port, text_spec, trigger_command
+from studio_clients import bare_tab, free_port, send_value, text_spec, trigger_command
 
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
@@ -183,6 +183,25 @@ def test_ctrl_z_and_ctrl_shift_z_undo_and_redo(session: tuple[Studio, Session]) 
     _wait(lambda: len(tab.lineup) == count, what="Ctrl+Z to take the added body back")
     trigger_command(tab, tab.bodies_panel.history_keys["Redo"])
     _wait(lambda: len(tab.lineup) == count + 1, what="Ctrl+Shift+Z to bring it back")
+    tab.row_edits.walk_history(redo=False)
+
+
+def test_a_beta_typed_right_after_a_selection_edits_the_new_body(session: tuple[Studio, Session]) -> None:
+    """The two values go out one after the other, as a page sends them; viser handles them on a pool of
+    threads, where the selection's loading of the new body's shape overwrote the typed value."""
+    studio, tab = session
+    tab.row_edits.edit("Add")
+    _settle(studio, tab)
+    first, second = tab.lineup.bodies[-2], tab.lineup.bodies[-1]
+    for attempt in range(5):
+        tab.select(first.uid)
+        value = round(0.5 + 0.1 * attempt, 1)
+        panel = tab.bodies_panel
+        send_value(tab, panel.body, tab.lineup.title(len(tab.lineup) - 1, second))
+        send_value(tab, panel.betas[2], value)
+        _wait(lambda value=value: second.shape.betas[2] == value, what=f"β2 = {value} on the selected body")
+        assert tab.lineup.selected == second.uid and first.shape.betas[2] == 0.0
+        assert panel.betas[2].value == value
     tab.row_edits.walk_history(redo=False)
 
 
