@@ -90,11 +90,22 @@ class MusicPlayer:
     def available(self) -> bool:
         return self._api is not None
 
-    def load(self, samples: np.ndarray) -> None:
+    @property
+    def loaded(self) -> tuple[float, bool] | None:
+        """The loaded samples' length (s) and whether the browser loops them; None when none are loaded."""
+        return None if self._clip is None else (self._clip.duration, self._clip.loop)
+
+    def load(self, samples: np.ndarray, *, loop: bool) -> None:
+        """The samples of one turn of the timeline; with `loop`, the browser starts them again itself at
+        their last sample. A restart sent from the server at the picture's wrap came ≈ 0.3 s late."""
         if self._api is None:
             return
         self.clear()
-        self._clip = self._api.add("/music", samples, AUDIO_RATE)
+        self._clip = self._api.add("/music", samples, AUDIO_RATE, loop=loop)
+
+    def set_loop(self, loop: bool) -> None:
+        if self._clip is not None and self._clip.loop != loop:
+            self._clip.loop = loop
 
     def clear(self) -> None:
         if self._clip is not None:

@@ -30,11 +30,9 @@ class Clock:
         self,
         on_frame: Callable[[], None],
         *,
-        on_wrap: Callable[[], None] | None = None,
         on_end: Callable[[], None] | None = None,
     ) -> None:
         self._on_frame = on_frame
-        self._on_wrap = on_wrap
         self._on_end = on_end
         self._lock = threading.Lock()
         self._num_frames = 1
@@ -104,16 +102,16 @@ class Clock:
         self._anchor_frame = float(frame)
         self._anchor_time = time.monotonic()
 
-    def _advance(self) -> tuple[int, str | None]:
-        """The frame now and what happened: None, "wrap" or "end". Holds the lock."""
+    def _advance(self) -> tuple[int, bool]:
+        """The frame now, and whether playback just ended. Holds the lock."""
         position = self._anchor_frame + (time.monotonic() - self._anchor_time) * MOTION_FPS * self._speed
         if position < self._num_frames:
-            return int(position), None
+            return int(position), False
         if self._loop and self._num_frames > 1:
             self._rebase(0)
-            return 0, "wrap"
+            return 0, False
         self._playing = False
-        return self._num_frames - 1, "end"
+        return self._num_frames - 1, True
 
     def _run(self) -> None:
         while not self._stop.wait(TICK_S / 2):
@@ -126,12 +124,10 @@ class Clock:
         with self._lock:
             if not self._playing:
                 return
-            frame, event = self._advance()
+            frame, ended = self._advance()
             changed = frame != self._frame
             self._frame = frame
-        if event == "wrap" and self._on_wrap is not None:
-            self._on_wrap()
-        if event == "end" and self._on_end is not None:
+        if ended and self._on_end is not None:
             self._on_end()
         if changed:
             self._on_frame()

@@ -12,9 +12,9 @@ import torch
 import viser
 
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.motion import MotionClip, ground
+from odoriko_core.motion import MOTION_FPS, MotionClip, ground
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
-from studio.audio import UNAVAILABLE_NOTE, MusicPlayer
+from studio.audio import AUDIO_RATE, UNAVAILABLE_NOTE, MusicPlayer
 from studio.camera import VIEWS, CameraPose, follow_pose, view_pose
 from studio.camera import apply as apply_camera
 from studio.condition_panel import MusicTrack
@@ -51,7 +51,10 @@ class Viewport:
         self._on_select = on_select
         self._rigs: list[BodyRig] = []
         """One per place in the row, in body order; places beyond the bodies are hidden."""
-        self._loaded_audio: Path | None = None
+        self._song: tuple[Path, np.ndarray] | None = None
+        """The shown motions' song and its browser samples, whole."""
+        self._loaded_audio: tuple[Path, int] | None = None
+        """The song and the timeline length (frames) of the samples the browser holds."""
         self._camera: CameraPose | None = None
         self._follow_from: np.ndarray | None = None
         self._holds = 0
@@ -63,7 +66,7 @@ class Viewport:
             on_play=guarded(self.play),
             on_seek=guarded(self._seek),
             on_speed=guarded(self._speed),
-            on_loop=guarded(lambda loop: self.clock.set_loop(loop)),
+            on_loop=guarded(self._loop),
             on_view=guarded(self._view),
             on_shadows=guarded(lambda on: set_shadows(tab.client.scene, on)),
             on_frame_camera=guarded(self.frame_camera),
@@ -73,7 +76,7 @@ class Viewport:
         )
         self.music = MusicPlayer(tab.client)
         self.panel.set_audio_note(None if self.music.available else UNAVAILABLE_NOTE)
-        self.clock = Clock(self._show_frame, on_wrap=self._wrapped, on_end=self._ended)
+        self.clock = Clock(self._show_frame, on_end=self._ended)
         self._resync = Debouncer(lambda: self.panel.resync(self.clock.frame), delay_s=0.3)
         add_stage(tab.client.scene, shadows=shadows)
 
@@ -173,6 +176,7 @@ class Viewport:
         num_frames = self._lineup.num_frames
         self.panel.set_length(num_frames)
         self.clock.set_length(num_frames)
+        self._load_audio()
 
     def restart(self) -> None:
         """A new condition plays from the start."""
@@ -212,12 +216,28 @@ class Viewport:
         self.panel.set_beats(
             None if music is None else (music.beat_frames, music.tempo_bpm), num_frames=self._lineup.num_frames
         )
-        if music is None:
-            self.music.clear()
+        self._song = None if music is None or samples is None else (music.path, samples)
+        self._load_audio()
+
+    def _load_audio(self) -> None:
+        """The browser holds the song's samples for one turn of the timeline, looping as the picture does, so
+        the two wrap together with no message between them."""
+        if self._song is None:
+            if self._loaded_audio is not None:
+                self.music.clear()
             self._loaded_audio = None
-        elif self._loaded_audio != music.path and samples is not None:
-            self.music.load(samples)
-            self._loaded_audio = music.path
+            return
+        path, samples = self._song
+        num_frames = self._lineup.num_frames
+        if self._loaded_audio != (path, num_frames):
+            self.music.load(samples[: round(num_frames / MOTION_FPS * AUDIO_RATE)], loop=self.panel.loop.value)
+            self._loaded_audio = (path, num_frames)
+            if self.clock.playing:
+                self.music.play(self.clock.seconds, speed=self.clock.speed)
+
+    def _loop(self, loop: bool) -> None:
+        self.clock.set_loop(loop)
+        self.music.set_loop(loop)
 
     def close(self) -> None:
         self._resync.cancel()
@@ -257,9 +277,6 @@ class Viewport:
         self.clock.set_speed(speed)
         if self.clock.playing:
             self.music.play(self.clock.seconds, speed=speed)
-
-    def _wrapped(self) -> None:
-        self.music.play(0.0, speed=self.clock.speed)
 
     def _ended(self) -> None:
         self.music.pause()

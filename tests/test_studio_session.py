@@ -205,6 +205,38 @@ def test_a_beta_typed_right_after_a_selection_edits_the_new_body(session: tuple[
     tab.row_edits.walk_history(redo=False)
 
 
+def test_the_song_loops_in_the_browser_with_the_timeline(
+    session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A restart sent from the server at each wrap of the picture reached the page ≈ 0.3 s late: the page
+    now holds one turn of the timeline's samples and loops them itself."""
+    from studio.audio import AVAILABLE, read_samples
+    from studio.condition_panel import MusicTrack, demo_tracks
+
+    if not AVAILABLE:
+        pytest.skip("viser-audio is not installed")
+    studio, tab = session
+    _generate_short(studio, tab, "a person waves")
+    name, path = next(iter(demo_tracks().items()))
+    song = MusicTrack(name=name, path=path, encoded=studio.model.encode_music(path))
+    viewport = tab.viewport
+    with tab.tab.lock:
+        viewport.use_music(song, read_samples(path, max_seconds=30))
+    seconds = tab.lineup.num_frames / 20
+    assert viewport.music.loaded == (pytest.approx(seconds, abs=1e-4), True)
+    played: list[float] = []
+    monkeypatch.setattr(viewport.music, "play", lambda offset, **_: played.append(offset))
+    viewport.play(True)
+    time.sleep(2.5 * seconds)  # two wraps of the picture
+    assert len(played) == 1  # the one start, and nothing at the wraps
+    viewport.panel.loop.value = False
+    assert viewport.music.loaded == (pytest.approx(seconds, abs=1e-4), False)
+    viewport.panel.loop.value = True
+    with tab.tab.lock:
+        viewport.use_music(None, None)
+    assert viewport.music.loaded is None
+
+
 def _wait(condition: Callable[[], bool], *, what: str) -> None:
     deadline = time.monotonic() + WAIT_S
     while not condition():
