@@ -12,7 +12,7 @@ import viser
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes, shape_name
 from odoriko_core.io import safe_filename
-from odoriko_core.motion import MotionClip, resample
+from odoriko_core.motion import MOTION_FPS, MotionClip, resample
 from studio.bounds import chosen, on_choice
 from studio.jobs import JobContext
 from studio.lineup import Lineup
@@ -64,13 +64,27 @@ class ExportRequest:
     labels: tuple[str, ...]
     soundtrack: Path | None
     """The song every clip danced to, for the MP4; None when they differ or there is none."""
+    soundtrack_offset_s: float = 0.0
+    """Where in the song the clips begin: the in point, when the timeline's range does not start at 0."""
 
 
-def export_request(lineup: Lineup, *, body_model: Callable[[Shape], BodyModel], everyone: bool) -> ExportRequest | None:
-    """The selected body or the whole row as the studio shows them (colours, labels, song); None when
-    none of them has a motion. The caller holds the tab's lock."""
+def export_request(
+    lineup: Lineup,
+    *,
+    body_model: Callable[[Shape], BodyModel],
+    everyone: bool,
+    frames: tuple[int, int] | None = None,
+) -> ExportRequest | None:
+    """The selected body or the whole row as the studio shows them (colours, labels, song), from the in to
+    the out frame of `frames` (None: whole); None when none of them has a motion there. The caller holds
+    the tab's lock."""
+    start, stop = frames if frames is not None else (0, lineup.num_frames - 1)
     chosen = lineup.bodies if everyone else [lineup.selected_body]
-    shown = [(lineup.index(body.uid), body, body.clip) for body in chosen if body.clip is not None]
+    shown = [
+        (lineup.index(body.uid), body, body.clip.slice(start, min(stop + 1, body.clip.num_frames)))
+        for body in chosen
+        if body.clip is not None and start < body.clip.num_frames
+    ]
     if not shown:
         return None
     songs = {body.soundtrack for _, body, _ in shown}
@@ -81,6 +95,7 @@ def export_request(lineup: Lineup, *, body_model: Callable[[Shape], BodyModel], 
         colours=tuple(body.color for _, body, _ in shown),
         labels=tuple(lineup.label(index, body, in_scene=False) for index, body, _ in shown),
         soundtrack=songs.pop() if len(songs) == 1 else None,
+        soundtrack_offset_s=start / MOTION_FPS,
     )
 
 
@@ -104,6 +119,7 @@ def build_export(
         colours=request.colours,
         labels=request.labels,
         soundtrack=request.soundtrack,
+        soundtrack_offset_s=request.soundtrack_offset_s,
         progress=progress,
     )
 

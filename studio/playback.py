@@ -10,8 +10,9 @@ from collections.abc import Callable, Sequence
 
 import viser
 
+from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.motion import MOTION_FPS
-from studio.bounds import on_choice
+from studio.bounds import check_within, on_choice, shown
 
 logger = logging.getLogger(__name__)
 TICK_S = 1.0 / MOTION_FPS
@@ -36,6 +37,8 @@ class Clock:
         self._on_end = on_end
         self._lock = threading.Lock()
         self._num_frames = 1
+        self._range = (0, 0)
+        """The in and out frames (both shown): what plays, loops and exports."""
         self._frame = 0
         self._playing = False
         self._speed = 1.0
@@ -62,17 +65,34 @@ class Clock:
     def seconds(self) -> float:
         return self._frame / MOTION_FPS
 
+    @property
+    def range(self) -> tuple[int, int]:
+        return self._range
+
     def set_length(self, num_frames: int) -> None:
+        """A timeline of another length plays whole again (its in and out points at its ends)."""
         with self._lock:
-            self._num_frames = max(1, int(num_frames))
+            num_frames = max(1, int(num_frames))
+            if num_frames != self._num_frames:
+                self._num_frames, self._range = num_frames, (0, num_frames - 1)
             if self._frame >= self._num_frames:
                 self._rebase(0)
         self._on_frame()
 
+    def set_range(self, start: int, stop: int) -> None:
+        """Play, loop (and export) frames `start` to `stop`; a playhead outside goes to `start`."""
+        with self._lock:
+            stop = min(max(int(stop), 0), self._num_frames - 1)
+            self._range = (min(max(int(start), 0), stop), stop)
+            if not self._range[0] <= self._frame <= self._range[1]:
+                self._rebase(self._range[0])
+        self._on_frame()
+
     def play(self) -> None:
         with self._lock:
-            if self._frame >= self._num_frames - 1 and not self._loop:
-                self._rebase(0)
+            start, stop = self._range
+            if not start <= self._frame < stop or (self._frame >= stop and not self._loop):
+                self._rebase(start)
             else:
                 self._rebase(self._frame)
             self._playing = True
@@ -105,13 +125,14 @@ class Clock:
     def _advance(self) -> tuple[int, bool]:
         """The frame now, and whether playback just ended. Holds the lock."""
         position = self._anchor_frame + (time.monotonic() - self._anchor_time) * MOTION_FPS * self._speed
-        if position < self._num_frames:
+        start, stop = self._range
+        if position < stop + 1:
             return int(position), False
-        if self._loop and self._num_frames > 1:
-            self._rebase(0)
-            return 0, False
+        if self._loop and stop > start:
+            self._rebase(start)
+            return start, False
         self._playing = False
-        return self._num_frames - 1, True
+        return stop, True
 
     def _run(self) -> None:
         while not self._stop.wait(TICK_S / 2):
@@ -165,6 +186,7 @@ class PlaybackPanel:
         pinned: viser.GuiFolderHandle,
         on_play: Callable[[bool], None],
         on_seek: Callable[[int], None],
+        on_range: Callable[[int, int], None],
         on_speed: Callable[[float], None],
         on_loop: Callable[[bool], None],
         on_view: Callable[[], None],
@@ -180,6 +202,14 @@ class PlaybackPanel:
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause all bodies")
             self.scrubber = gui.add_slider(
                 "Frame", min=0, max=1, step=1, initial_value=0, hint="Scrub the timeline (20 frames per second)"
+            )
+            self.range = gui.add_multi_slider(
+                "In / out",
+                min=0,
+                max=1,
+                step=1,
+                initial_value=(0, 1),
+                hint="The frames that play, loop and export (keys I and O set them at the current frame)",
             )
             self.beat_strip = gui.add_html("", visible=False)
             self.time = gui.add_markdown("No motion yet: generate one.")
@@ -214,12 +244,16 @@ class PlaybackPanel:
                 "Frame bodies", icon=viser.Icon.FOCUS_CENTERED, hint="Point the camera at the bodies again"
             )
         # Keys (viser's command palette hotkeys, not taken while a text box has the focus): space plays and
-        # pauses, the arrows step one frame (pausing), Home goes to the first frame.
+        # pauses, the arrows step one frame (pausing), Home and End go to the in and out points, I and O set
+        # them at the current frame.
         self.keys = {
             "space": gui.add_command("Play or pause", description="All bodies", hotkey="space"),
             "arrowleft": gui.add_command("Previous frame", description="Pauses", hotkey="arrowleft"),
             "arrowright": gui.add_command("Next frame", description="Pauses", hotkey="arrowright"),
-            "home": gui.add_command("First frame", hotkey="home"),
+            "home": gui.add_command("In point", description="The first frame that plays", hotkey="home"),
+            "end": gui.add_command("Out point", description="The last frame that plays", hotkey="end"),
+            "I": gui.add_command("Set the in point", description="At the current frame", hotkey="I"),
+            "O": gui.add_command("Set the out point", description="At the current frame", hotkey="O"),
         }
 
         def step(delta: int) -> None:
@@ -231,7 +265,30 @@ class PlaybackPanel:
         self.keys["space"].on_trigger(lambda _: None if self.play.disabled else on_play(self.play.label == "Play"))
         self.keys["arrowleft"].on_trigger(lambda _: step(-1))
         self.keys["arrowright"].on_trigger(lambda _: step(1))
-        self.keys["home"].on_trigger(lambda _: None if self.scrubber.disabled else on_seek(0))
+
+        def set_range(start: int, stop: int) -> None:
+            if not self.scrubber.disabled and start < stop:
+                self.range.value = (start, stop)
+                on_range(start, stop)
+
+        def range_sent(_: viser.GuiEvent) -> None:
+            try:
+                start, stop = (int(check_within(self.range, value, "In / out")) for value in self.range.value)
+                if start > stop:
+                    raise ValueError
+            except (ConditionInputError, TypeError, ValueError):
+                on_refused(f"In / out must be two frames from 0 to {self.range.max:g}, got {shown(self.range.value)}")
+                return
+            on_range(start, stop)
+
+        def current() -> int:
+            return int(self.scrubber.value)
+
+        self.keys["home"].on_trigger(lambda _: None if self.scrubber.disabled else on_seek(self.range.value[0]))
+        self.keys["end"].on_trigger(lambda _: None if self.scrubber.disabled else on_seek(self.range.value[1]))
+        self.keys["I"].on_trigger(lambda _: set_range(current(), self.range.value[1]))
+        self.keys["O"].on_trigger(lambda _: set_range(self.range.value[0], current()))
+        self.range.on_update(lambda event: range_sent(event) if event.client is not None else None)
         self.play.on_click(lambda _: on_play(self.play.label == "Play"))
         self.scrubber.on_update(lambda event: on_seek(int(self.scrubber.value)) if event.client is not None else None)
         on_choice(self.speed, "Speed", lambda speed: on_speed(float(speed.rstrip("×"))), refused=on_refused)
@@ -249,9 +306,12 @@ class PlaybackPanel:
 
     def set_length(self, num_frames: int) -> None:
         """A one-frame timeline is the standing pose before anything is generated: nothing to play."""
-        self.scrubber.max = max(num_frames - 1, 1)
+        last = max(num_frames - 1, 1)
+        if self.scrubber.max != last:
+            self.scrubber.max = self.range.max = last
+            self.range.value = (0, last)
         empty = num_frames <= 1
-        self.play.disabled = self.scrubber.disabled = empty
+        self.play.disabled = self.scrubber.disabled = self.range.disabled = empty
         if empty:
             self.time.content = "No motion yet: generate one."
 

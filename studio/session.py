@@ -407,7 +407,9 @@ class Session:
             self.tab.refuse(str(error))
             return
         with self.tab.lock:
-            request = export_request(self.lineup, body_model=self.body_model, everyone=everyone)
+            request = export_request(
+                self.lineup, body_model=self.body_model, everyone=everyone, frames=self.viewport.clock.range
+            )
         if request is None:
             self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
             return

@@ -53,8 +53,8 @@ class Viewport:
         """One per place in the row, in body order; places beyond the bodies are hidden."""
         self._song: tuple[Path, np.ndarray] | None = None
         """The shown motions' song and its browser samples, whole."""
-        self._loaded_audio: tuple[Path, int] | None = None
-        """The song and the timeline length (frames) of the samples the browser holds."""
+        self._loaded_audio: tuple[Path, tuple[int, int]] | None = None
+        """The song and the in and out frames of the samples the browser holds."""
         self._camera: CameraPose | None = None
         self._follow_from: np.ndarray | None = None
         self._holds = 0
@@ -65,6 +65,7 @@ class Viewport:
             pinned=pinned,
             on_play=guarded(self.play),
             on_seek=guarded(self._seek),
+            on_range=guarded(self._set_range),
             on_speed=guarded(self._speed),
             on_loop=guarded(self._loop),
             on_view=guarded(self._view),
@@ -186,7 +187,7 @@ class Viewport:
     def play(self, play: bool) -> None:
         if play and self._lineup.num_frames > 1:
             self.clock.play()
-            self.music.play(self.clock.seconds, speed=self.clock.speed)
+            self._play_music()
         else:
             self.clock.pause()
             self.music.pause()
@@ -220,20 +221,31 @@ class Viewport:
         self._load_audio()
 
     def _load_audio(self) -> None:
-        """The browser holds the song's samples for one turn of the timeline, looping as the picture does, so
-        the two wrap together with no message between them."""
+        """The browser holds the song's samples from the in point to the out point, looping as the picture
+        does, so the two wrap together with no message between them."""
         if self._song is None:
             if self._loaded_audio is not None:
                 self.music.clear()
             self._loaded_audio = None
             return
         path, samples = self._song
-        num_frames = self._lineup.num_frames
-        if self._loaded_audio != (path, num_frames):
-            self.music.load(samples[: round(num_frames / MOTION_FPS * AUDIO_RATE)], loop=self.panel.loop.value)
-            self._loaded_audio = (path, num_frames)
+        start, stop = self.clock.range
+        if self._loaded_audio != (path, (start, stop)):
+            first, last = (round(frame / MOTION_FPS * AUDIO_RATE) for frame in (start, stop + 1))
+            self.music.load(samples[first:last], loop=self.panel.loop.value)
+            self._loaded_audio = (path, (start, stop))
             if self.clock.playing:
-                self.music.play(self.clock.seconds, speed=self.clock.speed)
+                self._play_music()
+
+    def _play_music(self) -> None:
+        """The song from where the playhead is, counted from the in point, where its samples begin."""
+        self.music.play(max(self.clock.seconds - self.clock.range[0] / MOTION_FPS, 0.0), speed=self.clock.speed)
+
+    def _set_range(self, start: int, stop: int) -> None:
+        self.clock.set_range(start, stop)
+        self._load_audio()
+        if self.clock.playing:
+            self._play_music()
 
     def _loop(self, loop: bool) -> None:
         self.clock.set_loop(loop)
@@ -269,14 +281,14 @@ class Viewport:
     def _seek(self, frame: int) -> None:
         self.clock.seek(frame)
         if self.clock.playing:
-            self.music.play(self.clock.seconds, speed=self.clock.speed)
+            self._play_music()
         else:
             self._resync.trigger()
 
     def _speed(self, speed: float) -> None:
         self.clock.set_speed(speed)
         if self.clock.playing:
-            self.music.play(self.clock.seconds, speed=speed)
+            self._play_music()
 
     def _ended(self) -> None:
         self.music.pause()

@@ -617,6 +617,47 @@ def test_keys_play_pause_and_step_frames(session: tuple[Studio, Session]) -> Non
     wait_for(lambda: viewport.clock.frame == 0)
 
 
+def test_in_and_out_points_set_what_plays_loops_and_exports(session: tuple[Studio, Session]) -> None:
+    """I and O set the range at the current frame, Home and End go to its ends, playback loops inside it,
+    the song's samples are cut to it, and an export holds its frames alone."""
+    from studio.export_panel import export_request
+
+    studio, tab = session
+    _short_condition(tab, "a person waves")
+    tab.conditions.seconds.value = 2.0
+    tab.generate()
+    _settle(studio, tab)
+    keys, viewport = tab.viewport.panel.keys, tab.viewport
+    assert viewport.clock.range == (0, 39) and viewport.panel.range.value == (0, 39)
+    viewport.play(False)
+    viewport.clock.seek(10)
+    trigger_command(tab, keys["I"])
+    _wait(lambda: viewport.clock.range == (10, 39), what="I to set the in point")
+    viewport.clock.seek(19)
+    trigger_command(tab, keys["O"])
+    _wait(lambda: viewport.clock.range == (10, 19), what="O to set the out point")
+    assert viewport.panel.range.value == (10, 19)
+    trigger_command(tab, keys["home"])
+    _wait(lambda: viewport.clock.frame == 10, what="Home to go to the in point")
+    trigger_command(tab, keys["end"])
+    _wait(lambda: viewport.clock.frame == 19, what="End to go to the out point")
+    viewport.play(True)
+    seen = set()
+    deadline = time.monotonic() + 1.6  # three turns of the half-second range
+    while time.monotonic() < deadline:
+        seen.add(viewport.clock.frame)
+        time.sleep(0.01)
+    viewport.play(False)
+    assert min(seen) == 10 and max(seen) == 19 and len(seen) >= 8
+    with tab.tab.lock:
+        request = export_request(tab.lineup, body_model=tab.body_model, everyone=True, frames=viewport.clock.range)
+    assert request is not None and {clip.num_frames for clip in request.clips} == {10}
+    np.testing.assert_array_equal(request.clips[0].body_pose, tab.lineup.bodies[0].clip.body_pose[10:20])
+    assert request.soundtrack_offset_s == pytest.approx(0.5)
+    send_value(tab, viewport.panel.range, (0, 39))  # the page's slider back to the whole clip
+    _wait(lambda: viewport.clock.range == (0, 39), what="the range slider")
+
+
 def test_a_long_generation_lets_another_tabs_short_one_through(session: tuple[Studio, Session]) -> None:
     """Between the denoising steps of one tab's long generation the queue runs another tab's short one,
     on the same worker thread inside the model's re-entrant lock, and both deliver."""
