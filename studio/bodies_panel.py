@@ -11,11 +11,13 @@ from viser import uplot
 
 from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
+from odoriko_core.io import safe_filename
 from studio.arrival import ArrivalOrder
 from studio.bounds import check_chosen, check_within, chosen, on_choice, within
 from studio.lineup import Lineup
 from studio.markup import literal
 from studio.measures import PLOTTED, BodyMeasures, measures_csv, measures_table, plotted
+from studio.plot_image import plot_png
 
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"
@@ -170,8 +172,12 @@ class BodiesPanel:
                 visible=False,
             )
             self.plot_note = gui.add_markdown("", visible=False)
+            self.plot_download = gui.add_button("Download the plot (PNG)", visible=False)
+            self.plot_download.on_click(self._download_plot)
         self._plotted: list[tuple[float, BodyMeasures]] = []
-        self._measured: list[tuple[str, BodyMeasures]] = []
+        self._drawn: tuple[np.ndarray, np.ndarray, str] | None = None
+        """The points the chart shows now and their measure, for the PNG."""
+        self._measured: list[tuple[str, Shape, BodyMeasures]] = []
         self._swept_label = ""
         with gui.add_folder("Takes", expand_by_default=False):
             self.take = gui.add_dropdown(
@@ -255,7 +261,7 @@ class BodiesPanel:
         """The Measures table and, while the row is a β sweep, the chosen measure against that β. Each row
         is (number, title, shape, measures): the table names a body by its number, as the scene labels
         it (a whole title wrapped over four lines of the panel), the CSV by its title."""
-        self._measured = [(title, measures) for _, title, _, measures in rows]
+        self._measured = [(title, shape, measures) for _, title, shape, measures in rows]
         table = [(number, measures) for number, _, _, measures in rows]
         self.measures.content = measures_table(table) if rows else "Generate a motion to measure it."
         self.measures_download.visible = bool(rows)
@@ -268,7 +274,7 @@ class BodiesPanel:
             self._swept_label = beta_label(swept_beta, self._beta_names[swept_beta])
         self.plot_measure.visible = len(self._plotted) >= 2
         if not self.plot_measure.visible:
-            self.plot.visible = self.plot_note.visible = False
+            self.plot.visible = self.plot_note.visible = self.plot_download.visible = False
         self._draw_plot()
 
     def _draw_plot(self) -> None:
@@ -290,10 +296,11 @@ class BodiesPanel:
             "choose another measure to plot."
         )
         self.plot_note.visible = not drawable
-        self.plot.visible = drawable
+        self.plot.visible = self.plot_download.visible = drawable
         if not drawable:
             return
         xs, ys = np.array([beta for beta, _ in points]), np.array([value for _, value in points])
+        self._drawn = (xs, ys, label)
         scales = _plot_scales(xs, ys)
         if self.plot.scales != scales:  # a new range rebuilds the browser's chart: only when the points move
             self.plot.scales = scales
@@ -305,7 +312,18 @@ class BodiesPanel:
 
     def _download_measures(self, event: viser.GuiEvent) -> None:
         if event.client is not None and self._measured:
-            event.client.send_file_download("odoriko_measures.csv", measures_csv(self._measured), save_immediately=True)
+            data = measures_csv(self._measured, beta_names=self._beta_names)
+            event.client.send_file_download("odoriko_measures.csv", data, save_immediately=True)
+
+    def _download_plot(self, event: viser.GuiEvent) -> None:
+        if event.client is not None and self._drawn is not None:
+            xs, ys, label = self._drawn
+            data = plot_png(
+                xs, ys, x_label=self._swept_label, y_label=label, title=f"{label} against {self._swept_label}"
+            )
+            event.client.send_file_download(
+                safe_filename(f"odoriko sweep {label}") + ".png", data, save_immediately=True
+            )
 
     def show_shape(self, shape: Shape) -> None:
         self._shape = shape

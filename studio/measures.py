@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from odoriko_core.body import BodyModel
+from odoriko_core.body import BodyModel, Shape
 from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.evaluation.kinematics import gait_parameters, hip_excursion, jump_height
 from odoriko_core.evaluation.physical import physical_measures
@@ -138,14 +138,23 @@ def measures_table(rows: Sequence[tuple[str, BodyMeasures]]) -> str:
     return "\n".join(gait) + "\n\n" + "\n".join(hips_and_feet)
 
 
-def measures_csv(rows: Sequence[tuple[str, BodyMeasures]]) -> bytes:
-    """The table for a spreadsheet: one row per body, every figure in SI units under its field's name
-    (skate a share, float in cm as the table has it), empty where a measure does not apply."""
+def measures_csv(rows: Sequence[tuple[str, Shape, BodyMeasures]], *, beta_names: Sequence[str]) -> bytes:
+    """The table for a spreadsheet, a sweep's data with it: one row per body, its gender and β, and every
+    figure in SI units under its field's name (skate a share, float in cm as the table has it), empty
+    where a measure does not apply."""
     names = [field.name for field in fields(BodyMeasures)]
+    betas = [f"beta{index}_{name}" for index, name in enumerate(beta_names)]
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["body", *names])
-    for title, measures in rows:
+    writer.writerow(["body", "gender", *betas, *names])
+    for title, shape, measures in rows:
         values = [asdict(measures)[name] for name in names]
-        writer.writerow([title, *("" if v is None or np.isnan(v) else f"{v:.6g}" for v in values)])
+        writer.writerow(
+            [
+                title,
+                shape.gender,
+                *(f"{beta:g}" for beta in shape.betas[: len(betas)]),
+                *("" if v is None or np.isnan(v) else f"{v:.6g}" for v in values),
+            ]
+        )
     return text.getvalue().encode("utf-8")

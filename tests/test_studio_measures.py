@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
 
@@ -62,7 +64,25 @@ def test_the_measures_leave_the_studio_as_csv() -> None:
     walk, still = _walk_and_still()
     body = BodyModel.load(walk.shape.gender)
     walking, standing = measure(walk, body), measure(still, body)
-    rows = list(csv.reader(io.StringIO(measures_csv([("1 · female, β0 +1.0", walking), ("2", standing)]).decode())))
-    assert rows[0][:4] == ["body", "height_m", "stride_m", "cadence_spm"] and len(rows) == 3
-    assert rows[1][0] == "1 · female, β0 +1.0" and float(rows[1][2]) == pytest.approx(walking.stride_m, rel=1e-5)
-    assert rows[2][2] == "" and rows[2][rows[0].index("beat_hits")] == ""
+    names = ("size", "girth")
+    data = measures_csv([("1 · female, β0 +1.0", walk.shape, walking), ("2", still.shape, standing)], beta_names=names)
+    rows = list(csv.reader(io.StringIO(data.decode())))
+    assert rows[0][:7] == ["body", "gender", "beta0_size", "beta1_girth", "height_m", "stride_m", "cadence_spm"]
+    assert len(rows) == 3 and rows[1][:2] == ["1 · female, β0 +1.0", walk.shape.gender]
+    assert float(rows[1][2]) == pytest.approx(walk.shape.betas[0], rel=1e-5)  # a sweep's β beside its measures
+    stride = rows[0].index("stride_m")
+    assert float(rows[1][stride]) == pytest.approx(walking.stride_m, rel=1e-5)
+    assert rows[2][stride] == "" and rows[2][rows[0].index("beat_hits")] == ""
+
+
+def test_the_sweep_plot_leaves_the_studio_as_a_png() -> None:
+    from PIL import Image
+
+    from studio.plot_image import plot_png
+
+    data = plot_png([-2.0, 0.0, 2.0], [1.5, 1.7, 1.9], x_label="β0 size", y_label="height (m)", title="a walk")
+    image = Image.open(io.BytesIO(data))
+    assert image.format == "PNG" and image.size == (960, 600)
+    pixels = np.asarray(image.convert("RGB"))
+    line = np.all(np.abs(pixels.astype(int) - (0x2A, 0x6F, 0x97)) < 30, axis=-1)
+    assert line.sum() > 500  # the line and its points are drawn

@@ -356,8 +356,10 @@ def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Sess
     for axis, values in (("x", xs), ("y", heights)):  # the scales frame the points, with a margin
         low, high = panel.plot.scales[axis]["range"]
         assert low < values.min() and values.max() < high and high - low < 2 * np.ptp(values)
+    assert panel.plot_download.visible  # the PNG offered beside the chart
     panel.plot_measure.value = "beat hits"  # no body of a text motion has beat hits
     assert not panel.plot.visible and panel.plot_note.visible and "0 of these 3" in panel.plot_note.content
+    assert not panel.plot_download.visible
     assert len(panel.plot.data[0]) == 3  # never an empty series: it breaks the browser's chart for good
     panel.plot_measure.value = "height (m)"
     assert panel.plot.visible and not panel.plot_note.visible
