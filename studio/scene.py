@@ -9,6 +9,7 @@ R_j (v − J_j) + p_j, which is SMPL's linear blend skinning without the pose bl
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -57,6 +58,23 @@ def pose_bones(mesh: viser.MeshSkinnedHandle, wxyz: np.ndarray, positions: np.nd
         if move:
             state.position[:] = position
             queue(_messages.SetBonePositionMessage(state.name, state.bone_index, tuple(position)))
+
+
+MAX_SPACING_M = 4.0
+"""The widest lanes: a body that wanders further sideways than this may meet its neighbour's path (a row
+spread wider would be too small on screen to see anyway)."""
+BODY_WIDTH_M = 0.6
+"""A body's width across its lane, shoulders and arms swinging."""
+
+
+def lane_spacing(clips: Sequence[MotionClip | None]) -> float:
+    """Metres between lanes, wide enough that no body's path meets its neighbour's: for each pair of
+    neighbours, how far the right one's pelvis ever goes left of its start and the left one's right of
+    its start, plus a body's width; at least `SPACING_M`, at most `MAX_SPACING_M`. Bodies at heading 0 face
+    +y, and the first body stands on the viewer's left, at the largest x."""
+    sideways = [np.zeros(1) if clip is None else clip.transl[:, 0] - clip.transl[0, 0] for clip in clips]
+    needed = [float(right.max() - left.min()) + BODY_WIDTH_M for left, right in itertools.pairwise(sideways)]
+    return float(np.clip(max(needed, default=SPACING_M), SPACING_M, MAX_SPACING_M))
 
 
 def lane_offsets(count: int, *, spacing: float = SPACING_M) -> np.ndarray:

@@ -21,7 +21,7 @@ from studio.condition_panel import MusicTrack
 from studio.jobs import Debouncer
 from studio.lineup import BodyState, Lineup
 from studio.playback import Clock, PlaybackPanel
-from studio.scene import BodyRig, add_stage, lane_offsets, set_shadows
+from studio.scene import BodyRig, add_stage, lane_offsets, lane_spacing, set_shadows
 from studio.tab import Tab
 
 
@@ -100,7 +100,7 @@ class Viewport:
             uid=body.uid,
             color=body.color,
             label=self._lineup.label(index, body),
-            offset=lane_offsets(len(self._lineup))[index],
+            offset=self._lane_offsets()[index],
             clip=clip,
             frame=self.clock.frame,
             **self.view_options(),
@@ -123,7 +123,7 @@ class Viewport:
     def layout(self) -> None:
         """Place the row again after bodies came or went: a place whose body changed is rebuilt, spare
         places are hidden."""
-        offsets = lane_offsets(len(self._lineup))
+        offsets = self._lane_offsets()
         for index, body in enumerate(self._lineup.bodies):
             if self._rig(index).uid == body.uid:
                 self._rigs[index].set_offset(offsets[index])
@@ -136,6 +136,16 @@ class Viewport:
         for index, body in enumerate(self._lineup.bodies):
             self._rigs[index].set_label(self._lineup.label(index, body))
 
+    def _lane_offsets(self) -> np.ndarray:
+        """The row's lanes, wide enough for the bodies' paths (standard ones when they play in place)."""
+        clips = [None if self.panel.in_place.value else body.clip for body in self._lineup.bodies]
+        return lane_offsets(len(clips), spacing=lane_spacing(clips))
+
+    def fit_lanes(self) -> None:
+        """Move the bodies to lanes that fit their motions now (a new motion may wander further sideways)."""
+        for rig, offset in zip(self._rigs, self._lane_offsets(), strict=False):
+            rig.set_offset(offset)
+
     def shown_label(self, index: int) -> str:
         """The label the scene shows over the body at `index` of the row."""
         return self._rigs[index].label
@@ -145,7 +155,7 @@ class Viewport:
         in place); Follow starts from the row where it stands at the first frame."""
         with self._tab.lock:
             bodies = self._lineup.bodies
-            offsets = lane_offsets(len(bodies))
+            offsets = self._lane_offsets()
             paths = (
                 []
                 if self.panel.in_place.value
@@ -174,6 +184,7 @@ class Viewport:
 
     # ----------------------------------------------------------------------------------------- playback
     def sync_timeline(self) -> None:
+        self.fit_lanes()
         num_frames = self._lineup.num_frames
         self.panel.set_length(num_frames)
         self.clock.set_length(num_frames)
@@ -296,6 +307,7 @@ class Viewport:
 
     def _view(self) -> None:
         with self._tab.lock:
+            self.fit_lanes()  # in place, the paths no longer need room
             options = self.view_options()
             for rig in self._rigs[: len(self._lineup)]:
                 rig.set_overlays(skeleton=options["skeleton"], trajectory=options["trajectory"])

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
+import pytest
 
 
 def test_the_path_camera_keeps_every_step_of_a_walk_in_view() -> None:
@@ -87,3 +90,29 @@ def test_preset_views_stand_outside_the_row_and_keep_it_left_of_the_panel() -> N
                     relative = np.array([x, y, z]) - eye
                     screen_x = (relative @ right) / (relative @ forward) / half_width
                     assert -1.0 < screen_x < 0.4, (view, count, x, screen_x)
+
+
+def test_lanes_widen_until_no_path_meets_its_neighbours() -> None:
+    """Walkers that drift sideways crossed into each other's lanes at the fixed 1.2 m."""
+    from odoriko_core.body import Shape
+    from odoriko_core.motion import MotionClip
+    from studio.scene import BODY_WIDTH_M, MAX_SPACING_M, SPACING_M, lane_offsets, lane_spacing
+
+    def drifting(sideways_m: float) -> MotionClip:
+        transl = np.zeros((40, 3))
+        transl[:, 0] = np.linspace(0.0, sideways_m, 40)
+        transl[:, 1] = np.linspace(0.0, 3.0, 40)
+        return MotionClip(
+            global_orient=np.zeros((40, 3)), body_pose=np.zeros((40, 21, 3)), transl=transl, shape=Shape("female")
+        )
+
+    assert lane_spacing([None, None, None]) == SPACING_M
+    assert lane_spacing([drifting(0.1), drifting(0.1)]) == SPACING_M
+    clips = [drifting(-0.9), drifting(0.8), drifting(0.0)]  # the first drifts right, the second left
+    spacing = lane_spacing(clips)
+    assert spacing == pytest.approx(0.9 + 0.8 + BODY_WIDTH_M)
+    offsets = lane_offsets(3, spacing=spacing)[:, 0]
+    for left, right, (a, b) in zip(clips, clips[1:], itertools.pairwise(offsets), strict=False):
+        nearest = (a + left.transl[:, 0]).min() - (b + right.transl[:, 0]).max()
+        assert nearest >= BODY_WIDTH_M - 1e-9  # never closer than a body's width
+    assert lane_spacing([drifting(-30.0), drifting(30.0)]) == MAX_SPACING_M
