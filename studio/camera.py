@@ -17,10 +17,10 @@ import viser
 
 from studio.scene import SPACING_M, lane_offsets
 
-VIEWS = ("Frame all", "Front", "Side", "Top", "Follow")
+VIEWS = ("Frame all", "Frame selected", "Front", "Side", "Top", "Follow")
 """Frame all: the front, pulled back until every place the bodies reach is in view (a walk's last step
-too). Front, side and top look along the world axes at the whole extent. Follow keeps the front view's
-offset from the row's centre as it travels."""
+too); Frame selected, the same for the selected body alone. Front, side and top look along the world
+axes at the whole extent. Follow keeps the front view's offset from the row's centre as it travels."""
 DEFAULT_FOV = np.radians(75.0)
 """viser's own initial field of view, which the framing views were fitted to."""
 NARROW_FOV = np.radians(5.0)
@@ -71,7 +71,7 @@ def view_pose(view: str, paths: Sequence[np.ndarray], *, count: int, narrow: boo
     centre = (low + high) / 2
     size = high - low
     fov = NARROW_FOV if narrow else DEFAULT_FOV
-    if view in ("Frame all", "Follow") and not narrow:
+    if view in ("Frame all", "Frame selected", "Follow") and not narrow:
         position, look_at = path_camera_pose(paths)
         return CameraPose(position, look_at, fov)
     if view == "Side":

@@ -328,9 +328,12 @@ class Session:
     # ------------------------------------------------------------------------------------------ bodies
     def select(self, uid: int) -> None:
         with self.tab.lock:
-            if self.lineup.find(uid) is not None:
-                self.lineup.selected = uid
-                self._refresh_labels()
+            if self.lineup.find(uid) is None:
+                return
+            self.lineup.selected = uid
+            self._refresh_labels()
+        if self.viewport.panel.camera.value == "Frame selected":
+            self.viewport.frame_camera()
 
     def _rebuild(self) -> None:
         self.viewport.rebuild_all()

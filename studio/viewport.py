@@ -15,7 +15,7 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.motion import MOTION_FPS, MotionClip, ground
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
 from studio.audio import AUDIO_RATE, UNAVAILABLE_NOTE, MusicPlayer
-from studio.camera import VIEWS, CameraPose, follow_pose, view_pose
+from studio.camera import EYE_HEIGHT_M, VIEWS, CameraPose, follow_pose, view_pose
 from studio.camera import apply as apply_camera
 from studio.condition_panel import MusicTrack
 from studio.jobs import Debouncer
@@ -146,6 +146,11 @@ class Viewport:
         for rig, offset in zip(self._rigs, self._lane_offsets(), strict=False):
             rig.set_offset(offset)
 
+    @property
+    def camera(self) -> CameraPose | None:
+        """The pose the chosen view last put the camera in."""
+        return self._camera
+
     def shown_label(self, index: int) -> str:
         """The label the scene shows over the body at `index` of the row."""
         return self._rigs[index].label
@@ -156,12 +161,18 @@ class Viewport:
         with self._tab.lock:
             bodies = self._lineup.bodies
             offsets = self._lane_offsets()
-            paths = (
-                []
-                if self.panel.in_place.value
-                else [body.clip.transl + offsets[index] for index, body in enumerate(bodies) if body.clip is not None]
-            )
             view = self.panel.camera.value if self.panel.camera.value in VIEWS else VIEWS[0]
+            framed = [
+                (index, body)
+                for index, body in enumerate(bodies)
+                if view != "Frame selected" or body.uid == self._lineup.selected
+            ]
+            paths = [
+                body.clip.transl + offsets[index]
+                if body.clip is not None and not self.panel.in_place.value
+                else np.array([[offsets[index][0], 0.0, EYE_HEIGHT_M]])  # its lane
+                for index, body in framed
+            ]
             if view == "Follow":
                 paths = [path[:1] for path in paths]
             self._camera = view_pose(view, paths, count=len(bodies), narrow=bool(self.panel.narrow.value))

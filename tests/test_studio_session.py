@@ -237,6 +237,26 @@ def test_the_song_loops_in_the_browser_with_the_timeline(
     assert viewport.music.loaded is None
 
 
+def test_frame_selected_frames_the_selected_body_alone(session: tuple[Studio, Session]) -> None:
+    studio, tab = session
+    _generate_short(studio, tab, "a person waves")
+    while len(tab.lineup) < 3:
+        tab.row_edits.edit("Add")
+    _settle(studio, tab)
+    tab.viewport.panel.camera.value = "Frame selected"
+    targets = []
+    for body in tab.lineup.bodies:
+        tab.select(body.uid)
+        assert tab.viewport.camera is not None
+        targets.append(tab.viewport.camera.look_at[0])
+    assert targets[0] > targets[1] > targets[2]  # each body's own lane, first on the left (+x)
+    tab.viewport.panel.camera.value = "Frame all"
+    tab.viewport.frame_camera()
+    assert targets[2] < tab.viewport.camera.look_at[0] < targets[0]
+    for _ in range(2):
+        tab.row_edits.walk_history(redo=False)
+
+
 def _wait(condition: Callable[[], bool], *, what: str) -> None:
     deadline = time.monotonic() + WAIT_S
     while not condition():
