@@ -199,9 +199,11 @@ def test_a_beta_typed_right_after_a_selection_edits_the_new_body(session: tuple[
         panel = tab.bodies_panel
         send_value(tab, panel.body, tab.lineup.title(len(tab.lineup) - 1, second))
         send_value(tab, panel.betas[2], value)
-        _wait(lambda value=value: second.shape.betas[2] == value, what=f"β2 = {value} on the selected body")
+        _wait(  # the body takes the value, then the panel shows it again (after the selection's load)
+            lambda value=value: second.shape.betas[2] == value and panel.betas[2].value == value,
+            what=f"β2 = {value} on the selected body and in its slider",
+        )
         assert tab.lineup.selected == second.uid and first.shape.betas[2] == 0.0
-        assert panel.betas[2].value == value
     tab.row_edits.walk_history(redo=False)
 
 
