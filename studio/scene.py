@@ -77,6 +77,17 @@ def lane_spacing(clips: Sequence[MotionClip | None]) -> float:
     return float(np.clip(max(needed, default=SPACING_M), SPACING_M, MAX_SPACING_M))
 
 
+LABEL_HEIGHT_PX = 40.0
+"""A label's two lines and a gap, as the page draws them (viser's labels keep their size on screen)."""
+
+
+def staggered_lift(slot: int, *, metres_per_pixel: float) -> float:
+    """How far the label of the body in `slot` stands above its usual height: every other one by a label's
+    own height, so that neighbours' labels, each as wide as its text whatever the lanes, sit on different
+    lines instead of over each other."""
+    return LABEL_HEIGHT_PX * metres_per_pixel if slot % 2 else 0.0
+
+
 def lane_offsets(count: int, *, spacing: float = SPACING_M) -> np.ndarray:
     """(count, 3) ground offsets in a row centred on the origin, first body on the viewer's left.
 
@@ -251,6 +262,8 @@ class BodyRig:
         self._offset = np.zeros(3)
         self._color = BODY_COLOURS[0]
         self._top = 1.9
+        self._label_lift = 0.0
+        """Metres the label stands above its usual place (every other body's, `staggered_lift`)."""
         self._board: KeypointBoard | None = None
 
     def build(
@@ -320,6 +333,10 @@ class BodyRig:
     def label(self) -> str:
         """The text over the body, as the scene shows it."""
         return "" if self._label is None else self._label.text
+
+    @property
+    def label_position(self) -> np.ndarray:
+        return np.zeros(3) if self._label is None else np.asarray(self._label.position, dtype=np.float64)
 
     def set_label(self, text: str) -> None:
         if self._label is not None:
@@ -405,7 +422,10 @@ class BodyRig:
     def _label_position(self, pelvis: np.ndarray | None, *, highest: float = 0.0) -> np.ndarray:
         """Over the head, and over raised hands (the highest joint, plus a hand's length) when they are up."""
         ground = np.zeros(3) if pelvis is None else np.array([pelvis[0], pelvis[1], 0.0])
-        return self._offset + ground + np.array([0.0, 0.0, max(self._top + 0.15, highest + 0.3)])
+        return self._offset + ground + np.array([0.0, 0.0, max(self._top + 0.15, highest + 0.3) + self._label_lift])
+
+    def set_label_lift(self, metres: float) -> None:
+        self._label_lift = float(metres)
 
     def _ground_path(self) -> np.ndarray:
         assert self._track is not None

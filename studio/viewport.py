@@ -21,7 +21,7 @@ from studio.condition_panel import MusicTrack
 from studio.jobs import Debouncer
 from studio.lineup import BodyState, Lineup
 from studio.playback import Clock, PlaybackPanel
-from studio.scene import BodyRig, add_stage, lane_offsets, lane_spacing, set_shadows
+from studio.scene import BodyRig, add_stage, lane_offsets, lane_spacing, set_shadows, staggered_lift
 from studio.tab import Tab
 
 
@@ -30,6 +30,10 @@ def standing_clip(body: BodyModel, shape: Shape) -> MotionClip:
     orient = matrix_to_axis_angle(torch.tensor(SMPL_REST_TO_WORLD, dtype=torch.float64)).numpy()[None]
     clip = MotionClip(global_orient=orient, body_pose=np.zeros((1, 21, 3)), transl=np.zeros((1, 3)), shape=shape)
     return ground(clip, body, over="first_frame")
+
+
+DEFAULT_IMAGE_HEIGHT_PX = 800
+"""The view's height before the page has reported its own."""
 
 
 class Viewport:
@@ -151,6 +155,10 @@ class Viewport:
         """The pose the chosen view last put the camera in."""
         return self._camera
 
+    def label_position(self, index: int) -> np.ndarray:
+        """Where the label over the body at `index` of the row stands."""
+        return self._rigs[index].label_position
+
     def shown_label(self, index: int) -> str:
         """The label the scene shows over the body at `index` of the row."""
         return self._rigs[index].label
@@ -177,7 +185,23 @@ class Viewport:
                 paths = [path[:1] for path in paths]
             self._camera = view_pose(view, paths, count=len(bodies), narrow=bool(self.panel.narrow.value))
             self._follow_from = self._row_centre(0)
+            self._stagger_labels(np.concatenate(paths))
         apply_camera(self._tab.client, self._camera)
+
+    def _stagger_labels(self, points: np.ndarray) -> None:
+        """Lift every other body's label by a label's height at the distance the camera sees the row from,
+        so neighbours' labels never share a line."""
+        assert self._camera is not None
+        distance = float(np.linalg.norm(points.mean(axis=0) - np.asarray(self._camera.position)))
+        try:
+            height_px = self._tab.client.camera.image_height or DEFAULT_IMAGE_HEIGHT_PX
+        except AssertionError:  # viser asserts that the page has reported its camera: it has not yet
+            height_px = DEFAULT_IMAGE_HEIGHT_PX
+        metres_per_pixel = 2 * distance * np.tan(self._camera.fov / 2) / height_px
+        for slot, rig in enumerate(self._rigs):
+            rig.set_label_lift(staggered_lift(slot, metres_per_pixel=metres_per_pixel))
+        for rig in self._rigs[: len(self._lineup)]:
+            rig.show(self.clock.frame, in_place=self.panel.in_place.value)
 
     def _rig(self, slot: int) -> BodyRig:
         while len(self._rigs) <= slot:

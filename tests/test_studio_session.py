@@ -193,10 +193,10 @@ def test_a_beta_typed_right_after_a_selection_edits_the_new_body(session: tuple[
     tab.row_edits.edit("Add")
     _settle(studio, tab)
     first, second = tab.lineup.bodies[-2], tab.lineup.bodies[-1]
+    panel = tab.bodies_panel
     for attempt in range(5):
         tab.select(first.uid)
         value = round(0.5 + 0.1 * attempt, 1)
-        panel = tab.bodies_panel
         send_value(tab, panel.body, tab.lineup.title(len(tab.lineup) - 1, second))
         send_value(tab, panel.betas[2], value)
         _wait(  # the body takes the value, then the panel shows it again (after the selection's load)
@@ -255,6 +255,14 @@ def test_frame_selected_frames_the_selected_body_alone(session: tuple[Studio, Se
     tab.viewport.panel.camera.value = "Frame all"
     tab.viewport.frame_camera()
     assert targets[2] < tab.viewport.camera.look_at[0] < targets[0]
+    # Neighbours' labels stand a label's height apart (40 px of the page's 800 at the row's distance),
+    # so they never share a line however wide their text.
+    with tab.tab.lock:
+        heights = [tab.viewport.label_position(index)[2] for index in range(3)]
+    pose = tab.viewport.camera
+    distance = float(np.linalg.norm(np.asarray(pose.position) - np.asarray(pose.look_at)))
+    label_m = 40 * 2 * distance * np.tan(pose.fov / 2) / 800
+    assert heights[1] - heights[0] > 0.5 * label_m and heights[1] - heights[2] > 0.5 * label_m
     for _ in range(2):
         tab.row_edits.walk_history(redo=False)
 
