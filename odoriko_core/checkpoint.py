@@ -12,6 +12,7 @@ leaves a half-written checkpoint where a good one was.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import tempfile
@@ -46,6 +47,17 @@ class Checkpoint:
     music_stats: MotionStats
     body_model_id: str
     metadata: dict[str, Any] = field(default_factory=dict)
+
+
+def weights_digest(checkpoint: Checkpoint) -> str:
+    """The first 16 hex digits of a SHA-256 over the weights (names, dtypes, shapes, bytes, in name order):
+    which weights made a motion, the same whatever folder or file they were loaded from."""
+    digest = hashlib.sha256()
+    for name in sorted(checkpoint.state_dict):
+        tensor = checkpoint.state_dict[name].detach().cpu().contiguous()
+        digest.update(f"{name}|{tensor.dtype}|{tuple(tensor.shape)}|".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes() if tensor.numel() else b"")
+    return digest.hexdigest()[:16]
 
 
 def save_checkpoint(checkpoint: Checkpoint, directory: Path) -> None:

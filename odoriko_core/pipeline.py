@@ -30,8 +30,17 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from odoriko_core import __version__
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.checkpoint import DEMO_CHECKPOINT, Checkpoint, CheckpointError, load_checkpoint, save_checkpoint
+from odoriko_core.body.files import licence_note
+from odoriko_core.checkpoint import (
+    DEMO_CHECKPOINT,
+    Checkpoint,
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+    weights_digest,
+)
 from odoriko_core.checks import check_flag, check_integer, check_number, check_seed
 from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.conditions.keypoints import KeypointEncoder
@@ -191,6 +200,13 @@ class Odoriko:
         (the studio's warm-up and a caller) would each build one, and transformers' lazy imports are not
         safe to run from two threads at once."""
         self.body_model_id = self.body("neutral").body_model_id
+        self.provenance = {
+            "checkpoint": "untrained" if checkpoint.metadata.get("untrained") else weights_digest(checkpoint),
+            "software": f"odoriko-studio {__version__}",
+            "body_licence": licence_note(self.body_model_id),
+        }
+        """What every motion made here records beside its condition, and every export writes: which weights,
+        which software, and the licence of the body."""
         if checkpoint.body_model_id != self.body_model_id:
             warnings.warn(
                 f"the checkpoint's β refer to body model {checkpoint.body_model_id!r}, but {self.body_model_id!r} "
@@ -399,6 +415,7 @@ class Odoriko:
             "smoothing": f"{smoothing:g}",
             "cleanup": "raw" if raw else "contacts",
             "body_model": self.body_model_id,
+            **self.provenance,
         }
         return [
             self._decode(features[index], shape, metadata, raw=raw, contact_speed=CONTACT_SPEED)
@@ -536,6 +553,7 @@ class Odoriko:
             "male_probability": f"{male_probability:.3f}",
             "cleanup": "raw" if raw else "contacts",
             "body_model": self.body_model_id,
+            **self.provenance,
         }
         return EstimationResult(
             clip=self._decode(features, shape, metadata, raw=raw, contact_speed=ESTIMATION_CONTACT_SPEED),

@@ -12,6 +12,7 @@ import http.server
 import io
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -29,7 +30,7 @@ from PIL import Image
 import odoriko_core.export.front as front
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.evaluation.physical import physical_measures
-from odoriko_core.export import export_clips, export_to_bytes, load_npz
+from odoriko_core.export import export_clips, export_to_bytes, load_npz, shape_name
 from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle, rotation_about_z
 from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
@@ -177,7 +178,7 @@ def test_bvh_round_trip_reproduces_joint_positions(tmp_path: Path, comparison: t
     bone_lengths = []
     for path, clip, body in zip(paths, clips, models, strict=True):
         text = path.read_text()
-        assert text.startswith("HIERARCHY\nROOT pelvis")
+        assert text.startswith("HIERARCHY\n# odoriko {") and "\nROOT pelvis\n" in text
         assert text.count("End Site") == 5
         assert "Frame Time: 0.05000000" in text
         parsed = bvh_world_joints(text)
@@ -795,3 +796,67 @@ def test_the_studio_exports_at_the_frame_rate_chosen(bodies: dict[str, BodyModel
     film = build_export(request, format="bvh-m", size=(640, 480), beta_names=names, fps=24.0)
     assert b"Frames: 40" in as_made.data and b"Frame Time: 0.05" in as_made.data
     assert b"Frames: 48" in film.data and b"Frame Time: 0.04166667" in film.data
+
+
+def test_every_format_carries_the_provenance_of_its_bodies(tmp_path: Path) -> None:
+    """The condition, the weights' digest, the software and the body's licence, read back from the npz,
+    the BVH's comment, the glTF asset's extras and the MP4's comment tag; a prompt with quotes, braces and
+    a line break stays inside its record."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="MP4 export needs imageio-ffmpeg")
+    from bvh import Bvh
+
+    from odoriko_core.export.provenance import BVH_COMMENT, read_provenance
+    from odoriko_core.pipeline import Odoriko
+
+    model = Odoriko.untrained()
+    prompt = 'a "walk"\nthen } # {'
+    clip = model.generate(text=prompt, shapes=[Shape("female")], num_frames=8, steps=1, seed=5)[0]
+    expected = dict(clip.metadata)
+    assert expected["prompt"] == prompt and expected["seed"] == "5"
+    assert expected["checkpoint"] == "untrained" and expected["software"].startswith("odoriko-studio ")
+    assert "Apache-2.0" in expected["body_licence"]
+    body = model.body("female")
+    written = {
+        format: export_clips(
+            [clip], format=format, path=tmp_path / f"clip.{format}", body_models=[body], size=(64, 48)
+        )[0]
+        for format in ("npz", "bvh", "glb", "mp4")
+    }
+    assert load_npz(written["npz"]).metadata.items() >= expected.items()  # beside its physical measures
+    expected = {key: value for key, value in expected.items() if value}  # the others leave empty fields out
+    assert "music" not in expected and "prompt" in expected
+    text = written["bvh"].read_text()
+    (comment,) = [line for line in text.splitlines() if line.startswith(BVH_COMMENT)]
+
+    def carries(records: list[dict[str, str]]) -> bool:  # the export adds the body's physical measures
+        return len(records) == 1 and records[0].items() >= expected.items()
+
+    assert carries(read_provenance(comment[len(BVH_COMMENT) :]))
+    assert len(Bvh(text).get_joints_names()) == 24  # a reader still sees the skeleton
+    assert carries(pygltflib.GLTF2().load(str(written["glb"])).asset.extras["odoriko"])
+    tags = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(written["mp4"]), "-f", "ffmetadata", "-"],
+        capture_output=True,
+        text=True,
+    ).stdout
+    (tag,) = [line for line in tags.splitlines() if line.startswith("comment=")]
+    unescaped = re.sub(r"\\(.)", r"\1", tag[len("comment=") :])  # ffmetadata escapes \, =, ; and #
+    assert carries(read_provenance(unescaped))
+
+
+def test_files_of_a_dance_are_named_from_its_song_and_glb_nodes_from_each_body(
+    tmp_path: Path, comparison: tuple
+) -> None:
+    clips, models = comparison
+    dance = [replace(clip, metadata={"music": "/songs/happy_electronic_1.ogg", "prompt": ""}) for clip in clips]
+    (path,) = export_clips(dance[:1], format="npz", path=tmp_path, body_models=models[:1])
+    assert path.name == "dance_to_happy_electronic_1.npz"
+    estimated = replace(clips[0], metadata={"estimated_from": "/uploads/jump.mp4"})
+    (path,) = export_clips([estimated], format="npz", path=tmp_path, body_models=models[:1])
+    assert path.name == "estimated_from_jump.npz"
+    gltf = pygltflib.GLTF2.load_from_bytes(export_to_bytes(clips, format="glb", body_models=models).data)
+    names = {node.name for node in gltf.nodes}
+    for index, (clip, body) in enumerate(zip(clips, models, strict=True)):
+        armature = f"b{index + 1}_{shape_name(clip.shape, names=body.data.beta_names)}"
+        assert armature in names and f"{armature}_mesh" in names, names
+        assert clip.shape.gender in armature

@@ -38,6 +38,17 @@ class BodyModelFileError(ValueError):
     """A body-model file is missing, unreadable or not in SMPL's layout."""
 
 
+BUNDLED_BODY_ID_PREFIX = "odoriko-procedural"
+
+
+def licence_note(body_model_id: str) -> str:
+    """What a file made on this body says of the body's licence: the bundled body is the project's own;
+    any other SMPL-layout file is the user's, under its own licence."""
+    if body_model_id.startswith(BUNDLED_BODY_ID_PREFIX):
+        return f"body {body_model_id}: the project's procedural body (Apache-2.0), not derived from SMPL"
+    return f"body {body_model_id}: SMPL-layout files supplied by the user; their own licence applies"
+
+
 @dataclass(frozen=True)
 class BodyModelData:
     """The arrays of one SMPL-layout file, checked for consistent shapes."""

@@ -16,6 +16,7 @@ import torch
 
 from odoriko_core.body.model import BodyModel
 from odoriko_core.export.placement import WORLD_TO_Y_UP
+from odoriko_core.export.provenance import BVH_COMMENT, provenance_json
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix
 from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
@@ -79,7 +80,7 @@ def bvh_text(clip: MotionClip, body: BodyModel, *, metres: bool = False) -> str:
     end_sites = _end_sites(body, betas, rest)
     order = hierarchy_order()
 
-    lines = ["HIERARCHY"]
+    lines = ["HIERARCHY", BVH_COMMENT + provenance_json([clip])]
 
     def write_joint(joint: int, depth: int) -> None:
         indent = "\t" * depth

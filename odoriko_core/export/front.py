@@ -17,10 +17,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from odoriko_core.body.model import BodyModel
-from odoriko_core.body.shape import Shape
 from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export.bvh import bvh_text
 from odoriko_core.export.gltf import glb_bytes
+from odoriko_core.export.names import made_from_stem, shape_name
 from odoriko_core.export.npz import npz_bytes
 from odoriko_core.export.placement import DEFAULT_SPACING, Colour, side_by_side
 from odoriko_core.export.video import DEFAULT_SIZE, write_mp4
@@ -83,17 +83,6 @@ def _as_list(clips: MotionClip | Sequence[MotionClip]) -> list[MotionClip]:
     if not listed:
         raise ValueError("nothing to export: no clips given")
     return listed
-
-
-def shape_name(shape: Shape, *, names: Sequence[str] | None = None) -> str:
-    """A file-name part that tells bodies apart: "female_beta0_2.0_beta1_-1.0", gender and the two largest
-    βs (`Shape.summary`; `names` for the βs, as the studio labels them)."""
-    summary = shape.summary(names=names).replace("β = 0", "beta 0").replace("β", "beta").replace("−", "-")
-    return safe_filename(summary.replace("·", " "))
-
-
-def _default_stem(clips: list[MotionClip]) -> str:
-    return safe_filename(clips[0].metadata.get("prompt", ""))
 
 
 def _prepare(
@@ -199,7 +188,7 @@ def export_clips(
     if Path(path).exists() and not (Path(path).is_dir() or Path(path).is_file()):
         raise ValueError(f"{path} is neither a folder nor a regular file: an export writes files into folders")
     if Path(path).is_dir() or str(path).endswith(("/", os.sep)):
-        folder, stem = Path(path), _default_stem(clips)
+        folder, stem = Path(path), made_from_stem(clips)
     else:
         path = Path(path)
         folder = path.parent
@@ -242,7 +231,7 @@ def export_to_bytes(
     """The export as one in-memory download, named from `name` (else the prompt); several npz/BVH files are
     zipped. The other options are `export_clips`'s."""
     clips = _as_list(clips)
-    stem = safe_filename(name) if name else _default_stem(clips)
+    stem = safe_filename(name) if name else made_from_stem(clips)
     jobs = _prepare(clips, format=format, stem=stem, body_models=body_models, smpl_dir=smpl_dir)
     look = _Look(
         spacing=spacing,

@@ -22,7 +22,9 @@ import torch
 import trimesh
 
 from odoriko_core.body.model import BodyModel
+from odoriko_core.export.names import shape_name
 from odoriko_core.export.placement import WORLD_TO_Y_UP, Colour, body_colours, to_y_up
+from odoriko_core.export.provenance import provenance_record
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
 from odoriko_core.skeleton import NUM_SMPL_JOINTS, SMPL_JOINT_NAMES, SMPL_PARENTS
@@ -158,7 +160,7 @@ def _add_body(
     )
     gltf.nodes.append(
         pygltflib.Node(
-            name=f"{prefix}mesh",
+            name=f"{prefix}{shape_name(clip.shape, names=body.data.beta_names)}_mesh",
             mesh=len(gltf.meshes) - 1,
             skin=len(gltf.skins) - 1,
             extras={
@@ -170,7 +172,8 @@ def _add_body(
         )
     )
     mesh_node = len(gltf.nodes) - 1
-    gltf.nodes.append(pygltflib.Node(name=f"{prefix}armature" if prefix else "armature", children=[first_joint]))
+    armature = f"{prefix}{shape_name(clip.shape, names=body.data.beta_names)}"  # "b2_male_size_2.0"
+    gltf.nodes.append(pygltflib.Node(name=armature, children=[first_joint]))
     # The skinned mesh at the scene's root, beside its armature: its joints place it, and glTF ignores a
     # skinned mesh node's own transform (the validator warns of one under a parent, NODE_SKINNED_MESH_NON_ROOT).
     gltf.scenes[0].nodes.extend([len(gltf.nodes) - 1, mesh_node])
@@ -202,7 +205,7 @@ def glb_bytes(
     """One scene with a skinned, animated body per clip; `offsets` (N, 3) are world-frame placements and
     `colours` their sRGB colours (default: the palette in turn)."""
     gltf = pygltflib.GLTF2(
-        asset=pygltflib.Asset(generator="odoriko_core.export.gltf", version="2.0"),
+        asset=pygltflib.Asset(generator="odoriko_core.export.gltf", version="2.0", extras=provenance_record(clips)),
         scene=0,
         scenes=[pygltflib.Scene(name="odoriko", nodes=[], extras={"source_frame": "z-up world -> y-up (-X, Z, Y)"})],
     )

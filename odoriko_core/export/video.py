@@ -20,6 +20,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from odoriko_core.body.model import BodyModel
 from odoriko_core.export.placement import Colour, body_colours
+from odoriko_core.export.provenance import provenance_json
 from odoriko_core.export.raster import Camera, Floor, rasterize, shade_faces
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.motion.kinematics import clip_vertices
@@ -206,6 +207,7 @@ def write_mp4(
         codec="libx264",
         macro_block_size=1,
         output_params=["-f", "mp4", "-preset", "veryfast", "-movflags", "+faststart"]
+        + ["-metadata", f"comment={provenance_json(clips)}"]
         + _audio_params(soundtrack, soundtrack_offset_s),
         audio_path=None if soundtrack is None else str(soundtrack),
         audio_codec=None if soundtrack is None else "aac",
