@@ -860,3 +860,32 @@ def test_files_of_a_dance_are_named_from_its_song_and_glb_nodes_from_each_body(
         armature = f"b{index + 1}_{shape_name(clip.shape, names=body.data.beta_names)}"
         assert armature in names and f"{armature}_mesh" in names, names
         assert clip.shape.gender in armature
+
+
+def test_a_long_walk_s_mp4_follows_the_row_so_every_body_stays_tall(bodies: dict[str, BodyModel]) -> None:
+    """A fixed camera on a 14 s walk left the bodies 35-87 px tall of 480; the camera now follows the
+    row's centre whenever a body would stand under 150 px, and a short clip keeps its fixed camera."""
+    from odoriko_core.export.placement import side_by_side
+    from odoriko_core.export.video import MIN_BODY_SHARE, frame_cameras
+    from odoriko_core.motion.kinematics import clip_vertices
+
+    frames = 280
+    walks = []
+    for shape in (TALL, SHORT):
+        upright = matrix_to_axis_angle(torch.tensor(SMPL_REST_TO_WORLD, dtype=torch.float64)).numpy()
+        transl = np.stack((np.zeros(frames), np.linspace(0.0, 16.0, frames), np.full(frames, 0.95)), axis=-1)
+        walks.append(MotionClip(np.tile(upright, (frames, 1)), np.zeros((frames, 21, 3)), transl, shape, fps=20.0))
+    models = [bodies[shape.gender] for shape in (TALL, SHORT)]
+    offsets = side_by_side(2)
+    size = (640, 480)
+    cameras = frame_cameras(walks, models, offsets=offsets, size=size)
+    assert len(cameras) == frames and cameras[0] is not cameras[-1]  # it moves
+    for frame in range(0, frames, 40):
+        for clip, body, offset in zip(walks, models, offsets, strict=True):
+            pixels = cameras[frame].project(clip_vertices(clip.slice(frame, frame + 1), body).numpy()[0] + offset)
+            assert np.ptp(pixels[:, 1]) >= MIN_BODY_SHARE * size[1], frame
+            assert 0 <= pixels[:, 0].min() and pixels[:, 0].max() <= size[0]  # inside the frame
+            assert 0 <= pixels[:, 1].min() and pixels[:, 1].max() <= size[1]
+    short = [clip.slice(0, 20) for clip in walks]
+    fixed = frame_cameras(short, models, offsets=offsets, size=size)
+    assert all(camera is fixed[0] for camera in fixed)

@@ -1,5 +1,7 @@
-"""MP4: the clip (or a comparison, side by side) rendered from a fixed camera and encoded by ffmpeg, in
-the studio's colours, with a label over each body and, for a dance, its song as the soundtrack.
+"""MP4: the clip (or a comparison, side by side) rendered and encoded by ffmpeg, in the studio's colours,
+with a label over each body and, for a dance, its song as the soundtrack. The camera is fixed on
+everything the bodies reach, unless that leaves a body under `MIN_BODY_SHARE` of the frame's height (a
+long walk): then it follows the row's centre (`frame_cameras`).
 
 Frames come from `raster.py` (numpy, no OpenGL) at the clip's frame rate; the full SMPL skinning is used,
 pose blend shapes included. ffmpeg is the static binary inside the `imageio-ffmpeg` wheel (the optional
@@ -26,6 +28,11 @@ from odoriko_core.motion.clip import MotionClip
 from odoriko_core.motion.kinematics import clip_vertices
 
 DEFAULT_SIZE = (640, 480)
+MIN_BODY_SHARE = 150 / 480
+"""Of the frame's height, the least a body stands tall when a fixed camera frames the whole clip: below
+it (150 px of 480) two shapes can no longer be told apart, and the camera follows the row instead."""
+FOLLOW_SMOOTHING_S = 1.0
+"""The followed row centre is a moving average over this long: steps and sway do not shake the view."""
 _SKINNING_CHUNK = 32  # frames skinned at once, to bound memory
 _RENDER_THREADS = 4  # frames rasterised at once, at most (and no more than the cores this process may use)
 
@@ -131,17 +138,17 @@ def render_frames(
     or two over each body."""
     if labels and len(labels) != len(clips):
         raise ValueError(f"got {len(labels)} labels for {len(clips)} clips")
-    width, height = size
+    height = size[1]
     shades = [np.array(colour) / 255.0 for colour in body_colours(len(clips), colours)]
     staged = list(zip(clips, bodies, offsets, strict=True))
-    sampled = [_sampled_vertices(clip, body, offset) for clip, body, offset in staged]
-    camera = Camera.framing(np.concatenate(sampled).reshape(-1, 3), width=width, height=height)
-    floor = Floor.seen_by(camera)
+    cameras = frame_cameras(clips, bodies, offsets=offsets, size=size)
+    fixed_floor = Floor.seen_by(cameras[0]) if all(camera is cameras[0] for camera in cameras) else None
     fps = clips[0].fps
     frames = frame_count(clips)
     skinned = [_Skinned(clip, body, offset) for clip, body, offset in staged]
 
-    def render(posed: list[np.ndarray]) -> np.ndarray:
+    def render(posed: list[np.ndarray], camera: Camera) -> np.ndarray:
+        floor = fixed_floor if fixed_floor is not None else Floor.seen_by(camera)
         image = floor.with_shadows(np.array([p[:, :2].mean(0) for p in posed]))
         depth = floor.depth.copy()
         for points, body, shade in zip(posed, bodies, shades, strict=True):
@@ -160,11 +167,46 @@ def render_frames(
         pending: deque[Future[np.ndarray]] = deque()
         for frame in range(frames):  # meshes are looked up here, in order, and rendered in the pool
             posed = [mesh.at(round(frame / fps * mesh.clip.fps)) for mesh in skinned]
-            pending.append(pool.submit(render, posed))
+            pending.append(pool.submit(render, posed, cameras[frame]))
             if len(pending) > 2 * workers:
                 yield pending.popleft().result()
         while pending:
             yield pending.popleft().result()
+
+
+def frame_cameras(
+    clips: Sequence[MotionClip], bodies: Sequence[BodyModel], *, offsets: np.ndarray, size: tuple[int, int]
+) -> list[Camera]:
+    """The camera of each video frame: one fixed camera on everything the bodies reach, or, when that
+    leaves a body under `MIN_BODY_SHARE` of the height, one that frames the row around its centre and
+    moves with that centre over the floor (smoothed over `FOLLOW_SMOOTHING_S`)."""
+    width, height = size
+    staged = list(zip(clips, bodies, offsets, strict=True))
+    sampled = [_sampled_vertices(clip, body, offset) for clip, body, offset in staged]
+    frames = frame_count(clips)
+    fixed = Camera.framing(np.concatenate(sampled).reshape(-1, 3), width=width, height=height)
+    if _smallest_body_px(fixed, sampled) >= MIN_BODY_SHARE * height:
+        return [fixed] * frames
+    fps = clips[0].fps
+    centres = np.zeros((frames, 2))
+    for clip, offset in zip(clips, offsets, strict=True):
+        indices = np.minimum(np.round(np.arange(frames) / fps * clip.fps).astype(int), clip.num_frames - 1)
+        centres += (clip.transl[indices, :2] + np.asarray(offset)[:2]) / len(clips)
+    window = max(1, round(FOLLOW_SMOOTHING_S * fps)) | 1  # odd: centred
+    padded = np.pad(centres, ((window // 2, window // 2), (0, 0)), mode="edge")
+    smoothed = np.stack([np.convolve(padded[:, axis], np.ones(window) / window, mode="valid") for axis in range(2)], 1)
+    relative = []
+    for clip, vertices in zip(clips, sampled, strict=True):
+        sample_frames = np.arange(0, clip.num_frames, max(1, clip.num_frames // 20))[: len(vertices)]
+        video_frames = np.minimum(np.round(sample_frames / clip.fps * fps).astype(int), frames - 1)
+        relative.append(vertices - np.pad(smoothed[video_frames], ((0, 0), (0, 1)))[:, None, :])
+    base = Camera.framing(np.concatenate(relative).reshape(-1, 3), width=width, height=height)
+    return [replace(base, eye=base.eye + np.array([*centre, 0.0])) for centre in smoothed]
+
+
+def _smallest_body_px(camera: Camera, sampled: Sequence[np.ndarray]) -> float:
+    """The least height in pixels any body stands at over its sampled frames, seen by `camera`."""
+    return min(float(np.ptp(camera.project(frame)[:, 1])) for vertices in sampled for frame in vertices)
 
 
 def _audio_params(soundtrack: Path | None, offset_s: float) -> list[str]:
