@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from odoriko_core.model.config import OdorikoConfig
 
 EXPORT_FORMATS = ("npz", "bvh-m", "bvh", "glb", "mp4")  # bvh-m: BVH in metres (Blender's unit); bvh: centimetres
+SKELETON_PRESETS = ("smpl", "mixamo", "ue5", "unity")  # export.skeletons.PRESETS, kept here to parse without torch
 _ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
@@ -108,6 +109,8 @@ def _write(
         soundtrack=soundtrack,
         soundtrack_offset_s=soundtrack_offset_s,
         labels=[body_label(index, clip.shape) for index, clip in enumerate(clips)],
+        skeleton=args.skeleton,
+        in_place=args.in_place,
     ):
         print(path)
 
@@ -570,6 +573,16 @@ def _add_output_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace existing files")
     parser.add_argument(
         "--video-size", type=_video_size, default=(640, 480), help="MP4 width x height (default: 640x480)"
+    )
+    parser.add_argument(
+        "--skeleton",
+        choices=SKELETON_PRESETS,
+        default="smpl",
+        help="GLB and BVH bone names: SMPL's, or a retarget preset's (mixamo, ue5, unity) with a root bone on "
+        "the floor carrying the travel (default: smpl)",
+    )
+    parser.add_argument(
+        "--in-place", action="store_true", help="GLB and BVH: keep the body where its motion began (no travel)"
     )
 
 

@@ -156,10 +156,13 @@ def bvh_world_joints(text: str) -> dict[str, np.ndarray]:
             for channel in channels:
                 if channel.endswith("rotation"):
                     local = local @ elementary(channel[0], values[channel])
+            # A joint with position channels stands where they say (its whole local position), else at its OFFSET.
             offset = np.array(mocap.joint_offset(name))
+            if "Xposition" in values:
+                offset = np.array([values["Xposition"], values["Yposition"], values["Zposition"]])
             parent = mocap.joint_parent(name)
             if parent is None:
-                world[name] = (local, offset + [values["Xposition"], values["Yposition"], values["Zposition"]])
+                world[name] = (local, offset)
             else:
                 parent_rotation, parent_position = world[parent.name]
                 world[name] = (parent_rotation @ local, parent_position + parent_rotation @ offset)
@@ -771,10 +774,11 @@ def test_cli_mp4s_label_bodies_as_the_studio_does(tmp_path: Path, monkeypatch: p
 
 def test_the_cli_offers_every_export_format_in_the_library_s_order() -> None:
     """The CLI keeps its own list (parsing flags must not import the exporters); it must not drift."""
-    from odoriko_core.cli import EXPORT_FORMATS
+    from odoriko_core.cli import EXPORT_FORMATS, SKELETON_PRESETS
     from odoriko_core.export import FORMATS
+    from odoriko_core.export.skeletons import PRESETS
 
-    assert EXPORT_FORMATS == FORMATS
+    assert EXPORT_FORMATS == FORMATS and SKELETON_PRESETS == tuple(PRESETS)
 
 
 def test_the_studio_exports_at_the_frame_rate_chosen(bodies: dict[str, BodyModel]) -> None:
@@ -889,3 +893,77 @@ def test_a_long_walk_s_mp4_follows_the_row_so_every_body_stays_tall(bodies: dict
     short = [clip.slice(0, 20) for clip in walks]
     fixed = frame_cameras(short, models, offsets=offsets, size=size)
     assert all(camera is fixed[0] for camera in fixed)
+
+
+@pytest.mark.parametrize("skeleton", ["mixamo", "ue5", "unity"])
+def test_a_retarget_preset_s_bvh_names_its_bones_and_stands_on_a_floor_root(
+    tmp_path: Path, comparison: tuple, skeleton: str
+) -> None:
+    """Every joint where the SMPL export puts it (within 0.1 mm), under the preset's names, below a root
+    bone on the floor under the pelvis that carries the travel; in place, the root and the body stay."""
+    from odoriko_core.export.bvh import bvh_text
+    from odoriko_core.export.skeletons import PRESETS
+
+    clips, models = comparison
+    clip, body = clips[0], models[0]
+    chosen = PRESETS[skeleton]
+    smpl = bvh_world_joints(bvh_text(clip, body))
+    moving = bvh_world_joints(bvh_text(clip, body, skeleton=skeleton))
+    assert set(moving) == {*chosen.bones, chosen.root}
+    for smpl_name, bone in zip(SMPL_JOINT_NAMES, chosen.bones, strict=True):
+        np.testing.assert_allclose(moving[bone], smpl[smpl_name], atol=1e-4)
+    root = moving[chosen.root]
+    np.testing.assert_allclose(root[:, 2], 0.0, atol=1e-9)  # on the floor
+    np.testing.assert_allclose(root[:, :2], smpl["pelvis"][:, :2], atol=1e-6)  # under the pelvis
+    still = bvh_world_joints(bvh_text(clip, body, skeleton=skeleton, in_place=True))
+    np.testing.assert_allclose(still[chosen.root], np.broadcast_to(root[:1], root.shape), atol=1e-9)
+    np.testing.assert_allclose(
+        still[chosen.bones[0]][:, :2], np.broadcast_to(root[:1, :2], root[:, :2].shape), atol=1e-6
+    )
+    np.testing.assert_allclose(still[chosen.bones[0]][:, 2], smpl["pelvis"][:, 2], atol=1e-6)  # its height kept
+
+
+BLENDER = shutil.which("blender")
+
+
+def _blender_rig(path: Path) -> dict:
+    """The armature Blender's own importer makes of `path` (tests/blender/import_rig.py)."""
+    script = Path(__file__).parent / "blender" / "import_rig.py"
+    run = subprocess.run(
+        [BLENDER, "-b", "--factory-startup", "--python", str(script), "--", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    lines = [line for line in run.stdout.splitlines() if line.startswith("RIG")]
+    assert lines, run.stdout[-2000:] + run.stderr[-2000:]
+    return json.loads(lines[0][3:])
+
+
+@pytest.mark.skipif(BLENDER is None, reason="Blender is not installed (.ci/run installs Debian's)")
+@pytest.mark.parametrize("format", ["glb", "bvh-m"])
+def test_each_retarget_preset_imports_into_blender_with_its_names_and_the_feet_in_place(
+    tmp_path: Path, format: str
+) -> None:
+    """Blender's own importers: the preset's bone names under its root bone, and the feet (ankles and toe
+    bases) where the SMPL export's are, within 1 cm, at two frames of a walk."""
+    from odoriko_core.data.corpus import generate_clip
+    from odoriko_core.export.skeletons import PRESETS
+
+    clip = next(sample for i in range(40) if "walk" in (sample := generate_clip(i, seed=0)).families).clip
+    body = BodyModel.load(clip.shape.gender)
+    rigs = {}
+    for name in PRESETS:
+        (path,) = export_clips([clip], format=format, path=tmp_path / name, body_models=[body], skeleton=name)
+        rigs[name] = _blender_rig(path)
+    feet = [SMPL_JOINT_NAMES.index(joint) for joint in ("left_ankle", "right_ankle", "left_foot", "right_foot")]
+    for name, chosen in PRESETS.items():
+        parents = rigs[name]["parents"]
+        assert set(chosen.bones) <= set(parents), name
+        if chosen.root is not None:
+            assert parents[chosen.root] is None and parents[chosen.bones[0]] == chosen.root
+        for frame in ("1", "10"):
+            for joint in feet:
+                theirs = np.array(rigs[name]["heads"][frame][chosen.bones[joint]])
+                smpl = np.array(rigs["smpl"]["heads"][frame][SMPL_JOINT_NAMES[joint]])
+                assert np.linalg.norm(theirs - smpl) < 0.01, (name, frame, SMPL_JOINT_NAMES[joint])

@@ -1,7 +1,7 @@
 """BVH: the 24-joint SMPL skeleton with the clip's own bone lengths, for Blender, MotionBuilder, Maya.
 
-Conventions (BVH has no comment syntax that importers accept, so they are stated here and in
-docs/export.md): y up, the body facing +z at heading 0 (the frame of `placement.py`); centimetres;
+Conventions (stated here and in docs/export.md; the file itself carries only the provenance line after
+HIERARCHY, which importers read past): y up, the body facing +z at heading 0 (the frame of `placement.py`); centimetres;
 OFFSETs are the shaped rest-pose bone vectors, so a tall body has long bones; the root's OFFSET is zero
 and its position channels carry the pelvis position; rotations are intrinsic Y-X-Z Euler angles in
 degrees (R = Ry · Rx · Rz, the channel order), with yaw outermost so that turning never meets gimbal
@@ -17,6 +17,7 @@ import torch
 from odoriko_core.body.model import BodyModel
 from odoriko_core.export.placement import WORLD_TO_Y_UP
 from odoriko_core.export.provenance import BVH_COMMENT, provenance_json
+from odoriko_core.export.skeletons import preset
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix
 from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
@@ -71,22 +72,40 @@ def _end_sites(body: BodyModel, betas: np.ndarray, rest: np.ndarray) -> dict[int
     return sites
 
 
-def bvh_text(clip: MotionClip, body: BodyModel, *, metres: bool = False) -> str:
+def bvh_text(
+    clip: MotionClip, body: BodyModel, *, metres: bool = False, skeleton: str = "smpl", in_place: bool = False
+) -> str:
     """The clip on its own shaped skeleton as BVH text, in centimetres (the convention of most tools) or,
-    with `metres`, in metres (what Blender's importer assumes, so the body comes in at its GLB size)."""
+    with `metres`, in metres (what Blender's importer assumes, so the body comes in at its GLB size).
+    `skeleton` names the bones after a retarget preset (`skeletons.PRESETS`), whose root bone on the
+    floor carries the travel; `in_place` keeps the body where its motion began."""
+    chosen = preset(skeleton)
     unit = 1.0 if metres else CENTIMETRES_PER_METRE
     betas = clip.shape.betas_array()
     rest = body.rest_joints(betas)[0].numpy()
     end_sites = _end_sites(body, betas, rest)
     order = hierarchy_order()
+    pelvis = (clip.transl + rest[0]) @ WORLD_TO_Y_UP.T  # (T, 3) y-up
+    floor = pelvis * (1.0, 0.0, 1.0)  # the floor point under the pelvis
+    if in_place:
+        floor = np.broadcast_to(floor[:1], floor.shape)
+    height = pelvis * (0.0, 1.0, 0.0)
+    rooted = chosen.root is not None
+    position_channels = ("Xposition", "Yposition", "Zposition")
 
     lines = ["HIERARCHY", BVH_COMMENT + provenance_json([clip])]
+    if rooted:
+        lines += [f"ROOT {chosen.root}", "{", "\tOFFSET 0.000000 0.000000 0.000000"]
+        lines.append(f"\tCHANNELS 6 {' '.join(position_channels + ROTATION_CHANNELS)}")
 
     def write_joint(joint: int, depth: int) -> None:
         indent = "\t" * depth
-        offset = np.zeros(3) if joint == 0 else rest[joint] - rest[SMPL_PARENTS[joint]]
-        channels = ("Xposition", "Yposition", "Zposition") * (joint == 0) + ROTATION_CHANNELS
-        lines.append(f"{indent}{'ROOT' if joint == 0 else 'JOINT'} {SMPL_JOINT_NAMES[joint]}")
+        if joint == 0:  # under a floor root, the pelvis stands at its rest height above it
+            offset = rest[0] * (0.0, 1.0, 0.0) if rooted else np.zeros(3)
+        else:
+            offset = rest[joint] - rest[SMPL_PARENTS[joint]]
+        channels = position_channels * (joint == 0) + ROTATION_CHANNELS
+        lines.append(f"{indent}{'ROOT' if joint == 0 and not rooted else 'JOINT'} {chosen.bones[joint]}")
         lines.append(f"{indent}{{")
         lines.append(f"{indent}\tOFFSET {_numbers(offset * unit)}")
         lines.append(f"{indent}\tCHANNELS {len(channels)} {' '.join(channels)}")
@@ -98,18 +117,22 @@ def bvh_text(clip: MotionClip, body: BodyModel, *, metres: bool = False) -> str:
             lines.append(f"{indent}\t}}")
         lines.append(f"{indent}}}")
 
-    write_joint(0, 0)
+    write_joint(0, int(rooted))
+    if rooted:
+        lines.append("}")
 
     frames = clip.num_frames
     local = np.tile(np.eye(3), (frames, len(SMPL_JOINT_NAMES), 1, 1))
     local[:, 0] = WORLD_TO_Y_UP @ axis_angle_to_matrix(torch.as_tensor(clip.global_orient)).numpy()
     local[:, 1:22] = axis_angle_to_matrix(torch.as_tensor(clip.body_pose)).numpy()
     degrees = np.degrees(continuous_euler(euler_yxz(local)))
-    root_position = (clip.transl + rest[0]) @ WORLD_TO_Y_UP.T * unit
+    # Position channels hold the joint's whole local position (the convention of BVH readers).
+    root_values = np.concatenate((floor * unit, np.zeros((frames, 3))), axis=1)
+    pelvis_position = (height if rooted else floor + height) * unit
     lines.extend(("MOTION", f"Frames: {frames}", f"Frame Time: {1.0 / clip.fps:.8f}"))
     for frame in range(frames):
-        values = np.concatenate((root_position[frame], degrees[frame, order].reshape(-1)))
-        lines.append(_numbers(values))
+        values = np.concatenate((pelvis_position[frame], degrees[frame, order].reshape(-1)))
+        lines.append(_numbers(np.concatenate((root_values[frame], values)) if rooted else values))
     return "\n".join(lines) + "\n"
 
 

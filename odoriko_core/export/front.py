@@ -23,6 +23,7 @@ from odoriko_core.export.gltf import glb_bytes
 from odoriko_core.export.names import made_from_stem, shape_name
 from odoriko_core.export.npz import npz_bytes
 from odoriko_core.export.placement import DEFAULT_SPACING, Colour, side_by_side
+from odoriko_core.export.skeletons import preset
 from odoriko_core.export.video import DEFAULT_SIZE, write_mp4
 from odoriko_core.io import atomic_path, safe_filename
 from odoriko_core.motion.clip import MotionClip
@@ -56,7 +57,7 @@ class ExportedFile:
 
 @dataclass(frozen=True)
 class _Look:
-    """How GLB and MP4 stage a comparison (npz and BVH ignore it)."""
+    """How GLB and MP4 stage a comparison, and how GLB and BVH name and root the skeleton."""
 
     spacing: float = DEFAULT_SPACING
     size: tuple[int, int] = DEFAULT_SIZE
@@ -64,8 +65,11 @@ class _Look:
     labels: tuple[str, ...] = ()
     soundtrack: Path | None = None
     soundtrack_offset_s: float = 0.0
+    skeleton: str = "smpl"
+    in_place: bool = False
 
     def __post_init__(self) -> None:
+        preset(self.skeleton)  # an unknown name is refused before any file is written
         width, height = self.size
         if not (16 <= width <= 4096 and 16 <= height <= 4096):
             raise ValueError(f"video size must be between 16 and 4096 pixels a side, got {width}x{height}")
@@ -136,9 +140,19 @@ def _write(job: _Job, target: Path, *, format: str, look: _Look, progress: Progr
     if format == "npz":
         target.write_bytes(npz_bytes(clip, body_model_id=body.body_model_id))
     elif format in ("bvh", "bvh-m"):
-        target.write_text(bvh_text(clip, body, metres=format == "bvh-m"), encoding="ascii")
+        text = bvh_text(clip, body, metres=format == "bvh-m", skeleton=look.skeleton, in_place=look.in_place)
+        target.write_text(text, encoding="ascii")
     elif format == "glb":
-        target.write_bytes(glb_bytes(job.clips, job.bodies, offsets=offsets, colours=look.colours))
+        target.write_bytes(
+            glb_bytes(
+                job.clips,
+                job.bodies,
+                offsets=offsets,
+                colours=look.colours,
+                skeleton=look.skeleton,
+                in_place=look.in_place,
+            )
+        )
     else:
         write_mp4(
             target,
@@ -170,6 +184,8 @@ def export_clips(
     labels: Sequence[str] = (),
     soundtrack: Path | str | None = None,
     soundtrack_offset_s: float = 0.0,
+    skeleton: str = "smpl",
+    in_place: bool = False,
     progress: Progress | None = None,
 ) -> list[Path]:
     """Write `clips` (one body each; several make a comparison) and return the files written.
@@ -180,8 +196,10 @@ def export_clips(
     `body_models` (one per clip) default to the bundled body, or to the SMPL files in `smpl_dir`.
     `spacing` (metres) separates compared bodies in GLB and MP4, which wear `colours` (sRGB 0–255, one per
     clip; default the palette). The MP4 is `size` (width, height), shows `labels` over the bodies, and
-    plays `soundtrack` (the song of a dance) from `soundtrack_offset_s` when given. `progress` (`Progress`)
-    hears how far the export has got.
+    plays `soundtrack` (the song of a dance) from `soundtrack_offset_s` when given. GLB and BVH name their
+    bones after the retarget preset `skeleton` (`skeletons.PRESETS`: smpl, mixamo, ue5, unity), whose root
+    bone on the floor carries the travel, or keep the body where its motion began with `in_place`.
+    `progress` (`Progress`) hears how far the export has got.
     """
     clips = _as_list(clips)
     extension = _extension(format)
@@ -201,6 +219,8 @@ def export_clips(
         labels=tuple(labels),
         soundtrack=None if soundtrack is None else Path(soundtrack),
         soundtrack_offset_s=soundtrack_offset_s,
+        skeleton=skeleton,
+        in_place=in_place,
     )
     targets = [folder / f"{job.stem}{extension}" for job in jobs]
     existing = [str(target) for target in targets if target.exists()]
@@ -226,6 +246,8 @@ def export_to_bytes(
     labels: Sequence[str] = (),
     soundtrack: Path | str | None = None,
     soundtrack_offset_s: float = 0.0,
+    skeleton: str = "smpl",
+    in_place: bool = False,
     progress: Progress | None = None,
 ) -> ExportedFile:
     """The export as one in-memory download, named from `name` (else the prompt); several npz/BVH files are
@@ -240,6 +262,8 @@ def export_to_bytes(
         labels=tuple(labels),
         soundtrack=None if soundtrack is None else Path(soundtrack),
         soundtrack_offset_s=soundtrack_offset_s,
+        skeleton=skeleton,
+        in_place=in_place,
     )
     extension = _extension(format)
     with tempfile.TemporaryDirectory(prefix="odoriko-export-") as folder:

@@ -25,9 +25,10 @@ from odoriko_core.body.model import BodyModel
 from odoriko_core.export.names import shape_name
 from odoriko_core.export.placement import WORLD_TO_Y_UP, Colour, body_colours, to_y_up
 from odoriko_core.export.provenance import provenance_record
+from odoriko_core.export.skeletons import SkeletonPreset, preset
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
-from odoriko_core.skeleton import NUM_SMPL_JOINTS, SMPL_JOINT_NAMES, SMPL_PARENTS
+from odoriko_core.skeleton import NUM_SMPL_JOINTS, SMPL_PARENTS
 
 INFLUENCES_PER_VERTEX = 4
 
@@ -106,6 +107,8 @@ def _add_body(
     offset: np.ndarray,
     colour: Colour,
     prefix: str,
+    skeleton: SkeletonPreset,
+    in_place: bool,
 ) -> None:
     """Append one body's material, mesh, joint nodes, skin and channels; `offset` (3,) is in the y-up frame.
 
@@ -144,18 +147,26 @@ def _add_body(
         translation = rest[joint] - (rest[parent] if parent >= 0 else 0.0)
         children = [first_joint + child for child, p in enumerate(SMPL_PARENTS) if p == joint]
         gltf.nodes.append(
-            pygltflib.Node(
-                name=f"{prefix}{SMPL_JOINT_NAMES[joint]}", translation=translation.tolist(), children=children
-            )
+            pygltflib.Node(name=f"{prefix}{skeleton.bones[joint]}", translation=translation.tolist(), children=children)
         )
-    inverse_bind = np.tile(np.eye(4, dtype=np.float32), (NUM_SMPL_JOINTS, 1, 1))
-    inverse_bind[:, :3, 3] = -rest
+    joint_nodes, binds = list(range(first_joint, first_joint + NUM_SMPL_JOINTS)), rest
+    top = first_joint
+    if skeleton.root is not None:  # the floor root: last in the skin, so the vertices' joint indices hold
+        root_rest = rest[0] * (1.0, 0.0, 1.0)
+        gltf.nodes[first_joint].translation = (rest[0] - root_rest).tolist()
+        top = len(gltf.nodes)
+        gltf.nodes.append(
+            pygltflib.Node(name=f"{prefix}{skeleton.root}", translation=root_rest.tolist(), children=[first_joint])
+        )
+        joint_nodes, binds = [*joint_nodes, top], np.concatenate((rest, root_rest[None]))
+    inverse_bind = np.tile(np.eye(4, dtype=np.float32), (len(joint_nodes), 1, 1))
+    inverse_bind[:, :3, 3] = -binds
     gltf.skins.append(
         pygltflib.Skin(
             name=f"{prefix}skeleton",
-            joints=list(range(first_joint, first_joint + NUM_SMPL_JOINTS)),
-            skeleton=first_joint,
-            inverseBindMatrices=blob.accessor(inverse_bind.transpose(0, 2, 1).reshape(NUM_SMPL_JOINTS, 16)),
+            joints=joint_nodes,
+            skeleton=top,
+            inverseBindMatrices=blob.accessor(inverse_bind.transpose(0, 2, 1).reshape(len(joint_nodes), 16)),
         )
     )
     gltf.nodes.append(
@@ -173,7 +184,7 @@ def _add_body(
     )
     mesh_node = len(gltf.nodes) - 1
     armature = f"{prefix}{shape_name(clip.shape, names=body.data.beta_names)}"  # "b2_male_size_2.0"
-    gltf.nodes.append(pygltflib.Node(name=armature, children=[first_joint]))
+    gltf.nodes.append(pygltflib.Node(name=armature, children=[top]))
     # The skinned mesh at the scene's root, beside its armature: its joints place it, and glTF ignores a
     # skinned mesh node's own transform (the validator warns of one under a parent, NODE_SKINNED_MESH_NON_ROOT).
     gltf.scenes[0].nodes.extend([len(gltf.nodes) - 1, mesh_node])
@@ -183,7 +194,11 @@ def _add_body(
     local[:, 0] = WORLD_TO_Y_UP @ axis_angle_to_matrix(torch.as_tensor(clip.global_orient)).numpy()
     local[:, 1:22] = axis_angle_to_matrix(torch.as_tensor(clip.body_pose)).numpy()
     rotations = _quaternions_xyzw(local).astype(np.float32)
-    root_track = (to_y_up(clip.transl + rest[0] - offset) + offset).astype(np.float32)
+    pelvis = to_y_up(clip.transl + rest[0] - offset) + offset
+    floor = pelvis * (1.0, 0.0, 1.0)  # the floor point under the pelvis
+    if in_place:
+        floor = np.broadcast_to(floor[:1], floor.shape)
+    height = pelvis * (0.0, 1.0, 0.0)
     times = blob.accessor((np.arange(frames) / clip.fps).astype(np.float32), bounds=True)
 
     def channel(node: int, path: str, values: np.ndarray) -> None:
@@ -194,16 +209,29 @@ def _add_body(
             )
         )
 
-    channel(first_joint, "translation", root_track)
+    if skeleton.root is not None:
+        channel(top, "translation", np.ascontiguousarray(floor, dtype=np.float32))
+        channel(first_joint, "translation", height.astype(np.float32))
+    else:
+        channel(first_joint, "translation", (floor + height).astype(np.float32))
     for joint in range(NUM_SMPL_JOINTS):
         channel(first_joint + joint, "rotation", np.ascontiguousarray(rotations[:, joint]))
 
 
 def glb_bytes(
-    clips: Sequence[MotionClip], bodies: Sequence[BodyModel], *, offsets: np.ndarray, colours: Sequence[Colour] = ()
+    clips: Sequence[MotionClip],
+    bodies: Sequence[BodyModel],
+    *,
+    offsets: np.ndarray,
+    colours: Sequence[Colour] = (),
+    skeleton: str = "smpl",
+    in_place: bool = False,
 ) -> bytes:
     """One scene with a skinned, animated body per clip; `offsets` (N, 3) are world-frame placements and
-    `colours` their sRGB colours (default: the palette in turn)."""
+    `colours` their sRGB colours (default: the palette in turn). `skeleton` names the bones after a
+    retarget preset (`skeletons.PRESETS`), whose root bone on the floor carries the travel; `in_place`
+    keeps each body where its motion began."""
+    chosen = preset(skeleton)
     gltf = pygltflib.GLTF2(
         asset=pygltflib.Asset(generator="odoriko_core.export.gltf", version="2.0", extras=provenance_record(clips)),
         scene=0,
@@ -216,7 +244,18 @@ def glb_bytes(
     placed = zip(clips, bodies, to_y_up(offsets), body_colours(len(clips), colours), strict=True)
     for index, (clip, body, offset, colour) in enumerate(placed):
         prefix = f"b{index + 1}_" if len(clips) > 1 else ""
-        _add_body(gltf, blob, animation, clip=clip, body=body, offset=offset, colour=colour, prefix=prefix)
+        _add_body(
+            gltf,
+            blob,
+            animation,
+            clip=clip,
+            body=body,
+            offset=offset,
+            colour=colour,
+            prefix=prefix,
+            skeleton=chosen,
+            in_place=in_place,
+        )
     gltf.animations.append(animation)
     gltf.buffers.append(pygltflib.Buffer(byteLength=len(blob.data)))
     gltf.set_binary_blob(bytes(blob.data))
