@@ -25,7 +25,7 @@ import torch
 from odoriko_core.pipeline import Odoriko
 from studio.app import Studio
 from studio.condition_panel import demo_tracks
-from studio.export_panel import export_request, submit_export
+from studio.export_panel import ExportChoice, export_request, submit_export
 from studio.session import Session
 from tests.studio_clients import bare_tab, free_port, text_spec
 
@@ -66,7 +66,8 @@ def export(session: Session, format: str) -> None:
     with session.tab.lock:
         request = export_request(session.lineup, body_model=session.body_model, everyone=True)
     assert request is not None
-    submit_export(session.tab, request, format=format, size=(320, 240), beta_names=session.lineup.beta_names)
+    choice = ExportChoice(format=format, size=(320, 240))
+    submit_export(session.tab, request, choice=choice, beta_names=session.lineup.beta_names)
     wait_until(lambda: session.tab.status.content.startswith("Exported"), what=f"the {format} export")
 
 

@@ -22,7 +22,7 @@ from odoriko_core.motion.clip import check_fps
 if TYPE_CHECKING:
     from odoriko_core.model.config import OdorikoConfig
 
-EXPORT_FORMATS = ("npz", "bvh-m", "bvh", "glb", "mp4")  # bvh-m: BVH in metres (Blender's unit); bvh: centimetres
+EXPORT_FORMATS = ("npz", "bvh-m", "bvh", "glb", "fbx", "mp4")  # bvh-m: BVH in metres (Blender's unit); bvh: centimetres
 SKELETON_PRESETS = ("smpl", "mixamo", "ue5", "unity")  # export.skeletons.PRESETS, kept here to parse without torch
 _ASSETS = Path(__file__).resolve().parents[1] / "assets"
 

@@ -11,6 +11,7 @@ import viser
 
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes, shape_name
+from odoriko_core.export.fbx import blender_executable
 from odoriko_core.io import safe_filename
 from odoriko_core.motion import MOTION_FPS, MotionClip, resample
 from studio.bounds import chosen, on_choice
@@ -24,6 +25,7 @@ FORMAT_LABELS = {
     "bvh": "BVH (skeleton animation, centimetres)",
     "bvh-m": "BVH in metres (for Blender)",
     "glb": "GLB (animated skinned mesh)",
+    "fbx": "FBX (through Blender, for engines)",
     "mp4": "MP4 (rendered video)",
 }
 
@@ -32,6 +34,8 @@ def format_label(format: str) -> str:
     label = FORMAT_LABELS.get(format, format)
     if format == "mp4" and importlib.util.find_spec("imageio_ffmpeg") is None:
         label += " · needs imageio-ffmpeg"
+    if format == "fbx" and blender_executable() is None:
+        label += " · needs Blender"
     return label
 
 
@@ -47,9 +51,28 @@ def export_name(clips: Sequence[MotionClip], *, condition: str, beta_names: Sequ
     return safe_filename(f"{condition} {bodies} {unit}")
 
 
+SKELETON_LABELS = {
+    "SMPL": "smpl",
+    "Mixamo (mixamorig:, root)": "mixamo",
+    "Unreal 5 (Manny, root)": "ue5",
+    "Unity Humanoid (root)": "unity",
+}
+"""The retarget presets of `odoriko_core.export.skeletons`, as the panel lists them."""
 VIDEO_SIZES = {"640 × 480": (640, 480), "1280 × 720 (HD)": (1280, 720), "1920 × 1080 (full HD)": (1920, 1080)}
 FRAME_RATES = {"20 fps (as made)": None, "24 fps (film, Blender's default)": 24.0, "30 fps": 30.0, "60 fps": 60.0}
 """The file's frame rate: the clips resampled (`motion.resample`), the same duration, for an editor's scene."""
+
+
+@dataclass(frozen=True)
+class ExportChoice:
+    """What the Export panel asks for: the format, the video's size, the file's frame rate (None: as made),
+    the skeleton preset GLB, BVH and FBX name their bones after, and whether the bodies stay in place."""
+
+    format: str
+    size: tuple[int, int] = (640, 480)
+    fps: float | None = None
+    skeleton: str = "smpl"
+    in_place: bool = False
 
 
 @dataclass(frozen=True)
@@ -102,20 +125,21 @@ def export_request(
 def build_export(
     request: ExportRequest,
     *,
-    format: str,
-    size: tuple[int, int],
+    choice: ExportChoice,
     beta_names: Sequence[str],
-    fps: float | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> ExportedFile:
-    """The download; `fps` resamples the clips to that rate first (None: their own)."""
+    """The download; a chosen frame rate resamples the clips to it first."""
+    fps = choice.fps
     clips = list(request.clips) if fps is None else [resample(clip, fps) for clip in request.clips]
     return export_to_bytes(
         clips,
-        format=format,
+        format=choice.format,
         body_models=list(request.bodies),
-        name=export_name(request.clips, condition=request.condition, beta_names=beta_names, format=format),
-        size=size,
+        name=export_name(request.clips, condition=request.condition, beta_names=beta_names, format=choice.format),
+        size=choice.size,
+        skeleton=choice.skeleton,
+        in_place=choice.in_place,
         colours=request.colours,
         labels=request.labels,
         soundtrack=request.soundtrack,
@@ -128,22 +152,20 @@ def submit_export(
     tab: Tab,
     request: ExportRequest,
     *,
-    format: str,
-    size: tuple[int, int],
+    choice: ExportChoice,
     beta_names: Sequence[str],
-    fps: float | None = None,
 ) -> None:
     """Write the file on the job worker, then hand it to the browser as a download. Each frame is a step
     of the queue: Cancel stops the export there, and other tabs' jobs run between frames."""
 
     def work(context: JobContext) -> ExportedFile:
-        return build_export(request, format=format, size=size, beta_names=beta_names, fps=fps, progress=context.step)
+        return build_export(request, choice=choice, beta_names=beta_names, progress=context.step)
 
     def done(exported: ExportedFile) -> None:
         tab.client.send_file_download(exported.name, exported.data, save_immediately=True)
         tab.set_status(f"Exported {literal(exported.name)} ({len(exported.data) / 1024:.0f} KiB).")
 
-    tab.submit(("export", tab.key), work, done, f"Exporting {len(request.clips)} clip(s) as {format}")
+    tab.submit(("export", tab.key), work, done, f"Exporting {len(request.clips)} clip(s) as {choice.format}")
 
 
 class ExportPanel:
@@ -175,6 +197,16 @@ class ExportPanel:
             initial_value=next(iter(FRAME_RATES)),
             hint="The file's rate: the motion resampled to it, as long as before (an editor's scene rate)",
         )
+        self.skeleton = gui.add_dropdown(
+            "Skeleton",
+            tuple(SKELETON_LABELS),
+            initial_value=next(iter(SKELETON_LABELS)),
+            hint="GLB, BVH and FBX bone names: SMPL's, or an engine's or retargeter's, with a root bone on the "
+            "floor carrying the travel",
+        )
+        self.in_place = gui.add_checkbox(
+            "In place", False, hint="GLB, BVH and FBX: keep each body where its motion began (no travel)"
+        )
         self.selected = gui.add_button("Download selected body", icon=viser.Icon.DOWNLOAD)
         self.everyone = gui.add_button("Download all bodies", icon=viser.Icon.DOWNLOAD, color="gray")
         self.note = gui.add_markdown(
@@ -203,6 +235,7 @@ class ExportPanel:
         on_choice(self.format, "Format", show_size, refused=on_refused)
         on_choice(self.video_size, "Video size", lambda _: None, refused=on_refused)
         on_choice(self.frame_rate, "Frame rate", lambda _: None, refused=on_refused)
+        on_choice(self.skeleton, "Skeleton", lambda _: None, refused=on_refused)
         self.save_project.on_click(lambda _: on_save_project())
         self.open_project.on_upload(
             lambda _: on_open_project(self.open_project.value.name, self.open_project.value.content)
@@ -211,10 +244,12 @@ class ExportPanel:
         self.selected.on_click(lambda _: on_export(False))
         self.everyone.on_click(lambda _: on_export(True))
 
-    def choice(self) -> tuple[str, tuple[int, int], float | None]:
-        """The chosen format, video size and frame rate; a value outside the lists is a `ConditionInputError`."""
-        return (
-            self._labels[chosen(self.format, "Format")],
-            VIDEO_SIZES[chosen(self.video_size, "Video size")],
-            FRAME_RATES[chosen(self.frame_rate, "Frame rate")],
+    def choice(self) -> ExportChoice:
+        """What the controls ask for; a value outside the lists is a `ConditionInputError`."""
+        return ExportChoice(
+            format=self._labels[chosen(self.format, "Format")],
+            size=VIDEO_SIZES[chosen(self.video_size, "Video size")],
+            fps=FRAME_RATES[chosen(self.frame_rate, "Frame rate")],
+            skeleton=SKELETON_LABELS[chosen(self.skeleton, "Skeleton")],
+            in_place=bool(self.in_place.value),
         )

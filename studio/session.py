@@ -405,7 +405,7 @@ class Session:
     # ------------------------------------------------------------------------------------------- export
     def export(self, everyone: bool) -> None:
         try:
-            format, size, fps = self.export_panel.choice()
+            choice = self.export_panel.choice()
         except ConditionInputError as error:
             self.tab.refuse(str(error))
             return
@@ -416,7 +416,7 @@ class Session:
         if request is None:
             self.tab.notify("Nothing to export yet", "Generate or estimate a motion first.", color="yellow")
             return
-        submit_export(self.tab, request, format=format, size=size, beta_names=self.lineup.beta_names, fps=fps)
+        submit_export(self.tab, request, choice=choice, beta_names=self.lineup.beta_names)
 
     # ------------------------------------------------------------------------------------------ tab
     def _mode_changed(self, mode: Mode) -> None:

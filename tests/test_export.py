@@ -584,7 +584,7 @@ def test_bodies_must_match_the_clips(bodies: dict[str, BodyModel]) -> None:
     with pytest.raises(ValueError, match="female clip needs a female body"):
         export_to_bytes(dance_clip(TALL, frames=2), format="npz", body_models=[bodies["male"]])
     with pytest.raises(ValueError, match="format must be one of"):
-        export_to_bytes(dance_clip(TALL, frames=2), format="fbx", body_models=[bodies["female"]])
+        export_to_bytes(dance_clip(TALL, frames=2), format="obj", body_models=[bodies["female"]])
 
 
 def test_bvh_in_metres_is_the_centimetre_file_scaled(tmp_path: Path, comparison: tuple) -> None:
@@ -781,8 +781,9 @@ def test_the_cli_offers_every_export_format_in_the_library_s_order() -> None:
     assert EXPORT_FORMATS == FORMATS and SKELETON_PRESETS == tuple(PRESETS)
 
 
-def test_the_studio_exports_at_the_frame_rate_chosen(bodies: dict[str, BodyModel]) -> None:
-    from studio.export_panel import FRAME_RATES, ExportRequest, build_export
+def test_the_studio_exports_at_the_frame_rate_and_on_the_skeleton_chosen(bodies: dict[str, BodyModel]) -> None:
+    from odoriko_core.export.skeletons import PRESETS
+    from studio.export_panel import FRAME_RATES, SKELETON_LABELS, ExportChoice, ExportRequest, build_export
 
     clip = dance_clip(TALL, frames=40)
     request = ExportRequest(
@@ -794,12 +795,13 @@ def test_the_studio_exports_at_the_frame_rate_chosen(bodies: dict[str, BodyModel
         soundtrack=None,
     )
     names = ("size", "weight", *(f"β{index}" for index in range(2, 10)))
-    as_made = build_export(
-        request, format="bvh-m", size=(640, 480), beta_names=names, fps=FRAME_RATES["20 fps (as made)"]
-    )
-    film = build_export(request, format="bvh-m", size=(640, 480), beta_names=names, fps=24.0)
+    as_made = build_export(request, choice=ExportChoice("bvh-m", fps=FRAME_RATES["20 fps (as made)"]), beta_names=names)
+    film = build_export(request, choice=ExportChoice("bvh-m", fps=24.0), beta_names=names)
     assert b"Frames: 40" in as_made.data and b"Frame Time: 0.05" in as_made.data
     assert b"Frames: 48" in film.data and b"Frame Time: 0.04166667" in film.data
+    assert set(SKELETON_LABELS.values()) == set(PRESETS)
+    unreal = build_export(request, choice=ExportChoice("bvh-m", skeleton="ue5"), beta_names=names)
+    assert b"ROOT root\n" in unreal.data and b"JOINT pelvis\n" in unreal.data and b"thigh_l" in unreal.data
 
 
 def test_every_format_carries_the_provenance_of_its_bodies(tmp_path: Path) -> None:
@@ -941,12 +943,13 @@ def _blender_rig(path: Path) -> dict:
 
 
 @pytest.mark.skipif(BLENDER is None, reason="Blender is not installed (.ci/run installs Debian's)")
-@pytest.mark.parametrize("format", ["glb", "bvh-m"])
+@pytest.mark.parametrize("format", ["glb", "bvh-m", "fbx"])
 def test_each_retarget_preset_imports_into_blender_with_its_names_and_the_feet_in_place(
     tmp_path: Path, format: str
 ) -> None:
     """Blender's own importers: the preset's bone names under its root bone, and the feet (ankles and toe
-    bases) where the SMPL export's are, within 1 cm, at two frames of a walk."""
+    bases) where the SMPL export's are, within 1 cm, at two frames of a walk; an FBX's where the SMPL GLB's
+    are (Blender wrote it from the GLB)."""
     from odoriko_core.data.corpus import generate_clip
     from odoriko_core.export.skeletons import PRESETS
 
@@ -956,6 +959,10 @@ def test_each_retarget_preset_imports_into_blender_with_its_names_and_the_feet_i
     for name in PRESETS:
         (path,) = export_clips([clip], format=format, path=tmp_path / name, body_models=[body], skeleton=name)
         rigs[name] = _blender_rig(path)
+    baseline = rigs["smpl"]
+    if format == "fbx":
+        (path,) = export_clips([clip], format="glb", path=tmp_path / "smpl", body_models=[body])
+        baseline = _blender_rig(path)
     feet = [SMPL_JOINT_NAMES.index(joint) for joint in ("left_ankle", "right_ankle", "left_foot", "right_foot")]
     for name, chosen in PRESETS.items():
         parents = rigs[name]["parents"]
@@ -965,5 +972,13 @@ def test_each_retarget_preset_imports_into_blender_with_its_names_and_the_feet_i
         for frame in ("1", "10"):
             for joint in feet:
                 theirs = np.array(rigs[name]["heads"][frame][chosen.bones[joint]])
-                smpl = np.array(rigs["smpl"]["heads"][frame][SMPL_JOINT_NAMES[joint]])
+                smpl = np.array(baseline["heads"][frame][SMPL_JOINT_NAMES[joint]])
                 assert np.linalg.norm(theirs - smpl) < 0.01, (name, frame, SMPL_JOINT_NAMES[joint])
+
+
+def test_fbx_without_blender_is_one_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ODORIKO_BLENDER", str(tmp_path / "no-blender"))
+    clip = dance_clip(TALL, frames=4)
+    with pytest.raises(RuntimeError, match="FBX export needs Blender"):
+        export_clips([clip], format="fbx", path=tmp_path / "out.fbx", body_models=[BodyModel.load("female")])
+    assert not list(tmp_path.iterdir())  # nothing left behind

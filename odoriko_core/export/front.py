@@ -19,6 +19,7 @@ from pathlib import Path
 from odoriko_core.body.model import BodyModel
 from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export.bvh import bvh_text
+from odoriko_core.export.fbx import fbx_from_glb
 from odoriko_core.export.gltf import glb_bytes
 from odoriko_core.export.names import made_from_stem, shape_name
 from odoriko_core.export.npz import npz_bytes
@@ -33,13 +34,14 @@ MEDIA_TYPES = {
     "bvh-m": "text/plain",
     "bvh": "text/plain",
     "glb": "model/gltf-binary",
+    "fbx": "application/octet-stream",
     "mp4": "video/mp4",
 }
 FORMATS = tuple(MEDIA_TYPES)
 """bvh-m is BVH in metres: Blender's importer reads BVH units as metres, so a centimetre file comes in at
-100 times the GLB's size."""
+100 times the GLB's size. fbx is written by Blender from the GLB (`fbx.py`)."""
 _ONE_FILE_PER_BODY = ("npz", "bvh", "bvh-m")  # formats with no place for a second body
-_WITH_METADATA = ("npz", "glb")  # formats that carry the clip's metadata, its physical measures among it
+_WITH_METADATA = ("npz", "glb", "fbx")  # formats that carry the clip's metadata, its physical measures among it
 
 
 def _extension(format: str) -> str:
@@ -142,17 +144,14 @@ def _write(job: _Job, target: Path, *, format: str, look: _Look, progress: Progr
     elif format in ("bvh", "bvh-m"):
         text = bvh_text(clip, body, metres=format == "bvh-m", skeleton=look.skeleton, in_place=look.in_place)
         target.write_text(text, encoding="ascii")
-    elif format == "glb":
-        target.write_bytes(
-            glb_bytes(
-                job.clips,
-                job.bodies,
-                offsets=offsets,
-                colours=look.colours,
-                skeleton=look.skeleton,
-                in_place=look.in_place,
-            )
+    elif format in ("glb", "fbx"):
+        glb = glb_bytes(
+            job.clips, job.bodies, offsets=offsets, colours=look.colours, skeleton=look.skeleton, in_place=look.in_place
         )
+        if format == "glb":
+            target.write_bytes(glb)
+        else:
+            fbx_from_glb(glb, target, fps=clip.fps)
     else:
         write_mp4(
             target,
