@@ -737,6 +737,7 @@ def test_a_clip_resampled_to_an_editor_s_rate_keeps_its_duration_and_its_poses()
 
 def test_cli_export_writes_bvh_at_the_frame_rate_asked(tmp_path: Path) -> None:
     from odoriko_core.cli import main
+    from odoriko_core.export.bvh import bvh_text
     from odoriko_core.export.npz import npz_bytes
 
     (tmp_path / "clip.npz").write_bytes(npz_bytes(dance_clip(TALL, frames=40), body_model_id="test"))
@@ -757,6 +758,13 @@ def test_cli_export_writes_bvh_at_the_frame_rate_asked(tmp_path: Path) -> None:
     )
     text = (tmp_path / "at30.bvh").read_text()
     assert "Frames: 60" in text and "Frame Time: 0.0333333" in text
+    # The same motion at matching times: every 0.1 s is frame 2k at 20 fps and frame 3k at 30 (metres: x100
+    # undoes the helper's centimetres).
+    at20 = bvh_world_joints(bvh_text(dance_clip(TALL, frames=40), BodyModel.load("female"), metres=True))
+    at30 = bvh_world_joints(text)
+    for name in ("pelvis", "left_foot", "right_wrist"):
+        error = np.abs(at30[name][0:60:3] - at20[name][0:40:2]).max() * 100
+        assert error < 1e-3, (name, error)
 
 
 def test_cli_mp4s_label_bodies_as_the_studio_does(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
