@@ -9,6 +9,7 @@ they fail instead.
 from __future__ import annotations
 
 import contextlib
+import csv
 import io
 import os
 import re
@@ -508,9 +509,43 @@ def test_measures_sweep_plot_undo_and_project(tab, tmp_path) -> None:  # noqa: A
     x_min, x_max = page.evaluate(UPLOT_STATE)[0]["x"]
     assert x_min < -2.0 and x_max > 2.0
 
+    # The measures leave as CSV: one row per body with its β, the figures the plot draws.
+    with page.expect_download(timeout=TIMEOUT_S * 1000) as download:
+        click_when_settled(page.get_by_role("button", name="Download the measures (CSV)"))
+    rows = list(csv.DictReader(io.StringIO(Path(download.value.path()).read_text())))
+    assert [float(row["beta0_size"]) for row in rows] == pytest.approx([-2.0, 0.0, 2.0])
+    assert [float(row["height_m"]) for row in rows] == pytest.approx(list(heights), rel=1e-5)
+
     before_sweep = 2
     click_when_settled(page.get_by_role("button", name="Undo", exact=True))
     wait_until(lambda: len(session.lineup.bodies) == before_sweep, what="the row before the sweep")
+    click_when_settled(page.get_by_role("button", name="Redo", exact=True))  # the sweep again, then not
+    wait_until(lambda: len(session.lineup.bodies) == 3, what="the sweep brought back by Redo")
+    page.get_by_text(re.compile(r"^Redone: Sweep of β0 size over 3 bodies")).wait_for(timeout=TIMEOUT_S * 1000)
+    click_when_settled(page.get_by_role("button", name="Undo", exact=True))
+    wait_until(lambda: len(session.lineup.bodies) == before_sweep, what="the row before the sweep, again")
+
+    # Keys, pressed in the page with no control focused: Space plays and pauses, → steps one frame.
+    page.evaluate("document.activeElement && document.activeElement.blur()")
+    playing = session.viewport.clock.playing
+    page.keyboard.press("Space")
+    wait_until(lambda: session.viewport.clock.playing != playing, what="Space to toggle playback")
+    if session.viewport.clock.playing:
+        page.keyboard.press("Space")
+        wait_until(lambda: not session.viewport.clock.playing, what="Space to pause")
+    frame = session.viewport.clock.frame
+    page.keyboard.press("ArrowRight")
+    wait_until(lambda: session.viewport.clock.frame == frame + 1, what="→ to step one frame")
+
+    # A β typed right after choosing another body edits that body (viser handles the two values on a pool
+    # of threads; the selection's loading of the new body's shape overwrote the typed value).
+    other = next(body for body in session.lineup.bodies if body.uid != session.lineup.selected)
+    choose(page, "Selected", session.lineup.title(session.lineup.index(other.uid), other))
+    set_number(page, f"β2 {session.lineup.beta_names[2]}", 0.7)
+    wait_until(lambda: other.shape.betas[2] == pytest.approx(0.7), what="β2 on the body just selected")
+    assert session.lineup.selected == other.uid
+    click_when_settled(page.get_by_role("button", name="Undo", exact=True))
+    wait_until(lambda: session.lineup.find(other.uid).shape.betas[2] == 0.0, what="the edit undone")
 
     def row_state() -> list[tuple]:
         return [
