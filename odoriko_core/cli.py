@@ -10,7 +10,7 @@ import dataclasses
 import math
 import os
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -20,7 +20,7 @@ from odoriko_core.io import interrupt_on_sigterm
 from odoriko_core.motion.clip import check_fps
 
 if TYPE_CHECKING:
-    from odoriko_core.model.config import OdorikoConfig
+    pass
 
 EXPORT_FORMATS = ("npz", "bvh-m", "bvh", "glb", "fbx", "mp4")  # bvh-m: BVH in metres (Blender's unit); bvh: centimetres
 SKELETON_PRESETS = ("smpl", "mixamo", "ue5", "unity")  # export.skeletons.PRESETS, kept here to parse without torch
@@ -198,6 +198,7 @@ def _train(args: argparse.Namespace) -> int:
     from odoriko_core.conditions import TextEncoder
     from odoriko_core.model.config import OdorikoConfig
     from odoriko_core.training import TrainConfig, Trainer, init_distributed, load_prepared, prepare, save_prepared
+    from odoriko_core.training.run_config import config_of_run
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     # the run's settings are checked before any data is read
@@ -236,7 +237,7 @@ def _train(args: argparse.Namespace) -> int:
         generator = dataclasses.replace(model_config.generator, frames_per_token=args.frames_per_token)
         model_config = dataclasses.replace(model_config, generator=generator)
     init_from = None if args.init_from is None else load_checkpoint(Path(args.init_from))
-    model_config = _config_of_run(
+    model_config = config_of_run(
         Path(args.out),
         requested=model_config,
         init_from=None if init_from is None else init_from.config,
@@ -309,44 +310,6 @@ def _attach_partner_corpus(data: object, samples: list, args: argparse.Namespace
         if int(os.environ.get("RANK", "0")) == 0:
             save_partners(partners, partner_dir / CACHE_NAME, key=key)
     attach_partners(data, partners)
-
-
-def _config_of_run(
-    out_dir: Path,
-    *,
-    requested: OdorikoConfig,
-    init_from: OdorikoConfig | None = None,
-    estimator_changes: Mapping[str, object] | None = None,
-) -> OdorikoConfig:
-    """A resumed run keeps the model it began with, so that a default changed since does not orphan it;
-    a new run from `init_from` keeps that checkpoint's estimator, whose weights it starts from, with
-    `estimator_changes` (--proportion-norm, --proportion-shape-head) replacing those fields of it.
-
-    The flags name the generator (--config, --frames-per-token), which must match the run's; the
-    estimator is the run's own (runs begun before `proportion_norm` existed keep their LayerNorm). A warm
-    start into another estimator config would load its weights under another scaling of the proportions
-    (the tensors have the same shapes, so nothing would complain).
-    """
-    changes = dict(estimator_changes or {})
-    meta_path = out_dir / "training_state.json"
-    if not meta_path.is_file():
-        estimator = requested.estimator if init_from is None else init_from.estimator
-        return dataclasses.replace(requested, estimator=dataclasses.replace(estimator, **changes))
-    import json
-
-    from odoriko_core.model.config import OdorikoConfig
-
-    saved = OdorikoConfig.from_dict(json.loads(meta_path.read_text())["model_config"])
-    if saved.generator != requested.generator:
-        raise ValueError(f"{out_dir} holds a run of another generator config; use a new --out")
-    differing = {
-        name: getattr(saved.estimator, name)
-        for name, value in changes.items()
-        if getattr(saved.estimator, name) != value
-    }
-    if differing:
-        raise ValueError(f"{out_dir} holds a run whose estimator has {differing}; use a new --out")
-    return saved
 
 
 def _evaluate(args: argparse.Namespace) -> int:

@@ -13,13 +13,13 @@ import torch
 from safetensors.torch import load_file
 from training_fixtures import TINY_MODEL, TINY_TRAINING, tiny_samples
 
-from odoriko_core.cli import _config_of_run
 from odoriko_core.conditions import TextEncoder
 from odoriko_core.model.config import OdorikoConfig
 from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.training import Trainer, load_prepared, prepare, save_prepared
 from odoriko_core.training.batching import estimation_batch, generation_batch
+from odoriko_core.training.run_config import config_of_run
 from odoriko_core.training.trainer import LOW_NOISE_TIMESTEPS, TrainConfig, learning_rate_at
 
 TESTS = Path(__file__).resolve().parent
@@ -315,7 +315,7 @@ def test_a_run_saved_before_a_config_field_existed_resumes_as_it_began(data, tmp
     today = dataclasses.replace(
         TINY_MODEL, estimator=dataclasses.replace(TINY_MODEL.estimator, proportion_norm="batch")
     )
-    config = _config_of_run(tmp_path, requested=today)
+    config = config_of_run(tmp_path, requested=today)
     assert config == TINY_MODEL
     resumed = Trainer(
         data, model_config=config, train_config=TINY_TRAINING, out_dir=tmp_path, body_model_id="odoriko-procedural-v1"
@@ -323,24 +323,24 @@ def test_a_run_saved_before_a_config_field_existed_resumes_as_it_began(data, tmp
     assert resumed.resume() and resumed.step == 2
     wider = dataclasses.replace(TINY_MODEL, generator=dataclasses.replace(TINY_MODEL.generator, frames_per_token=4))
     with pytest.raises(ValueError, match="another generator config"):
-        _config_of_run(tmp_path, requested=wider)
-    assert _config_of_run(tmp_path / "new", requested=today) == today
+        config_of_run(tmp_path, requested=wider)
+    assert config_of_run(tmp_path / "new", requested=today) == today
     # A new run warm-started from a checkpoint keeps that checkpoint's estimator (its weights' scaling).
-    assert _config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL) == TINY_MODEL
+    assert config_of_run(tmp_path / "new", requested=today, init_from=TINY_MODEL) == TINY_MODEL
     # --proportion-norm and --proportion-shape-head replace those fields of the checkpoint's estimator, and
     # cannot change a resumed run's.
-    chosen = _config_of_run(
+    chosen = config_of_run(
         tmp_path / "new", requested=today, init_from=TINY_MODEL, estimator_changes={"proportion_norm": "batch"}
     )
     assert chosen == dataclasses.replace(TINY_MODEL, estimator=today.estimator)
-    direct = _config_of_run(
+    direct = config_of_run(
         tmp_path / "new", requested=today, init_from=TINY_MODEL, estimator_changes={"proportion_shape_head": True}
     )
     assert direct.estimator == dataclasses.replace(TINY_MODEL.estimator, proportion_shape_head=True)
     for changes in ({"proportion_norm": "batch"}, {"proportion_shape_head": True}):
         with pytest.raises(ValueError, match="holds a run whose estimator has"):
-            _config_of_run(tmp_path, requested=TINY_MODEL, estimator_changes=changes)
-    assert _config_of_run(tmp_path, requested=TINY_MODEL, estimator_changes={"proportion_norm": "layer"}) == TINY_MODEL
+            config_of_run(tmp_path, requested=TINY_MODEL, estimator_changes=changes)
+    assert config_of_run(tmp_path, requested=TINY_MODEL, estimator_changes={"proportion_norm": "layer"}) == TINY_MODEL
 
 
 def test_warm_start_copies_what_fits_and_reports_the_rest(data, tmp_path: Path) -> None:
