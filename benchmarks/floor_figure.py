@@ -19,9 +19,9 @@ import torch
 from PIL import Image, ImageDraw
 
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.evaluation.physical import SKATE_SPEED, physical_measures
 from odoriko_core.motion import MotionClip, clip_joints, clip_vertices
 from odoriko_core.motion.contacts import ANKLES, TOES, FootContacts, foot_contacts, foot_vertex_ids, stances
+from odoriko_core.motion.physical import SKATE_SPEED, physical_measures
 from odoriko_core.pipeline import Odoriko
 
 PROMPT = "a person walks forward"

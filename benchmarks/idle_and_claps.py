@@ -17,8 +17,8 @@ import torch
 
 from odoriko_core.body import Shape
 from odoriko_core.data.corpus.captions import FRAMES, IDLE_PHRASES, PHRASES
-from odoriko_core.evaluation.kinematics import pelvis_range, travel
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.biomechanics import pelvis_range, travel
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.skeleton import SMPL_JOINT_NAMES
 

@@ -18,7 +18,7 @@ CHILD = """
 import json, resource, sys, tempfile, time
 import numpy as np
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.evaluation.physical import physical_measures
+from odoriko_core.motion.physical import physical_measures
 from odoriko_core.export import export_clips
 from odoriko_core.motion import MotionClip
 

@@ -3,7 +3,7 @@
 For each family, two bodies of different shape (a short woman, a tall heavy man) perform it in the
 corpus (its generators, one random stream) and in the model (one prompt, locked noise, several seeds),
 once with `raw=True` and once with the default cleanup. Prints, as markdown, the medians over clips of
-the `evaluation.physical` measures (by the code of `odoriko evaluate`'s physical section), the seam pop
+the `motion.physical` measures (by the code of `odoriko evaluate`'s physical section), the seam pop
 of long walks, the cleanup's cost, and issue 39's targets with the figures that meet them or not.
 
     python benchmarks/physical_table.py --seeds 10   # docs/results.md, about 4 minutes on one thread
@@ -23,7 +23,6 @@ from odoriko_core.data.corpus.generate import FAMILIES
 from odoriko_core.data.corpus.music import track
 from odoriko_core.data.corpus.solve import solve
 from odoriko_core.data.corpus.subject import make_subject
-from odoriko_core.evaluation.physical import PhysicalMeasures, physical_measures
 from odoriko_core.evaluation.results.physical import (
     FLOAT_LIMIT_CM,
     LEGEND,
@@ -38,6 +37,7 @@ from odoriko_core.evaluation.results.physical import (
 )
 from odoriko_core.motion import MOTION_FPS, MotionClip
 from odoriko_core.motion.cleanup import clean_contacts
+from odoriko_core.motion.physical import PhysicalMeasures, physical_measures
 from odoriko_core.pipeline import Odoriko, window_seams
 
 BODIES = (Shape("female", betas=(-1.5,) + (0.0,) * 9), Shape("male", betas=(2.0, 1.0) + (0.0,) * 8))

@@ -1,7 +1,7 @@
 """A β0 sweep under one walking prompt, and a plot of stride length against β0.
 
 Each body is generated from the same noise, so what differs between them is the shape; the stride comes
-from `odoriko_core.evaluation.kinematics.gait_parameters`, the same measure the evaluation uses.
+from `odoriko_core.motion.biomechanics.gait_parameters`, the same measure the evaluation uses.
 
     python examples/02_beta_sweep_stride.py --out runs/examples
 """
@@ -15,8 +15,8 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from odoriko_core.body import Shape
-from odoriko_core.evaluation.kinematics import gait_parameters
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.biomechanics import gait_parameters
 from odoriko_core.pipeline import Odoriko
 
 

@@ -9,8 +9,8 @@ import argparse
 from pathlib import Path
 
 from odoriko_core.body import Shape
-from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.pipeline import Odoriko
 
 TRACK = Path(__file__).resolve().parents[1] / "assets" / "audio" / "energetic_acoustic_1.ogg"

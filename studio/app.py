@@ -15,8 +15,7 @@ import viser
 
 from odoriko_core.body import GENDERS
 from odoriko_core.body.files import BodyModelFileError
-from odoriko_core.checkpoint import CheckpointError
-from odoriko_core.pipeline import Odoriko
+from odoriko_core.pipeline import CheckpointError, Odoriko
 from studio.audio import TrackLibrary
 from studio.camera import camera_pose
 from studio.condition_panel import MAX_SECONDS, demo_tracks

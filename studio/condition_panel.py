@@ -12,13 +12,13 @@ import viser
 
 from odoriko_core.conditions.base import ConditionInputError, EncodedCondition
 from odoriko_core.conditions.video import video_estimation_available
-from odoriko_core.diffusion.schedule import NUM_TRAIN_TIMESTEPS
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_FPS
 from odoriko_core.pipeline import (
     GENERATION_GUIDANCE_MIN_TIMESTEP,
     GENERATION_GUIDANCE_SCALE,
     GENERATION_SHAPE_GUIDANCE,
     GENERATION_SMOOTHING,
+    NUM_TRAIN_TIMESTEPS,
 )
 from studio.bounds import MAX_SEED_IN_STUDIO, check_within, chosen, on_choice, shown, within
 from studio.markup import literal

@@ -16,10 +16,10 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats
-from odoriko_core.evaluation.kinematics import gait_parameters, hip_excursion, jump_height
-from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.motion.beats import beat_hit_rate, kinematic_beats
+from odoriko_core.motion.biomechanics import gait_parameters, hip_excursion, jump_height
+from odoriko_core.motion.physical import physical_measures
 from studio.markup import literal
 
 __all__ = ["PLOTTED", "BodyMeasures", "measure", "measures_csv", "measures_table"]
@@ -39,7 +39,7 @@ class BodyMeasures:
     jump_m: float
     beat_hits: float | None
     float_cm: float
-    """Median height of the lower foot while a foot bears weight (`evaluation.physical`)."""
+    """Median height of the lower foot while a foot bears weight (`motion.physical`)."""
     skate: float
     """Share of flat-foot frames in which the foot slides faster than 2.5 cm/frame; NaN with no flat foot."""
 

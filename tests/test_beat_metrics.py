@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats, paired_margin
+from odoriko_core.motion.beats import beat_align_score, beat_hit_rate, kinematic_beats, paired_margin
 
 
 def bouncing_joints(period: int, frames: int = 200) -> np.ndarray:

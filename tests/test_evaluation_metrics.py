@@ -7,7 +7,6 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from odoriko_core.evaluation.beats import beat_align_score
 from odoriko_core.evaluation.dance import (
     HUMERUS,
     div_g,
@@ -27,6 +26,7 @@ from odoriko_core.evaluation.distribution import (
 )
 from odoriko_core.evaluation.estimation import acceleration_error, mpjpe, pa_mpjpe, pve
 from odoriko_core.evaluation.shape import beta_bin_accuracy, beta_mae, beta_pve, fit_beta_bins, gender_accuracy
+from odoriko_core.motion.beats import beat_align_score
 from odoriko_core.skeleton import SMPL_JOINT_NAMES
 
 

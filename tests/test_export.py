@@ -29,9 +29,9 @@ from PIL import Image
 
 import odoriko_core.export.front as front
 from odoriko_core.body import BodyModel, Shape
-from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export import export_clips, export_to_bytes, load_npz, shape_name
 from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.motion.physical import physical_measures
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle, rotation_about_z
 from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
 

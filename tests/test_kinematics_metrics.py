@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from odoriko_core.evaluation.kinematics import (
+from odoriko_core.motion.biomechanics import (
     gait_parameters,
     heading_frame,
     hip_ellipse_amplitude,

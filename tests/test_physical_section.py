@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from training_fixtures import TINY_MODEL
 
-from odoriko_core.evaluation.physical import PhysicalMeasures
 from odoriko_core.evaluation.results import ResultsConfig, collect
 from odoriko_core.evaluation.results.physical import COLUMNS, physical, summarise, summary_table
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS
+from odoriko_core.motion.physical import PhysicalMeasures
 from odoriko_core.pipeline import Odoriko
 
 SHUFFLED = "true shape, shuffled music"
@@ -87,7 +87,7 @@ def _steady_walk(frames: int = 120) -> np.ndarray:
 
 
 def test_seam_pop_reads_a_cut_and_the_background_reads_the_motion_around_it() -> None:
-    from odoriko_core.evaluation.physical import off_seam_pops, seam_pop
+    from odoriko_core.motion.physical import off_seam_pops, seam_pop
 
     joints = _steady_walk()
     assert seam_pop(joints, []) is None

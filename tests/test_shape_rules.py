@@ -12,7 +12,6 @@ import pytest
 from training_fixtures import TINY_MODEL
 
 from odoriko_core.body import Shape
-from odoriko_core.evaluation.kinematics import jump_apex, stride_times
 from odoriko_core.evaluation.results import ResultsConfig
 from odoriko_core.evaluation.results.rules import report_document, report_lines
 from odoriko_core.evaluation.shape_rules import (
@@ -27,6 +26,7 @@ from odoriko_core.evaluation.shape_rules import (
     shape_rule_report,
     sign_agreement,
 )
+from odoriko_core.motion.biomechanics import jump_apex, stride_times
 from odoriko_core.pipeline import Odoriko
 
 CORPUS_DOC = Path(__file__).resolve().parents[1] / "docs" / "corpus.md"

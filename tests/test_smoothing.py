@@ -5,8 +5,8 @@ import pytest
 import torch
 from training_fixtures import TINY_MODEL
 
-from odoriko_core.evaluation.kinematics import mean_joint_acceleration
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.biomechanics import mean_joint_acceleration
 from odoriko_core.motion.smoothing import smooth_features
 from odoriko_core.pipeline import Odoriko
 

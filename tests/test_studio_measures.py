@@ -9,8 +9,8 @@ import pytest
 
 from odoriko_core.body import BodyModel
 from odoriko_core.data.corpus import generate_clip
-from odoriko_core.evaluation.kinematics import gait_parameters
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.biomechanics import gait_parameters
 from odoriko_core.motion.cleanup import clean_contacts
 from studio.measures import measure, measures_csv, measures_table
 

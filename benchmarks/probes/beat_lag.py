@@ -22,10 +22,10 @@ import torch
 
 from odoriko_core.conditions.music import beat_phase
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_SCALE
-from odoriko_core.evaluation.beats import beat_hit_rate, kinematic_beats, mean_joint_speed
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, collect
-from odoriko_core.evaluation.kinematics import mean_joint_acceleration
 from odoriko_core.motion import clip_joints
+from odoriko_core.motion.beats import beat_hit_rate, kinematic_beats, mean_joint_speed
+from odoriko_core.motion.biomechanics import mean_joint_acceleration
 from odoriko_core.pipeline import Odoriko
 
 LAGS = range(-6, 7)

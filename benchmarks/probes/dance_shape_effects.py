@@ -24,12 +24,12 @@ import numpy as np
 from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.evaluators import EvaluatorSet
 from odoriko_core.evaluation.features import ReferenceSkeleton
-from odoriko_core.evaluation.kinematics import hip_excursion
 from odoriko_core.evaluation.results import ResultsConfig
 from odoriko_core.evaluation.results.heldout import Condition, collect
 from odoriko_core.evaluation.results.music import TABLE5_MEASURES
 from odoriko_core.evaluation.results.reader import Reader
 from odoriko_core.motion import MotionClip
+from odoriko_core.motion.biomechanics import hip_excursion
 from odoriko_core.pipeline import Odoriko
 
 TERMS = ("intercept", "female", "β0", "β1")

@@ -21,8 +21,8 @@ import numpy as np
 import torch
 
 from odoriko_core.evaluation.demo_protocol import Conditions, ProtocolConfig, _joints, beats, collect, generate_for
-from odoriko_core.evaluation.kinematics import mean_joint_acceleration
 from odoriko_core.motion import MOTION_FPS, MotionClip
+from odoriko_core.motion.biomechanics import mean_joint_acceleration
 from odoriko_core.pipeline import ESTIMATION_SMOOTHING, Odoriko
 
 STANDING_STILL_M_S = 0.15

@@ -1,5 +1,5 @@
 """Seam pop of 14 s walks against the length of the seam's cross-fade (`pipeline.SEAM_BLEND`): two bodies
-of different shape, ten seeds, the pop as `evaluation.physical.seam_pop` reads it (issue 39's bar: 2).
+of different shape, ten seeds, the pop as `motion.physical.seam_pop` reads it (issue 39's bar: 2).
 
     python benchmarks/probes/seam_blend.py 20 40 80
 """
@@ -12,7 +12,7 @@ import torch
 
 import odoriko_core.pipeline as pipeline
 from odoriko_core.body import Shape
-from odoriko_core.evaluation.physical import physical_measures
+from odoriko_core.motion.physical import physical_measures
 
 BODIES = (Shape("female", betas=(-1.5,) + (0.0,) * 9), Shape("male", betas=(2.0, 1.0) + (0.0,) * 8))
 FRAMES = 280

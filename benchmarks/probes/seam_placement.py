@@ -1,7 +1,7 @@
 """Does a seam placed where the earlier window is quietest pop less? 14 s walks of two bodies over seeds:
 the second window is pinned to the first up to a seam chosen among the first window's last `--search`
 frames (the one whose loudest body reads the lowest seam pop there), against the pipeline's fixed seam
-at frame 196. Both read by `evaluation.physical.seam_pop` (issue 39's bar: 2).
+at frame 196. Both read by `motion.physical.seam_pop` (issue 39's bar: 2).
 
     python benchmarks/probes/seam_placement.py --search 20 --seeds 10
 """
@@ -15,9 +15,9 @@ import torch
 
 from odoriko_core.body import Shape
 from odoriko_core.diffusion.samplers import sample
-from odoriko_core.evaluation.physical import seam_pop
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_DIM, clip_joints, decode
 from odoriko_core.motion.cleanup import clean_contacts
+from odoriko_core.motion.physical import seam_pop
 from odoriko_core.motion.smoothing import smooth_features
 from odoriko_core.pipeline import GENERATION_SMOOTHING, SEAM_BLEND, GuidedDenoiser, Odoriko, _Inpainted, seam_weights
 

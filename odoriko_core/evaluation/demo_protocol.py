@@ -42,8 +42,9 @@ from odoriko_core.diffusion.guidance import (
     GENERATION_GUIDANCE_SCALE,
     GENERATION_SHAPE_GUIDANCE,
 )
-from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats
-from odoriko_core.evaluation.kinematics import (
+from odoriko_core.motion import MotionClip, clip_joints
+from odoriko_core.motion.beats import beat_align_score, beat_hit_rate, kinematic_beats
+from odoriko_core.motion.biomechanics import (
     gait_parameters,
     hip_ellipse_amplitude,
     hip_semi_major_axis,
@@ -53,7 +54,6 @@ from odoriko_core.evaluation.kinematics import (
     travel,
     treadmill_frame,
 )
-from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
 if TYPE_CHECKING:

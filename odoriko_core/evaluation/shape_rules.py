@@ -40,7 +40,8 @@ from odoriko_core.data.corpus.rules import BodyStyle
 from odoriko_core.data.corpus.solve import SolvedMotion
 from odoriko_core.data.corpus.subject import make_subject
 from odoriko_core.evaluation.demo_protocol import sampling_options
-from odoriko_core.evaluation.kinematics import (
+from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints
+from odoriko_core.motion.biomechanics import (
     gait_parameters,
     hip_excursion,
     jump_apex,
@@ -48,7 +49,6 @@ from odoriko_core.evaluation.kinematics import (
     stride_times,
     travel,
 )
-from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints
 
 if TYPE_CHECKING:
     from odoriko_core.evaluation.results.heldout import ResultsConfig

@@ -17,7 +17,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from odoriko_core.body.model import BodyModel
-from odoriko_core.evaluation.physical import physical_measures
 from odoriko_core.export.bvh import bvh_text
 from odoriko_core.export.fbx import fbx_from_glb
 from odoriko_core.export.gltf import glb_bytes
@@ -28,6 +27,7 @@ from odoriko_core.export.skeletons import preset
 from odoriko_core.export.video import DEFAULT_SIZE, write_mp4
 from odoriko_core.io import atomic_path, safe_filename
 from odoriko_core.motion.clip import MotionClip
+from odoriko_core.motion.physical import physical_measures
 
 MEDIA_TYPES = {
     "npz": "application/octet-stream",

@@ -11,7 +11,7 @@ Sections (each a markdown table in docs/results.md and a dictionary in results.j
   the four shape metrics;
 - Table 5: HEA, HSA and MCD by gender for real and generated walks and dances, with Gender Acc;
 - physical: float, hover, skating, the lowest vertex, peak joint speed and jitter of the real and every
-  generated text and dance row, by family too, and the seam pop of 14 s walks (`evaluation.physical`);
+  generated text and dance row, by family too, and the seam pop of 14 s walks (`motion.physical`);
 - shape rules: every rule of docs/corpus.md's table, two bodies from the same noise over several seeds,
   against the corpus's ratio (`evaluation.shape_rules`);
 - Table 6: UniPC at 1–50 steps and DDIM at 25, with the time per sample;

@@ -11,14 +11,14 @@ import numpy as np
 import torch
 
 from odoriko_core.evaluation import dance
-from odoriko_core.evaluation.beats import beat_align_score, beat_hit_rate, kinematic_beats, paired_margin
 from odoriko_core.evaluation.demo_protocol import generate_for
-from odoriko_core.evaluation.kinematics import hip_excursion
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE, Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.shape import gender_accuracy
 from odoriko_core.motion import MotionClip
+from odoriko_core.motion.beats import beat_align_score, beat_hit_rate, kinematic_beats, paired_margin
+from odoriko_core.motion.biomechanics import hip_excursion
 
 TABLE5_MEASURES = ("HEA", "HSA", "MCD")
 

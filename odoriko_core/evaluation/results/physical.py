@@ -13,7 +13,10 @@ import numpy as np
 
 from odoriko_core.body import BodyModel
 from odoriko_core.evaluation.demo_protocol import generate_for
-from odoriko_core.evaluation.physical import (
+from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig
+from odoriko_core.evaluation.results.reader import SHAPE_ROWS
+from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints
+from odoriko_core.motion.physical import (
     HOVER_HEIGHT,
     SKATE_SPEED,
     PhysicalMeasures,
@@ -21,9 +24,6 @@ from odoriko_core.evaluation.physical import (
     physical_measures,
     seam_pop,
 )
-from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig
-from odoriko_core.evaluation.results.reader import SHAPE_ROWS
-from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints
 from odoriko_core.pipeline import Odoriko, window_seams
 
 PHYSICAL_TITLE = "Physical (feet on the floor)"

@@ -13,12 +13,12 @@ from odoriko_core.data.corpus.generate import ALL_FAMILIES
 from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.distribution import diversity, fid, mm_dist, multimodality, r_precision
 from odoriko_core.evaluation.evaluators import EvaluatorSet
-from odoriko_core.evaluation.kinematics import jump_height, pelvis_range, travel
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE, Values, interval, markdown_table, over_repeats
 from odoriko_core.evaluation.train_evaluators import caption_groups
 from odoriko_core.motion import MotionClip
+from odoriko_core.motion.biomechanics import jump_height, pelvis_range, travel
 
 
 def text_values(
