@@ -5,7 +5,8 @@ import pytest
 from training_fixtures import TINY_MODEL
 
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_SHAPE_GUIDANCE
-from odoriko_core.evaluation.demo_protocol import ProtocolConfig, generate_for, heldout_samples, run
+from odoriko_core.evaluation.demo_protocol import ProtocolConfig, run
+from odoriko_core.evaluation.heldout import generate_for, heldout_samples
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 
 

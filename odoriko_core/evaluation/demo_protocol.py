@@ -25,16 +25,14 @@ import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from odoriko_core.body import Shape
 from odoriko_core.body.build import BETA_NAMES
-from odoriko_core.conditions.base import EncodedCondition
 from odoriko_core.data.corpus.contact_sheet import SheetRow, render
-from odoriko_core.data.corpus.generate import ALL_FAMILIES, HELDOUT_FRACTION, clip_rng, generate_clip
+from odoriko_core.data.corpus.generate import ALL_FAMILIES, clip_rng
 from odoriko_core.data.corpus.sample import CorpusSample
 from odoriko_core.data.corpus.subject import sample_shape
 from odoriko_core.diffusion.guidance import (
@@ -42,6 +40,7 @@ from odoriko_core.diffusion.guidance import (
     GENERATION_GUIDANCE_SCALE,
     GENERATION_SHAPE_GUIDANCE,
 )
+from odoriko_core.evaluation.heldout import generate_for, heldout_samples
 from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.motion.beats import beat_align_score, beat_hit_rate, kinematic_beats
 from odoriko_core.motion.biomechanics import (
@@ -55,9 +54,6 @@ from odoriko_core.motion.biomechanics import (
     treadmill_frame,
 )
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
-
-if TYPE_CHECKING:
-    from odoriko_core.evaluation.results.heldout import Condition, ResultsConfig
 
 JUMPS = ("jump_in_place", "jump_forward")
 
@@ -87,15 +83,6 @@ class ProtocolConfig:
     raw: bool = False
     """`Odoriko.generate`'s and `estimate`'s switch: True measures the network's motion without the
     contact cleanup and the windows' cross-fade."""
-
-
-def heldout_samples(config: ProtocolConfig | ResultsConfig) -> Iterator[CorpusSample]:
-    """Held-out corpus clips (split "heldout", index ≥ `first_index`) in index order; either protocol's
-    config says where to scan (`corpus_seed`, `first_index`, `scan_limit`)."""
-    for index in range(config.first_index, config.first_index + config.scan_limit):
-        # The split is the first draw of a clip's stream, so held-out indices are found without generating.
-        if clip_rng(config.corpus_seed, index).random() < HELDOUT_FRACTION:
-            yield generate_clip(index, seed=config.corpus_seed)
 
 
 @dataclass
@@ -133,43 +120,6 @@ def collect(config: ProtocolConfig) -> Conditions:
 
 def _joints(model: Odoriko, clip: MotionClip) -> np.ndarray:
     return clip_joints(clip, model.body(clip.shape.gender)).numpy()
-
-
-def sampling_options(config: ProtocolConfig | ResultsConfig) -> dict[str, Any]:
-    """`Odoriko.generate`'s sampling arguments as either protocol's config sets them."""
-    return {
-        "steps": config.steps,
-        "guidance": config.guidance,
-        "guidance_min_timestep": config.guidance_min_timestep,
-        "shape_guidance": config.shape_guidance,
-        "smoothing": config.smoothing,
-        "raw": config.raw,
-    }
-
-
-def generate_for(
-    model: Odoriko,
-    sample: CorpusSample | Condition,
-    shapes: list[Shape],
-    config: ProtocolConfig | ResultsConfig,
-    *,
-    seed: int | None = None,
-    music: EncodedCondition | None = None,
-    **options: Any,
-) -> list[MotionClip]:
-    """Generate for a held-out clip's own condition (its first caption, or its music), as long as the clip,
-    with `config`'s steps, guidance and smoothing; `seed` defaults to the clip's index and `options`
-    (steps, sampler, num_frames) go to `Odoriko.generate`. Any config with those fields will do."""
-    if sample.task == "m2d":
-        condition = {"music": music or model.encode_music(sample.music_path, offset_s=sample.music_offset_s)}
-    else:
-        condition = {"text": sample.captions[0]}
-    return model.generate(
-        **condition,
-        shapes=shapes,
-        seed=sample.index if seed is None else seed,
-        **{"num_frames": sample.clip.num_frames, **sampling_options(config), **options},
-    )
 
 
 def _summary(joints: np.ndarray) -> str:

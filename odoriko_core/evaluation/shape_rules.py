@@ -39,7 +39,7 @@ from odoriko_core.data.corpus.performances import (
 from odoriko_core.data.corpus.rules import BodyStyle
 from odoriko_core.data.corpus.solve import SolvedMotion
 from odoriko_core.data.corpus.subject import make_subject
-from odoriko_core.evaluation.demo_protocol import sampling_options
+from odoriko_core.evaluation.heldout import SamplingFields, sampling_options
 from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints
 from odoriko_core.motion.biomechanics import (
     gait_parameters,
@@ -51,7 +51,6 @@ from odoriko_core.motion.biomechanics import (
 )
 
 if TYPE_CHECKING:
-    from odoriko_core.evaluation.results.heldout import ResultsConfig
     from odoriko_core.pipeline import Odoriko
 
 FPS = MOTION_FPS
@@ -246,7 +245,7 @@ def _clip_performed(model: Odoriko, clip: MotionClip) -> Performed:
 
 
 def generate_performed(
-    model: Odoriko, performance: Performance, shapes: Sequence[Shape], seeds: Iterable[int], config: ResultsConfig
+    model: Odoriko, performance: Performance, shapes: Sequence[Shape], seeds: Iterable[int], config: SamplingFields
 ) -> dict[tuple[Shape, int], Performed]:
     """Every body performing under one condition from one seed's noise, shared by all of them (bodies run
     in batches of the pipeline's limit; the locked noise is drawn from the seed alone, so the batching does
@@ -421,7 +420,7 @@ class ShapeRuleReport:
 
 def shape_rule_report(
     model: Odoriko,
-    config: ResultsConfig,
+    config: SamplingFields,
     *,
     seeds: Sequence[int],
     comparisons: Sequence[Comparison] = COMPARISONS,

@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -25,18 +24,11 @@ from odoriko_core.body import BodyModel
 from odoriko_core.data.sample import DatasetSample
 from odoriko_core.model.inputs import Gender
 from odoriko_core.motion import encode
-from odoriko_core.training.prepared import PreparedData, read_tensors, write_tensors
+from odoriko_core.training.prepared import Partner, PreparedData, read_tensors, write_tensors
 
 logger = logging.getLogger(__name__)
 
 CACHE_NAME = "partners.safetensors"
-
-
-@dataclass(frozen=True)
-class Partner:
-    motion: Tensor  # (T, 136) float32, raw, the same T as its clip's
-    gender: int
-    betas: Tensor  # (10,)
 
 
 def _same_performance(clip: DatasetSample, partner: DatasetSample) -> bool:

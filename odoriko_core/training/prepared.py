@@ -13,7 +13,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import torch
 from safetensors import safe_open
@@ -28,12 +27,18 @@ from odoriko_core.data.sample import DatasetSample
 from odoriko_core.model.inputs import Gender
 from odoriko_core.motion import MotionStats, append_camera_root, encode
 
-if TYPE_CHECKING:
-    from odoriko_core.training.partners import Partner
-
 logger = logging.getLogger(__name__)
 
 TASKS = ("t2m", "m2d", "v2m")
+
+
+@dataclass(frozen=True)
+class Partner:
+    """A clip's performance on another body (`training.partners` finds and encodes them)."""
+
+    motion: Tensor  # (T, 136) float32, raw, the same T as its clip's
+    gender: int
+    betas: Tensor  # (10,)
 
 
 @dataclass

@@ -16,7 +16,7 @@ from odoriko_core.diffusion.guidance import (
     GENERATION_GUIDANCE_SCALE,
     GENERATION_SHAPE_GUIDANCE,
 )
-from odoriko_core.evaluation.demo_protocol import heldout_samples
+from odoriko_core.evaluation.heldout import heldout_samples
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MotionClip
 from odoriko_core.pipeline import GENERATION_SMOOTHING, Odoriko
 

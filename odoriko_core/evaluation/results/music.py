@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from odoriko_core.evaluation import dance
-from odoriko_core.evaluation.demo_protocol import generate_for
+from odoriko_core.evaluation.heldout import generate_for
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE, Values, interval, markdown_table, over_repeats

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from odoriko_core.body import BodyModel
-from odoriko_core.evaluation.demo_protocol import generate_for
+from odoriko_core.evaluation.heldout import generate_for
 from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS
 from odoriko_core.motion import MOTION_FPS, MotionClip, clip_joints

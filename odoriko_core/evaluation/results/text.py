@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from odoriko_core.data.corpus.generate import ALL_FAMILIES
-from odoriko_core.evaluation.demo_protocol import generate_for
 from odoriko_core.evaluation.distribution import diversity, fid, mm_dist, multimodality, r_precision
 from odoriko_core.evaluation.evaluators import EvaluatorSet
+from odoriko_core.evaluation.heldout import generate_for
 from odoriko_core.evaluation.results.heldout import Condition, HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_COLUMNS, SHAPE_ROWS, Reader, ablation_shapes
 from odoriko_core.evaluation.results.tables import REPEAT_SEED_STRIDE, Values, interval, markdown_table, over_repeats
