@@ -27,3 +27,4 @@ test: $(VENV)/.installed
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check $$(git ls-files '*.py')
+	$(VENV)/bin/lint-imports
