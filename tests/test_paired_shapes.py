@@ -14,8 +14,8 @@ from odoriko_core.diffusion.objective import paired_difference_loss
 from odoriko_core.model.inputs import ShapeMode
 from odoriko_core.training import Trainer, prepare
 from odoriko_core.training.batching import generation_batch
+from odoriko_core.training.config import TrainConfig
 from odoriko_core.training.partners import attach_partners, encode_partners, load_partners, save_partners
-from odoriko_core.training.trainer import TrainConfig
 
 INDICES = (0, 1, 2, 3, 15, 22)  # t2m clips and two dances (15, 22) of corpus seed 0
 

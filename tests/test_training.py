@@ -19,8 +19,9 @@ from odoriko_core.motion.normalization import MotionStats
 from odoriko_core.pipeline import Odoriko
 from odoriko_core.training import Trainer, load_prepared, prepare, save_prepared
 from odoriko_core.training.batching import estimation_batch, generation_batch
+from odoriko_core.training.config import LOW_NOISE_TIMESTEPS, TrainConfig
 from odoriko_core.training.run_config import config_of_run
-from odoriko_core.training.trainer import LOW_NOISE_TIMESTEPS, TrainConfig, learning_rate_at
+from odoriko_core.training.trainer import learning_rate_at
 
 TESTS = Path(__file__).resolve().parent
 

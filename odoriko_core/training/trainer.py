@@ -23,141 +23,20 @@ from typing import Any
 import torch
 import torch.distributed as dist
 from safetensors.torch import load_file, save_file
-from torch import Tensor, nn
+from torch import nn
 
-from odoriko_core.body import BodyModel
 from odoriko_core.checkpoint import Checkpoint, save_checkpoint
 from odoriko_core.diffusion.guidance import condition_dropout
-from odoriko_core.diffusion.objective import diffusion_loss, foot_step_loss, paired_difference_loss, shape_loss
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.io import atomic_path
 from odoriko_core.model.config import OdorikoConfig
-from odoriko_core.model.inputs import Gender
 from odoriko_core.model.odoriko import OdorikoModel
-from odoriko_core.motion import MotionStats
-from odoriko_core.motion.feature_kinematics import RestJointBasis
 from odoriko_core.training.batching import Batch, estimation_batch, generation_batch
+from odoriko_core.training.config import TrainConfig
+from odoriko_core.training.objective import TrainingObjective, foot_skeletons
 from odoriko_core.training.prepared import PreparedData
 
 logger = logging.getLogger(__name__)
-
-LOW_NOISE_TIMESTEPS = 6
-"""t = 0…5 of 50: inputs so nearly clean (noise variance at most 0.04 in the normalised features) that
-the x0 error there is set by what the network loses of its input, not by the noise."""
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """Defaults follow the paper (appendix B) where it speaks; the rest are stated choices."""
-
-    steps: int = 10_000
-    batch_size: int = 32
-    """Generation samples (t2m + m2d) per step, over all ranks."""
-    estimation_batch_size: int = 16
-    """Keypoints-to-motion samples per step, over all ranks (0 trains the generator only)."""
-    learning_rate: float = 1e-4
-    lr_decay_steps: int = 0
-    """The last this many of `steps` lower the learning rate linearly to zero (a warmup-stable-decay
-    schedule without the warmup; 0 keeps it constant). A run that accumulates across sessions stays at
-    the peak rate, so any later session can still continue it, and cools down once, at its end."""
-    adam_betas: tuple[float, float] = (0.9, 0.9999)
-    weight_decay: float = 0.01
-    ema_decay: float = 0.9999
-    """The paper's 0.9999. EMA warms up as min(decay, (1 + s) / (10 + s)), so short runs still average
-    recent weights rather than the initialisation."""
-    grad_clip: float = 1.0
-    condition_drop_probability: float = 0.1
-    placeholder_probability: float = 0.1
-    music_only_probability: float = 0.5
-    """A captioned dance trains without its caption this often (see `generation_batch`)."""
-    text_token_drop_probability: float = 0.0
-    """Each caption token but the first is masked out this often (0: the paper). With every token kept the
-    demo generator takes the action from the token stream alone: with only the first token left, 23 of 24
-    held-out walks stood still (docs/training-notebook.md), and a held-out verb there is a word it never saw."""
-    shape_loss_weight: float = 1.0
-    """λ_β = λ_g for the shape heads, trained on the pure-noise readout pass only. The paper's 0.1 left the
-    gender loss at chance (0.69) for 400 steps of the demo run; the readout is the heads' only signal."""
-    velocity_loss_weight: float = 0.0
-    """λ_v of MDM's velocity term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
-    speed_loss_weight: float = 0.0
-    """λ_s of the speed term on both networks' x0 (`diffusion_loss`); 0 is the paper's objective."""
-    music_high_noise_probability: float = 0.0
-    """A generation sample with music draws its timestep from the upper half of the schedule this often
-    (0 is the paper's uniform draw). At high t, x_t no longer shows the beat and only the music can, while
-    at lower t the noisy input still carries the target's timing. Run 7 of the demo tested it (p = 0.5)
-    and the beat did not improve (docs/training-notebook.md)."""
-    low_noise_probability: float = 0.0
-    """A sample draws its timestep from the lowest noise levels (t < `LOW_NOISE_TIMESTEPS`) this often (0
-    is the paper's uniform draw). Their x0 loss is a hundredth of the top levels', so a uniform draw
-    barely trains them: the demo generator's x0 error there stays at about 0.01 whatever the noise, worse
-    than returning its input at t ≤ 1 (`benchmarks/probes/x0_error_floor.py`), and the sampler's last step
-    hands that error to every sample. Run 8 of the demo (docs/training-notebook.md) used 0.5. Applied after
-    `music_high_noise_probability`."""
-    paired_shape_weight: float = 0.0
-    """λ of the paired-shape term (`paired_difference_loss`); above 0, every generation batch is half
-    clips and half their partners (`training.partners`), each pair denoised from one noise and timestep.
-    0 is the paper's objective and draws batches exactly as before."""
-    foot_step_loss_weight: float = 0.0
-    """λ of the foot term on the generator's x0 (`foot_step_loss`, in m² per frame pair); 0 is the paper's
-    objective."""
-    dance_fraction: float | None = None
-    """Share of music-to-dance samples in each generation batch; None draws uniformly from the t2m and
-    m2d samples together, so the data's own mix (the corpus is 20 % dance) decides."""
-    estimation_min_frames: int = 16
-    estimation_max_frames: int = 64
-    """The paper trains estimation on 16-frame windows; longer ones let β be read off more of the motion."""
-    train_only: tuple[str, ...] = ()
-    """Parameter-name prefixes to train (empty: all), e.g. ("estimator.shape_head",): the shape heads learn
-    on their readout while every other weight, and so the motion, stays as it was. The frozen layers run as
-    at inference (no dropout, BatchNorm statistics kept)."""
-    seed: int = 0
-    log_every: int = 10
-    save_every: int = 500
-
-    def __post_init__(self) -> None:
-        """Ranges checked where a bad value would otherwise fail deep in a step (a zero `save_every`
-        divides by zero, a zero batch builds an empty tensor) or quietly train nothing."""
-        for name in ("paired_shape_weight", "foot_step_loss_weight"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
-                raise ValueError(f"{name} must be a number >= 0, got {getattr(self, name)}")
-        if self.paired_shape_weight > 0 and self.batch_size % 2:
-            raise ValueError(
-                f"a paired batch holds clips and their partners: batch_size must be even, got {self.batch_size}"
-            )
-        for name in ("steps", "log_every", "save_every", "estimation_min_frames"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if min(self.batch_size, self.estimation_batch_size) < 0 or self.batch_size + self.estimation_batch_size < 1:
-            raise ValueError(
-                "batch_size and estimation_batch_size must be >= 0, and one of them >= 1 (0 trains the other "
-                f"network alone), got {self.batch_size} and {self.estimation_batch_size}"
-            )
-        if self.estimation_max_frames < self.estimation_min_frames:
-            raise ValueError("estimation_max_frames must be >= estimation_min_frames")
-        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
-            raise ValueError(f"learning_rate must be a positive number, got {self.learning_rate}")
-        probabilities = (
-            "condition_drop_probability",
-            "placeholder_probability",
-            "music_only_probability",
-            "text_token_drop_probability",
-            "music_high_noise_probability",
-            "low_noise_probability",
-        )
-        for name in probabilities:
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not 0 <= self.lr_decay_steps <= self.steps:
-            raise ValueError(f"lr_decay_steps must be in [0, steps={self.steps}], got {self.lr_decay_steps}")
-        if not 0.0 <= self.ema_decay < 1.0:
-            raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
-        if not isinstance(self.train_only, tuple) or not all(
-            isinstance(prefix, str) and prefix for prefix in self.train_only
-        ):
-            raise ValueError(f"train_only must hold non-empty parameter-name prefixes, got {self.train_only!r}")
-
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
 
 
 @dataclass
@@ -171,144 +50,6 @@ class History:
         self.seconds.append(seconds)
         for name, value in terms.items():
             self.losses.setdefault(name, []).append(value)
-
-
-class TrainingObjective(nn.Module):
-    """Both networks' losses in one forward, so DDP sees one module and one backward."""
-
-    def __init__(
-        self,
-        model: OdorikoModel,
-        schedule: CosineSchedule,
-        *,
-        shape_loss_weight: float,
-        velocity_loss_weight: float,
-        speed_loss_weight: float = 0.0,
-        music_high_noise_probability: float = 0.0,
-        low_noise_probability: float = 0.0,
-        paired_shape_weight: float = 0.0,
-        foot_step_loss_weight: float = 0.0,
-        foot_skeletons: RestJointBasis | None = None,
-        generation_stats: MotionStats | None = None,
-    ) -> None:
-        """`foot_skeletons` and `generation_stats` (to read raw features off the normalised ones) are
-        needed when `foot_step_loss_weight` > 0."""
-        super().__init__()
-        if foot_step_loss_weight > 0 and (foot_skeletons is None or generation_stats is None):
-            raise ValueError("the foot term needs the bodies' rest joints and the generation statistics")
-        for name, probability in (
-            ("music_high_noise_probability", music_high_noise_probability),
-            ("low_noise_probability", low_noise_probability),
-        ):
-            if not 0.0 <= probability <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {probability}")
-        self.model = model
-        self.schedule = schedule
-        self.shape_loss_weight = shape_loss_weight
-        self.velocity_loss_weight = velocity_loss_weight
-        self.speed_loss_weight = speed_loss_weight
-        self.music_high_noise_probability = music_high_noise_probability
-        self.low_noise_probability = low_noise_probability
-        self.paired_shape_weight = paired_shape_weight
-        self.foot_step_loss_weight = foot_step_loss_weight
-        self.foot_skeletons = foot_skeletons
-        self.generation_stats = generation_stats
-
-    def _timesteps(self, batch: Batch, generator: torch.Generator) -> Tensor:
-        """Uniform timesteps, except that music samples move to the upper half, and then any sample to the
-        lowest levels, with the set probabilities."""
-        size, total = batch.x0.shape[0], self.schedule.num_train_timesteps
-        timesteps = self.schedule.sample_timesteps(size, generator=generator)
-        if self.music_high_noise_probability > 0:  # no extra draws otherwise: earlier runs replay exactly
-            high = torch.randint(total // 2, total, (size,), generator=generator)
-            chosen = batch.conditions.has_music.cpu() & (
-                torch.rand(size, generator=generator) < self.music_high_noise_probability
-            )
-            timesteps = torch.where(chosen, high, timesteps)
-        if self.low_noise_probability > 0:
-            low = torch.randint(0, LOW_NOISE_TIMESTEPS, (size,), generator=generator)
-            chosen = torch.rand(size, generator=generator) < self.low_noise_probability
-            timesteps = torch.where(chosen, low, timesteps)
-        return timesteps.to(batch.x0.device)
-
-    def _loss(
-        self, network: nn.Module, batch: Batch, generator: torch.Generator, *, feet: bool = False
-    ) -> dict[str, Tensor]:
-        """The x0 loss at random timesteps (shape heads unsupervised here: see `_shape_readout`), with the
-        foot term when `feet` (generation batches: their features are the 136-d ones the stats describe)."""
-        timesteps = self._timesteps(batch, generator)
-        noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
-        if batch.paired:  # a clip and its partner share the noise and the timestep
-            half = batch.x0.shape[0] // 2
-            timesteps = torch.cat((timesteps[:half], timesteps[:half]))
-            noise = torch.cat((noise[:half], noise[:half]))
-        x_t = self.schedule.q_sample(batch.x0, timesteps, noise=noise)
-        prediction = network(
-            x_t, timesteps, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
-        )
-        terms = diffusion_loss(
-            prediction,
-            x0=batch.x0,
-            frame_mask=batch.frame_mask,
-            shape=batch.shape,
-            lambda_betas=0,
-            lambda_gender=0,
-            lambda_velocity=self.velocity_loss_weight,
-            lambda_speed=self.speed_loss_weight,
-        )
-        if batch.paired:
-            terms["paired"] = paired_difference_loss(prediction.x0, batch.x0, batch.frame_mask)
-            terms["total"] = terms["total"] + self.paired_shape_weight * terms["paired"]
-        if feet and self.foot_step_loss_weight > 0:
-            rest_joints = self.foot_skeletons.to(batch.x0.device)(batch.shape.gender, batch.shape.betas)
-            terms["feet"] = foot_step_loss(
-                self.generation_stats.denormalize(prediction.x0.float()),
-                self.generation_stats.denormalize(batch.x0.float()),
-                rest_joints,
-                batch.frame_mask,
-            ).mean()
-            terms["total"] = terms["total"] + self.foot_step_loss_weight * terms["feet"]
-        return terms
-
-    def _shape_readout(self, batch: Batch, generator: torch.Generator) -> dict[str, Tensor]:
-        """Shape losses at the sampler's first step: t = T−1 on pure noise, so the estimate can rest on the
-        keypoints only. At smaller t, x_t keeps enough of the true motion (whose root height and gait
-        follow the body) for the heads to read the shape off it, which no sample offers at inference."""
-        size = batch.x0.shape[0]
-        noise = torch.randn(batch.x0.shape, generator=generator).to(batch.x0.device)
-        last = torch.full((size,), self.schedule.num_train_timesteps - 1, device=batch.x0.device)
-        prediction = self.model.estimator(
-            noise, last, conditions=batch.conditions, shape=batch.shape, frame_mask=batch.frame_mask
-        )
-        weight = self.shape_loss_weight
-        return shape_loss(prediction, shape=batch.shape, lambda_betas=weight, lambda_gender=weight)
-
-    def forward(
-        self, generation: Batch | None, estimation: Batch | None, generator: torch.Generator
-    ) -> dict[str, Tensor]:
-        terms: dict[str, Tensor] = {}
-        total = torch.zeros((), device=next(self.model.parameters()).device)
-        if generation is not None:
-            loss = self._loss(self.model.generator, generation, generator, feet=True)
-            terms.update(
-                generation=loss["diffusion"], generation_velocity=loss["velocity"], generation_speed=loss["speed"]
-            )
-            for name in ("paired", "feet"):
-                if name in loss:
-                    terms[f"generation_{name}"] = loss[name]
-            total = total + loss["total"]
-        if estimation is not None:
-            loss = self._loss(self.model.estimator, estimation, generator)
-            readout = self._shape_readout(estimation, generator)
-            terms.update(estimation=loss["diffusion"], betas=readout["betas"], gender=readout["gender"])
-            total = total + loss["total"] + readout["total"]
-        terms["total"] = total
-        return terms
-
-
-def _foot_skeletons(smpl_dir: Path | None) -> RestJointBasis:
-    genders = sorted(Gender, key=int)
-    return RestJointBasis.of([BodyModel.load(gender.name.lower(), smpl_dir=smpl_dir) for gender in genders])
 
 
 def learning_rate_at(step: int, config: TrainConfig) -> float:
@@ -361,7 +102,7 @@ class Trainer:
             low_noise_probability=train_config.low_noise_probability,
             paired_shape_weight=train_config.paired_shape_weight,
             foot_step_loss_weight=train_config.foot_step_loss_weight,
-            foot_skeletons=_foot_skeletons(smpl_dir) if train_config.foot_step_loss_weight > 0 else None,
+            foot_skeletons=foot_skeletons(smpl_dir) if train_config.foot_step_loss_weight > 0 else None,
             generation_stats=data.generation_stats,
         )
         self.rank, self.world_size = _distributed()
