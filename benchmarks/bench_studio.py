@@ -41,8 +41,8 @@ from odoriko_core.body import Shape
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP
 from odoriko_core.motion import MOTION_FPS
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
-from studio.condition_panel import demo_tracks
+from studio.panels.condition_panel import demo_tracks
+from studio.server.app import Studio
 from studio.session import Session
 from tests.studio_clients import bare_tab, free_port
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, pause_at, row, set_number, wait_until

@@ -23,9 +23,9 @@ from pathlib import Path
 import torch
 
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
-from studio.condition_panel import demo_tracks
-from studio.export_panel import ExportChoice, export_request, submit_export
+from studio.panels.condition_panel import demo_tracks
+from studio.panels.export_panel import ExportChoice, export_request, submit_export
+from studio.server.app import Studio
 from studio.session import Session
 from tests.studio_clients import bare_tab, free_port, text_spec
 

@@ -12,7 +12,7 @@ import argparse
 import time
 
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
+from studio.server.app import Studio
 
 
 def main() -> None:

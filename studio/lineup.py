@@ -21,10 +21,10 @@ import numpy as np
 from odoriko_core.body import Shape
 from odoriko_core.export.placement import body_label
 from odoriko_core.motion import MotionClip
-from studio.scene import palette_color
+from studio.stage.scene import palette_color
 
 if TYPE_CHECKING:
-    from studio.condition_panel import ConditionSpec
+    from studio.panels.condition_panel import ConditionSpec
 
 MAX_BODIES = 6
 UNDO_DEPTH = 20

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from odoriko_core.pipeline import Odoriko
-from studio.audio import MusicPlayer, TrackLibrary, read_samples
-from studio.condition_panel import MAX_SECONDS, ConditionPanel, MusicTrack
-from studio.jobs import JobContext
-from studio.markup import literal
+from studio.panels.condition_panel import MAX_SECONDS, ConditionPanel, MusicTrack
+from studio.server.jobs import JobContext
+from studio.server.markup import literal
+from studio.stage.audio import MusicPlayer, TrackLibrary, read_samples
 from studio.tab import Tab
 
 

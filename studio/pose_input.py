@@ -11,11 +11,11 @@ from pathlib import Path
 from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.conditions.video import MISSING_DETECTOR_MESSAGE, video_estimation_available
 from odoriko_core.pipeline import EstimationResult, Odoriko
-from studio.condition_panel import KEYPOINT_SUFFIXES, VIDEO_SUFFIXES, ConditionPanel
-from studio.jobs import JobContext
-from studio.markup import literal
+from studio.panels.condition_panel import KEYPOINT_SUFFIXES, VIDEO_SUFFIXES, ConditionPanel
+from studio.server.jobs import JobContext
+from studio.server.markup import literal
+from studio.server.uploads import unpack_openpose
 from studio.tab import Tab
-from studio.uploads import unpack_openpose
 
 
 class PoseInput:

@@ -36,7 +36,7 @@ from odoriko_core.export import load_npz
 from odoriko_core.export.npz import npz_bytes
 from odoriko_core.io import MAX_CLIP_FRAMES, check_members, open_zip, parse_json, read_member, read_npy, safe_filename
 from odoriko_core.motion import MotionClip
-from studio.bounds import MAX_SEED_IN_STUDIO, shown
+from studio.server.bounds import MAX_SEED_IN_STUDIO, shown
 
 FORMAT = "odoriko-project"
 VERSION = 1

@@ -20,11 +20,9 @@ import viser
 from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.io import safe_filename
 from odoriko_core.pipeline import Odoriko
-from studio.condition_panel import ConditionPanel
-from studio.jobs import JobContext
 from studio.lineup import Lineup
-from studio.markup import literal
 from studio.music_input import MusicInput
+from studio.panels.condition_panel import ConditionPanel
 from studio.project_file import (
     SUFFIX,
     Project,
@@ -34,8 +32,10 @@ from studio.project_file import (
     read_project,
     song_member,
 )
+from studio.server.jobs import JobContext
+from studio.server.markup import literal
+from studio.server.uploads import save_upload
 from studio.tab import Tab
-from studio.uploads import save_upload
 
 logger = logging.getLogger(__name__)
 

@@ -10,11 +10,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from odoriko_core.body import Shape
-from studio.condition_panel import ConditionSpec
 from studio.lineup import MAX_BODIES, BodyState, Lineup
-from studio.markup import literal
+from studio.panels.condition_panel import ConditionSpec
+from studio.server.markup import literal
+from studio.stage.viewport import Viewport
 from studio.tab import Tab
-from studio.viewport import Viewport
 
 ROW_FULL = f"Compare at most {MAX_BODIES} bodies; remove one first."
 

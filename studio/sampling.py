@@ -11,8 +11,8 @@ import torch
 from odoriko_core.body import Shape
 from odoriko_core.motion import MOTION_DIM, MotionClip
 from odoriko_core.pipeline import Odoriko
-from studio.condition_panel import ConditionSpec
 from studio.lineup import BodyState
+from studio.panels.condition_panel import ConditionSpec
 
 
 def noise_for(spec: ConditionSpec, bodies: Sequence[BodyState]) -> torch.Tensor:

@@ -19,23 +19,23 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.motion import MotionClip, ground
 from odoriko_core.pipeline import EstimationResult, Odoriko
-from studio.audio import TrackLibrary
-from studio.bodies_panel import BodiesPanel
-from studio.condition_panel import ConditionPanel, ConditionSpec, Mode
-from studio.export_panel import ExportPanel, export_request, submit_export
-from studio.jobs import JobContext, JobQueue
 from studio.lineup import MAX_BODIES, BodyState, Lineup
-from studio.markup import literal
-from studio.measures import BodyMeasures, measure
 from studio.music_input import MusicInput
-from studio.pinned import add_pinned_folder
+from studio.panels.bodies_panel import BodiesPanel
+from studio.panels.condition_panel import ConditionPanel, ConditionSpec, Mode
+from studio.panels.export_panel import ExportPanel, export_request, submit_export
+from studio.panels.measures import BodyMeasures, measure
+from studio.panels.pinned import add_pinned_folder
 from studio.pose_input import PoseInput
 from studio.projects import ClosedTab, Projects
 from studio.row_edits import RowEdits
 from studio.sampling import noise_for, sample
+from studio.server.jobs import JobContext, JobQueue
+from studio.server.markup import literal
 from studio.shape_edits import ShapeEdits
+from studio.stage.audio import TrackLibrary
+from studio.stage.viewport import Viewport
 from studio.tab import Tab
-from studio.viewport import Viewport
 
 MODE_HINTS: dict[str, str] = {
     "text": "Type a prompt (or pick an example) and press **Generate**.",

@@ -13,12 +13,12 @@ from collections.abc import Callable
 from odoriko_core.body import Shape
 from odoriko_core.motion import MotionClip
 from odoriko_core.pipeline import Odoriko
-from studio.condition_panel import ConditionSpec
-from studio.jobs import Debouncer, JobContext
 from studio.lineup import BodyState, Lineup
+from studio.panels.condition_panel import ConditionSpec
 from studio.sampling import noise_for, sample
+from studio.server.jobs import Debouncer, JobContext
+from studio.stage.viewport import Viewport
 from studio.tab import Tab
-from studio.viewport import Viewport
 
 DEBOUNCE_S = 0.1
 """Quiet time after which an edit counts as released. viser sends no release event, so this wait is part of

@@ -18,9 +18,9 @@ from typing import ParamSpec, TypeVar
 import viser
 
 from odoriko_core.conditions.base import ConditionInputError
-from studio.jobs import JobContext, JobQueue
-from studio.markup import literal
-from studio.uploads import save_upload
+from studio.server.jobs import JobContext, JobQueue
+from studio.server.markup import literal
+from studio.server.uploads import save_upload
 
 logger = logging.getLogger(__name__)
 T = TypeVar("T")

@@ -16,8 +16,8 @@ from viser._messages import CommandTriggerMessage, GuiUpdateMessage, ViewerCamer
 from websockets.sync.client import ClientConnection, connect
 
 from odoriko_core.diffusion.guidance import GENERATION_GUIDANCE_MIN_TIMESTEP, GENERATION_SHAPE_GUIDANCE
-from studio.app import Studio
-from studio.condition_panel import ConditionSpec
+from studio.panels.condition_panel import ConditionSpec
+from studio.server.app import Studio
 from studio.session import Session
 
 WAIT_S = 60.0

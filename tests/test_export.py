@@ -648,7 +648,7 @@ def test_mp4_labels_draw_every_character_the_studio_puts_in_them() -> None:
 def test_studio_download_names_tell_bvh_units_and_shapes_apart() -> None:
     """The studio's two BVHs (centimetres, metres) no longer download under one name, and one body's
     file names its shape in the studio's β names."""
-    from studio.export_panel import export_name
+    from studio.panels.export_panel import export_name
 
     clip = dance_clip(TALL)
     names = ("size", "weight", *(f"β{index}" for index in range(2, 10)))
@@ -791,7 +791,7 @@ def test_the_cli_offers_every_export_format_in_the_library_s_order() -> None:
 
 def test_the_studio_exports_at_the_frame_rate_and_on_the_skeleton_chosen(bodies: dict[str, BodyModel]) -> None:
     from odoriko_core.export.skeletons import PRESETS
-    from studio.export_panel import FRAME_RATES, SKELETON_LABELS, ExportChoice, ExportRequest, build_export
+    from studio.panels.export_panel import FRAME_RATES, SKELETON_LABELS, ExportChoice, ExportRequest, build_export
 
     clip = dance_clip(TALL, frames=40)
     request = ExportRequest(

@@ -316,7 +316,7 @@ OPENPOSE_CASES: list[tuple[str, Callable[[], bytes], str]] = [
 def test_a_lying_openpose_zip_is_refused_and_leaves_nothing(
     tmp_path: Path, case: str, build: Callable[[], bytes], message: str
 ) -> None:
-    from studio.uploads import unpack_openpose
+    from studio.server.uploads import unpack_openpose
 
     archive = tmp_path / "poses.zip"
     archive.write_bytes(build())
@@ -329,7 +329,7 @@ def test_a_lying_openpose_zip_is_refused_and_leaves_nothing(
 )
 def test_an_openpose_zip_unpacks_beside_itself_under_one_suffix(tmp_path: Path, upload: str, folder: str) -> None:
     """The folder (and so the status and the estimate's name) says "openpose" once, whatever the upload."""
-    from studio.uploads import unpack_openpose
+    from studio.server.uploads import unpack_openpose
 
     archive = tmp_path / upload
     archive.write_bytes(_openpose())

@@ -404,7 +404,7 @@ def _zip(path: Path, members: dict[str, bytes]) -> Path:
 
 def test_an_upload_over_the_limit_is_not_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from odoriko_core.conditions import ConditionInputError
-    from studio import uploads
+    from studio.server import uploads
 
     monkeypatch.setattr(uploads, "MAX_UPLOAD_BYTES", 1000)
     with pytest.raises(ConditionInputError, match="at most"):
@@ -416,7 +416,7 @@ def test_an_upload_over_the_limit_is_not_kept(tmp_path: Path, monkeypatch: pytes
 
 def test_a_zip_bomb_stops_at_the_unpacked_limit(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from odoriko_core.conditions import ConditionInputError
-    from studio import uploads
+    from studio.server import uploads
 
     monkeypatch.setattr(uploads, "MAX_UNPACKED_BYTES", 1 << 20)
     archive = _zip(tmp_path / "bomb.zip", {f"f{i}_keypoints.json": b"0" * (1 << 19) for i in range(5)})
@@ -428,7 +428,7 @@ def test_a_zip_bomb_stops_at_the_unpacked_limit(tmp_path: Path, monkeypatch: pyt
 
 def test_too_many_members_and_a_closed_tab_stop_the_unpacking(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from odoriko_core.conditions import ConditionInputError
-    from studio import uploads
+    from studio.server import uploads
 
     monkeypatch.setattr(uploads, "MAX_ARCHIVE_MEMBERS", 3)
     members = {f"../../x/{i:03d}_keypoints.json": b"{}" for i in range(4)}

@@ -11,8 +11,8 @@ import pytest
 def test_the_path_camera_keeps_every_step_of_a_walk_in_view() -> None:
     """A walk towards the viewer, one across and a long one: each pelvis position, and a head above it,
     lies within 30° of the camera's axis, a margin inside viser's default field of view."""
-    from studio.camera import path_camera_pose
-    from studio.scene import lane_offsets
+    from studio.stage.camera import path_camera_pose
+    from studio.stage.scene import lane_offsets
 
     frames = np.linspace(0.0, 1.0, 120)[:, None]
     walks = [
@@ -31,7 +31,7 @@ def test_the_path_camera_keeps_every_step_of_a_walk_in_view() -> None:
 
 
 def test_preset_views_look_along_their_axes_at_the_row() -> None:
-    from studio.camera import view_pose
+    from studio.stage.camera import view_pose
 
     for view, axis in (("Front", 1), ("Side", 0), ("Top", 2)):
         pose = view_pose(view, [], count=3)
@@ -43,8 +43,8 @@ def test_preset_views_look_along_their_axes_at_the_row() -> None:
 def test_the_near_orthographic_lens_keeps_depth_scaling_small_and_the_row_in_view() -> None:
     """Through the 5° lens a metre of depth changes apparent size by under 3 % (the default framing: over
     20 %), and every body of a row of six, head to toe, stays inside the field of view."""
-    from studio.camera import NARROW_FOV, near_orthographic_scale_error, view_pose
-    from studio.scene import lane_offsets
+    from studio.stage.camera import NARROW_FOV, near_orthographic_scale_error, view_pose
+    from studio.stage.scene import lane_offsets
 
     wide, narrow = view_pose("Front", [], count=6), view_pose("Front", [], count=6, narrow=True)
     assert narrow.fov == NARROW_FOV
@@ -59,7 +59,7 @@ def test_the_near_orthographic_lens_keeps_depth_scaling_small_and_the_row_in_vie
 
 
 def test_follow_moves_the_camera_with_the_row() -> None:
-    from studio.camera import follow_pose, view_pose
+    from studio.stage.camera import follow_pose, view_pose
 
     start = view_pose("Follow", [np.array([[0.0, 0.0, 0.95]])], count=1)
     moved = follow_pose(start, start_centre=np.array([0.0, 0.0, 0.95]), centre=np.array([1.5, 4.0, 0.9]))
@@ -71,8 +71,8 @@ def test_preset_views_stand_outside_the_row_and_keep_it_left_of_the_panel() -> N
     """Side looks along the row, so its eye must be beyond the last body (it stood inside the first); in
     every preset view each body, head to toe, projects left of the control panel (the window's right 30 %)
     and inside the window."""
-    from studio.camera import view_pose
-    from studio.scene import lane_offsets
+    from studio.stage.camera import view_pose
+    from studio.stage.scene import lane_offsets
 
     for count in (1, 3, 6):
         lanes = lane_offsets(count)
@@ -96,7 +96,7 @@ def test_lanes_widen_until_no_path_meets_its_neighbours() -> None:
     """Walkers that drift sideways crossed into each other's lanes at the fixed 1.2 m."""
     from odoriko_core.body import Shape
     from odoriko_core.motion import MotionClip
-    from studio.scene import BODY_WIDTH_M, MAX_SPACING_M, SPACING_M, lane_offsets, lane_spacing
+    from studio.stage.scene import BODY_WIDTH_M, MAX_SPACING_M, SPACING_M, lane_offsets, lane_spacing
 
     def drifting(sideways_m: float) -> MotionClip:
         transl = np.zeros((40, 3))

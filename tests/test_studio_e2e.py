@@ -27,8 +27,8 @@ from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import load_npz
 from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.pipeline import Odoriko
-from studio.scene import bone_track
 from studio.session import Session
+from studio.stage.scene import bone_track
 
 CHROMIUM = Path(os.environ.get("ODORIKO_CHROMIUM", "/usr/bin/chromium"))
 CHROMIUM_ARGS = [
@@ -63,8 +63,8 @@ def test_bone_poses_match_forward_kinematics() -> None:
 def test_one_body_regenerated_alone_matches_the_batch() -> None:
     """The studio's noise rows make a slider edit's single-body call reproduce that body's motion in the
     batch, locked noise or not, so only the shape differs."""
-    from studio.condition_panel import ConditionSpec
     from studio.lineup import BodyState
+    from studio.panels.condition_panel import ConditionSpec
     from studio.sampling import noise_for
 
     model = Odoriko.untrained()
@@ -130,7 +130,7 @@ def browser() -> Iterator[object]:
 
 @pytest.fixture(scope="module")
 def studio() -> Iterator[object]:
-    from studio.app import Studio, load_model
+    from studio.server.app import Studio, load_model
 
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))

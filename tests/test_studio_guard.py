@@ -12,9 +12,9 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
-from studio.guard import is_loopback
-from studio.launch import StudioStartError, main
+from studio.server.app import Studio
+from studio.server.guard import is_loopback
+from studio.server.launch import StudioStartError, main
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 
@@ -139,9 +139,9 @@ def test_a_bad_launch_flag_ends_at_parsing_in_one_line(
 def test_a_host_it_cannot_listen_on_ends_the_launch_before_the_model_loads(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, host: str, message: str
 ) -> None:
-    import studio.app
+    import studio.server.app
 
-    monkeypatch.setattr(studio.app, "run", lambda args: pytest.fail("the model was loaded"))
+    monkeypatch.setattr(studio.server.app, "run", lambda args: pytest.fail("the model was loaded"))
     assert main(["--host", host, "--port", str(_free_port())]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
     assert errors[-1].startswith("launch_studio.py: error:") and message in errors[-1], errors
@@ -150,9 +150,9 @@ def test_a_host_it_cannot_listen_on_ends_the_launch_before_the_model_loads(
 def test_a_busy_port_ends_the_launch_before_the_model_loads(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import studio.app
+    import studio.server.app
 
-    monkeypatch.setattr(studio.app, "run", lambda args: pytest.fail("the model was loaded"))
+    monkeypatch.setattr(studio.server.app, "run", lambda args: pytest.fail("the model was loaded"))
     with socket.socket() as holder:
         holder.bind(("127.0.0.1", 0))
         holder.listen()

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from studio.jobs import Cancelled, Debouncer, JobContext, JobQueue
+from studio.server.jobs import Cancelled, Debouncer, JobContext, JobQueue
 
 WAIT_S = 5.0
 
@@ -244,8 +244,8 @@ def test_bundled_songs_are_read_while_the_worker_is_busy(monkeypatch: pytest.Mon
     from studio_clients import free_port
 
     from odoriko_core.pipeline import Odoriko
-    from studio.app import Studio
-    from studio.condition_panel import demo_tracks
+    from studio.panels.condition_panel import demo_tracks
+    from studio.server.app import Studio
 
     loading = threading.Event()
     monkeypatch.setattr(Odoriko, "text_encoder", property(lambda _: loading.wait(60.0)))

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from odoriko_core.conditions.base import EncodedCondition
-from studio.condition_panel import ConditionPanel, MusicTrack
+from studio.panels.condition_panel import ConditionPanel, MusicTrack
 
 HOSTILE = "<img src=x onerror=alert(1)>.ogg"
 
@@ -38,7 +38,7 @@ HOSTILE_STRINGS = [
 
 
 def test_literal_leaves_no_tag_link_or_block_to_open() -> None:
-    from studio.markup import literal
+    from studio.server.markup import literal
 
     for hostile in HOSTILE_STRINGS:
         shown = literal(hostile)

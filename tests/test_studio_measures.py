@@ -12,7 +12,7 @@ from odoriko_core.data.corpus import generate_clip
 from odoriko_core.motion import clip_joints
 from odoriko_core.motion.biomechanics import gait_parameters
 from odoriko_core.motion.cleanup import clean_contacts
-from studio.measures import measure, measures_csv, measures_table
+from studio.panels.measures import measure, measures_csv, measures_table
 
 
 def _walk_and_still() -> tuple:
@@ -78,7 +78,7 @@ def test_the_measures_leave_the_studio_as_csv() -> None:
 def test_the_sweep_plot_leaves_the_studio_as_a_png() -> None:
     from PIL import Image
 
-    from studio.plot_image import plot_png
+    from studio.panels.plot_image import plot_png
 
     data = plot_png([-2.0, 0.0, 2.0], [1.5, 1.7, 1.9], x_label="β0 size", y_label="height (m)", title="a walk")
     image = Image.open(io.BytesIO(data))

@@ -18,11 +18,11 @@ from studio_clients import bare_tab, untrained_studio
 
 import studio.project_file as project_file
 import studio.projects as projects
+import studio.server.uploads as uploads
 import studio.session as session_module
-import studio.uploads as uploads
 from odoriko_core.body import Shape
-from studio.app import Studio
 from studio.project_file import Project, ProjectBody, ProjectCondition, project_bytes
+from studio.server.app import Studio
 from studio.session import Session
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from odoriko_core.skeleton import OPENPOSE18_LIMBS, OPENPOSE18_NAMES
-from studio.scene import BOARD_HEIGHT_M, board_segments
+from studio.stage.scene import BOARD_HEIGHT_M, board_segments
 
 
 def test_board_segments_place_each_limb_and_collapse_unseen_ones() -> None:
@@ -32,7 +32,7 @@ def test_the_skeleton_follows_the_mesh_s_bones_at_every_frame() -> None:
     from odoriko_core.body import BodyModel, Shape
     from odoriko_core.motion import MotionClip, clip_joints
     from odoriko_core.rotations import quaternion_to_matrix
-    from studio.scene import bone_track, stick_skeleton
+    from studio.stage.scene import bone_track, stick_skeleton
 
     body = BodyModel.load("female")
     shape = Shape("female", [1.5, -0.5] + [0.0] * 8)
@@ -67,7 +67,7 @@ def test_pose_bones_sends_what_the_public_bone_setters_send() -> None:
     import pytest
     import viser
 
-    from studio.scene import pose_bones
+    from studio.stage.scene import pose_bones
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
@@ -122,7 +122,7 @@ def test_the_skeleton_takes_the_mesh_s_bone_poses_at_every_frame_of_playback() -
 
     from odoriko_core.body import BodyModel, Shape
     from odoriko_core.motion import MotionClip
-    from studio.scene import BodyRig
+    from studio.stage.scene import BodyRig
 
     body, shape = BodyModel.load("male"), Shape("male", [0.5] + [0.0] * 9)
     rng = np.random.default_rng(1)
@@ -151,7 +151,7 @@ def test_the_skeleton_takes_the_mesh_s_bone_poses_at_every_frame_of_playback() -
 
 def test_the_beat_strip_counts_the_clip_s_beats_not_the_song_s() -> None:
     """A 6 s clip of a 30 s song: its strip ticks and counts the beats under the clip alone."""
-    from studio.playback import beat_strip_html
+    from studio.stage.playback import beat_strip_html
 
     song_beats = list(range(0, 600, 10))  # a beat every half second for 30 s
     strip = beat_strip_html(num_frames=120, beat_frames=song_beats, frame=0, tempo_bpm=120.0)

@@ -14,10 +14,10 @@ from studio_clients import bare_tab, free_port, send_value, text_spec, trigger_c
 
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
-from studio.condition_panel import ConditionSpec
-from studio.jobs import JobContext
+from studio.panels.condition_panel import ConditionSpec
 from studio.sampling import noise_for
+from studio.server.app import Studio
+from studio.server.jobs import JobContext
 from studio.session import Session
 from studio.shape_edits import DEBOUNCE_S, DRAFT_STEPS
 
@@ -134,7 +134,7 @@ def test_a_tick_that_waited_behind_a_seek_shows_the_seeked_frame(session: tuple[
 
 
 def test_undo_brings_back_the_row_a_sweep_replaced(session: tuple[Studio, Session]) -> None:
-    from studio.bodies_panel import beta_label
+    from studio.panels.bodies_panel import beta_label
 
     studio, tab = session
     _short_condition(tab, "a person walks")
@@ -212,8 +212,8 @@ def test_the_song_loops_in_the_browser_with_the_timeline(
 ) -> None:
     """A restart sent from the server at each wrap of the picture reached the page ≈ 0.3 s late: the page
     now holds one turn of the timeline's samples and loops them itself."""
-    from studio.audio import AVAILABLE, read_samples
-    from studio.condition_panel import MusicTrack, demo_tracks
+    from studio.panels.condition_panel import MusicTrack, demo_tracks
+    from studio.stage.audio import AVAILABLE, read_samples
 
     if not AVAILABLE:
         pytest.skip("viser-audio is not installed")
@@ -370,7 +370,7 @@ def test_lying_projects_are_refused_in_the_tab_and_nothing_is_kept(
 
 
 def test_a_sweep_plots_each_measure_against_its_beta(session: tuple[Studio, Session]) -> None:
-    from studio.bodies_panel import beta_label
+    from studio.panels.bodies_panel import beta_label
 
     studio, tab = session
     _short_condition(tab, "a person walks")
@@ -480,7 +480,7 @@ def test_an_edit_of_one_body_measures_that_body_alone(
     session: tuple[Studio, Session], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from studio import session as session_module
-    from studio.bodies_panel import beta_label
+    from studio.panels.bodies_panel import beta_label
 
     studio, tab = session
     _short_condition(tab, "a person walks")
@@ -652,7 +652,7 @@ def test_keys_play_pause_and_step_frames(session: tuple[Studio, Session]) -> Non
 def test_in_and_out_points_set_what_plays_loops_and_exports(session: tuple[Studio, Session]) -> None:
     """I and O set the range at the current frame, Home and End go to its ends, playback loops inside it,
     the song's samples are cut to it, and an export holds its frames alone."""
-    from studio.export_panel import export_request
+    from studio.panels.export_panel import export_request
 
     studio, tab = session
     _short_condition(tab, "a person waves")

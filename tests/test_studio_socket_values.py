@@ -14,8 +14,8 @@ import pytest
 from studio_clients import bare_tab, send_value, untrained_studio
 
 import studio.session as session_module
-import studio.viewport as viewport_module
-from studio.app import Studio
+import studio.stage.viewport as viewport_module
+from studio.server.app import Studio
 from studio.session import Session
 
 WAIT_S = 10.0
@@ -193,7 +193,7 @@ def test_an_error_no_check_foresaw_is_one_message_in_the_tab(
 
 
 def test_a_frame_that_fails_to_draw_does_not_stop_the_clock() -> None:
-    from studio.playback import Clock
+    from studio.stage.playback import Clock
 
     drawn: list[int] = []
 

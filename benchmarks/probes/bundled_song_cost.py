@@ -12,8 +12,8 @@ import time
 
 from odoriko_core.conditions import MusicEncoder
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
-from studio.condition_panel import demo_tracks
+from studio.panels.condition_panel import demo_tracks
+from studio.server.app import Studio
 from tests.studio_clients import free_port
 
 

@@ -23,7 +23,7 @@ import torch
 import studio.session
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
+from studio.server.app import Studio
 from studio.shape_edits import DEBOUNCE_S
 from tests.studio_clients import bare_tab, free_port, text_spec
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab

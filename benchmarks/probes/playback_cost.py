@@ -1,6 +1,6 @@
 """What playback costs the sampler: a bare-WebSocket studio tab with walking bodies playing in a loop,
 the CPU its playback takes, and the generate call timed while it plays and while it is paused. Once
-with viser's public bone setters and once with `studio.scene.pose_bones`, in the same process; first,
+with viser's public bone setters and once with `studio.stage.scene.pose_bones`, in the same process; first,
 one body's frame of 24 bone poses sent both ways, on a mesh of its own.
 
     OMP_WAIT_POLICY=PASSIVE python -m benchmarks.probes.playback_cost --bodies 1 6
@@ -16,13 +16,13 @@ import numpy as np
 import torch
 import viser
 
-import studio.scene
+import studio.stage.scene
 from odoriko_core.body import Shape
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
+from studio.server.app import Studio
 from tests.studio_clients import bare_tab, free_port, text_spec
 
-FAST_PATH = studio.scene.pose_bones
+FAST_PATH = studio.stage.scene.pose_bones
 
 
 def public_setters(mesh: viser.MeshSkinnedHandle, wxyz: np.ndarray, positions: np.ndarray) -> None:
@@ -103,7 +103,7 @@ def main() -> None:
                 clock = tab.viewport.clock
                 clock.set_loop(True)
                 for name, path in (("public setters", public_setters), ("pose_bones", FAST_PATH)):
-                    studio.scene.pose_bones = path
+                    studio.stage.scene.pose_bones = path
                     clock.pause()
                     time.sleep(0.3)
                     paused = _generate_s(model, args.repeats)
@@ -118,7 +118,7 @@ def main() -> None:
                     )
                 clock.pause()
     finally:
-        studio.scene.pose_bones = FAST_PATH
+        studio.stage.scene.pose_bones = FAST_PATH
         running.stop()
     print("\n| bodies playing | bone path | playback CPU (s per s) | generate, playing (s) | generate, paused (s) |")
     print("|---:|---|---:|---:|---:|")

@@ -17,7 +17,7 @@ from playwright.sync_api import Page, sync_playwright
 
 from benchmarks.bench_studio import FRAME_RATE_JS, _six_bodies
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
+from studio.server.app import Studio
 from studio.session import Session
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS, open_tab, wait_until
 

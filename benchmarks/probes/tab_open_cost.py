@@ -16,7 +16,7 @@ import time
 from playwright.sync_api import sync_playwright
 
 from odoriko_core.pipeline import Odoriko
-from studio.app import Studio
+from studio.server.app import Studio
 from tests.studio_clients import bare_tab, free_port
 from tests.test_studio_e2e import CHROMIUM, CHROMIUM_ARGS
 

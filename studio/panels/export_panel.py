@@ -14,10 +14,10 @@ from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes, shape_na
 from odoriko_core.export.fbx import blender_executable
 from odoriko_core.io import safe_filename
 from odoriko_core.motion import MOTION_FPS, MotionClip, resample
-from studio.bounds import chosen, on_choice
-from studio.jobs import JobContext
 from studio.lineup import Lineup
-from studio.markup import literal
+from studio.server.bounds import chosen, on_choice
+from studio.server.jobs import JobContext
+from studio.server.markup import literal
 from studio.tab import Tab
 
 FORMAT_LABELS = {

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from studio.scene import SPACING_M, lane_offsets
+from studio.stage.scene import SPACING_M, lane_offsets
 
 VIEWS = ("Frame all", "Frame selected", "Front", "Side", "Top", "Follow")
 """Frame all: the front, pulled back until every place the bodies reach is in view (a walk's last step

@@ -20,7 +20,7 @@ from odoriko_core.motion import MotionClip, clip_joints
 from odoriko_core.motion.beats import beat_hit_rate, kinematic_beats
 from odoriko_core.motion.biomechanics import gait_parameters, hip_excursion, jump_height
 from odoriko_core.motion.physical import physical_measures
-from studio.markup import literal
+from studio.server.markup import literal
 
 __all__ = ["PLOTTED", "BodyMeasures", "measure", "measures_csv", "measures_table"]
 

@@ -14,14 +14,14 @@ import viser
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.motion import MOTION_FPS, MotionClip, ground
 from odoriko_core.rotations import SMPL_REST_TO_WORLD, matrix_to_axis_angle
-from studio.audio import AUDIO_RATE, UNAVAILABLE_NOTE, MusicPlayer
-from studio.camera import EYE_HEIGHT_M, VIEWS, CameraPose, follow_pose, view_pose
-from studio.camera import apply as apply_camera
-from studio.condition_panel import MusicTrack
-from studio.jobs import Debouncer
 from studio.lineup import BodyState, Lineup
-from studio.playback import Clock, PlaybackPanel
-from studio.scene import BodyRig, add_stage, lane_offsets, lane_spacing, set_shadows, staggered_lift
+from studio.panels.condition_panel import MusicTrack
+from studio.server.jobs import Debouncer
+from studio.stage.audio import AUDIO_RATE, UNAVAILABLE_NOTE, MusicPlayer
+from studio.stage.camera import EYE_HEIGHT_M, VIEWS, CameraPose, follow_pose, view_pose
+from studio.stage.camera import apply as apply_camera
+from studio.stage.playback import Clock, PlaybackPanel
+from studio.stage.scene import BodyRig, add_stage, lane_offsets, lane_spacing, set_shadows, staggered_lift
 from studio.tab import Tab
 
 

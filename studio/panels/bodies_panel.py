@@ -12,12 +12,12 @@ from viser import uplot
 from odoriko_core.body import GENDERS, NUM_BETAS, Shape
 from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.io import safe_filename
-from studio.arrival import ArrivalOrder
-from studio.bounds import check_chosen, check_within, chosen, on_choice, within
 from studio.lineup import Lineup
-from studio.markup import literal
-from studio.measures import PLOTTED, BodyMeasures, measures_csv, measures_table, plotted
-from studio.plot_image import plot_png
+from studio.panels.measures import PLOTTED, BodyMeasures, measures_csv, measures_table, plotted
+from studio.panels.plot_image import plot_png
+from studio.server.arrival import ArrivalOrder
+from studio.server.bounds import check_chosen, check_within, chosen, on_choice, within
+from studio.server.markup import literal
 
 BETA_RANGE = 3.0
 GENDER_SWEEP = "gender: female vs male"

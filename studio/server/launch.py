@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from odoriko_core.io import interrupt_on_sigterm
-from studio.guard import check_token
+from studio.server.guard import check_token
 
 
 class StudioStartError(RuntimeError):
@@ -110,6 +110,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"launch_studio.py: error: {error}", file=sys.stderr)
         return 2
     interrupt_on_sigterm()  # stops the studio as Ctrl-C does: its tabs closed, its temporary folder removed
-    from studio.app import run
+    from studio.server.app import run
 
     return run(args)

@@ -20,14 +20,14 @@ from odoriko_core.pipeline import (
     GENERATION_SMOOTHING,
     NUM_TRAIN_TIMESTEPS,
 )
-from studio.bounds import MAX_SEED_IN_STUDIO, check_within, chosen, on_choice, shown, within
-from studio.markup import literal
 from studio.project_file import ProjectCondition
+from studio.server.bounds import MAX_SEED_IN_STUDIO, check_within, chosen, on_choice, shown, within
+from studio.server.markup import literal
 
 Mode = Literal["text", "music", "text + music", "video / keypoints"]
 MODES: tuple[Mode, ...] = get_args(Mode)
 Sampler = Literal["unipc", "ddim"]
-DEMO_AUDIO_DIR = Path(__file__).resolve().parents[1] / "assets" / "audio"
+DEMO_AUDIO_DIR = Path(__file__).resolve().parents[2] / "assets" / "audio"
 AUDIO_SUFFIXES = (".wav", ".flac", ".ogg", ".mp3")
 KEYPOINT_SUFFIXES = (".npy", ".npz", ".zip")
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".webm", ".mkv")

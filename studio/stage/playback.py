@@ -12,7 +12,7 @@ import viser
 
 from odoriko_core.conditions.base import ConditionInputError
 from odoriko_core.motion import MOTION_FPS
-from studio.bounds import check_within, on_choice, shown
+from studio.server.bounds import check_within, on_choice, shown
 
 logger = logging.getLogger(__name__)
 TICK_S = 1.0 / MOTION_FPS

@@ -16,14 +16,14 @@ import viser
 from odoriko_core.body import GENDERS
 from odoriko_core.body.files import BodyModelFileError
 from odoriko_core.pipeline import CheckpointError, Odoriko
-from studio.audio import TrackLibrary
-from studio.camera import camera_pose
-from studio.condition_panel import MAX_SECONDS, demo_tracks
-from studio.guard import AccessPolicy, check_token, guarded_server, is_loopback, new_token
-from studio.jobs import JobQueue
-from studio.launch import StudioStartError
+from studio.panels.condition_panel import MAX_SECONDS, demo_tracks
 from studio.projects import ClosedTab
+from studio.server.guard import AccessPolicy, check_token, guarded_server, is_loopback, new_token
+from studio.server.jobs import JobQueue
+from studio.server.launch import StudioStartError
 from studio.session import Session
+from studio.stage.audio import TrackLibrary
+from studio.stage.camera import camera_pose
 
 logger = logging.getLogger(__name__)
 
@@ -51,7 +51,7 @@ def load_model(checkpoint: Path | None, *, smpl_dir: Path | None) -> tuple[Odori
 class Studio:
     """A running studio: the viser server, the model, the job queue and the live sessions by client id.
 
-    Only pages of the studio's own origin may connect (`studio.guard`); with `token`, only those opened
+    Only pages of the studio's own origin may connect (`studio.server.guard`); with `token`, only those opened
     through `url`, which carries it. `port` 0 picks a free port; any other port must be free. `shadows` is
     every new tab's first View setting.
     """
@@ -162,7 +162,7 @@ class Studio:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load the model and serve until interrupted; `studio.launch.main` has checked the flags and the address."""
+    """Load the model and serve until interrupted; `studio.server.launch.main` has checked the flags and the address."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)  # one line per tab opened or closed
     started = time.monotonic()

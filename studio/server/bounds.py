@@ -16,7 +16,7 @@ from typing import Any
 import viser
 
 from odoriko_core.conditions.base import ConditionInputError
-from studio.arrival import ArrivalOrder
+from studio.server.arrival import ArrivalOrder
 
 __all__ = ["MAX_SEED_IN_STUDIO", "check_chosen", "check_within", "chosen", "on_choice", "shown", "within"]
 

@@ -11,7 +11,7 @@ the one that ran last, so a tab that queues many jobs delays another tab's next 
 own. A long job reports its steps with `JobContext.step` (an export after each frame, a generation after
 each denoising step), where the jobs other owners queued meanwhile run before it goes on, so one tab's
 30 s video or six-body generation does not keep another tab's β edit waiting. Every job's cost is
-bounded by the ranges its inputs are checked against: the controls' own (`studio.bounds`), then
+bounded by the ranges its inputs are checked against: the controls' own (`studio.server.bounds`), then
 `Odoriko.generate`'s.
 """
 
