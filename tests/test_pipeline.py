@@ -50,7 +50,8 @@ def test_same_seed_same_motion_and_locked_noise_differs_only_by_shape(model: Odo
 
 
 def test_shape_guidance_is_on_by_default_and_the_cli_can_turn_it_off(model: Odoriko) -> None:
-    from odoriko_core.cli import _given, build_parser
+    from odoriko_core.cli import build_parser
+    from odoriko_core.cli.flags import given
 
     shapes = [Shape("female", [1.5] + [0.0] * 9)]
     guided = model.generate(text="a person walks", shapes=shapes, num_frames=20, steps=3)[0]
@@ -58,19 +59,20 @@ def test_shape_guidance_is_on_by_default_and_the_cli_can_turn_it_off(model: Odor
     assert guided.metadata["shape_guidance"] == "true" and plain.metadata["shape_guidance"] == "false"
     assert not np.allclose(guided.body_pose, plain.body_pose)
     command = ["generate", "--text", "a person walks", "--out", "walk.npz"]
-    assert _given(build_parser().parse_args(command), "shape_guidance") == {}
+    assert given(build_parser().parse_args(command), "shape_guidance") == {}
     off = build_parser().parse_args([*command, "--no-shape-guidance"])
-    assert _given(off, "shape_guidance") == {"shape_guidance": False}
+    assert given(off, "shape_guidance") == {"shape_guidance": False}
 
 
 def test_guidance_flags_reach_generate_and_evaluate_only_when_given() -> None:
-    from odoriko_core.cli import _given, build_parser
+    from odoriko_core.cli import build_parser
+    from odoriko_core.cli.flags import given
 
     flags = ("guidance", "guidance_min_timestep", "shape_guidance")
     for command in (["generate", "--text", "a person walks", "--out", "walk.npz"], ["evaluate", "--quick"]):
-        assert _given(build_parser().parse_args(command), *flags) == {}
-        given = build_parser().parse_args([*command, "--guidance", "3.5", "--guidance-min-timestep", "0"])
-        assert _given(given, *flags) == {"guidance": 3.5, "guidance_min_timestep": 0}
+        assert given(build_parser().parse_args(command), *flags) == {}
+        asked = build_parser().parse_args([*command, "--guidance", "3.5", "--guidance-min-timestep", "0"])
+        assert given(asked, *flags) == {"guidance": 3.5, "guidance_min_timestep": 0}
 
 
 def test_long_requests_are_windowed_and_report_progress(model: Odoriko) -> None:
