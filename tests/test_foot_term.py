@@ -95,7 +95,7 @@ def test_the_foot_term_charges_the_feet_alone(bases, walks) -> None:
         foot_step_loss(raised, features, rest, mask), torch.zeros(len(features)), atol=1e-10, rtol=0
     )
     sinking = features.clone()
-    sinking[..., ROOT_HEIGHT] -= torch.linspace(0, 0.2, features.shape[1])[:, None]  # 1 cm a frame downwards
+    sinking[..., ROOT_HEIGHT] -= torch.linspace(0, 0.2, features.shape[1])[:, None]  # a steady sink
     expected = (0.2 / (features.shape[1] - 1)) ** 2
     torch.testing.assert_close(
         foot_step_loss(sinking, features, rest, mask), torch.full((len(features),), expected), rtol=1e-3, atol=0
