@@ -23,6 +23,7 @@ from odoriko_core.data.corpus.generate import FAMILIES
 from odoriko_core.data.corpus.music import track
 from odoriko_core.data.corpus.solve import solve
 from odoriko_core.data.corpus.subject import make_subject
+from odoriko_core.diffusion.windows import window_seams
 from odoriko_core.evaluation.results.physical import (
     FLOAT_LIMIT_CM,
     LEGEND,
@@ -38,7 +39,7 @@ from odoriko_core.evaluation.results.physical import (
 from odoriko_core.motion import MOTION_FPS, MotionClip
 from odoriko_core.motion.cleanup import clean_contacts
 from odoriko_core.motion.physical import PhysicalMeasures, physical_measures
-from odoriko_core.pipeline import Odoriko, window_seams
+from odoriko_core.pipeline import Odoriko
 
 BODIES = (Shape("female", betas=(-1.5,) + (0.0,) * 9), Shape("male", betas=(2.0, 1.0) + (0.0,) * 8))
 PROMPTS = {

@@ -56,8 +56,16 @@ from odoriko_core.diffusion.guidance import (
 )
 from odoriko_core.diffusion.samplers import SamplerName, sample
 from odoriko_core.diffusion.schedule import NUM_TRAIN_TIMESTEPS
+from odoriko_core.diffusion.windows import (
+    SEAM_BLEND,
+    Inpainted,
+    estimation_window_starts,
+    seam_weights,
+    window_progress,
+    window_starts,
+)
 from odoriko_core.model.config import OdorikoConfig
-from odoriko_core.model.inputs import ConditionBatch, Gender, ShapeBatch
+from odoriko_core.model.inputs import ConditionBatch, ShapeBatch
 from odoriko_core.model.odoriko import OdorikoModel
 from odoriko_core.model.outputs import DenoiserOutput
 from odoriko_core.motion import (
@@ -93,11 +101,6 @@ root-relative; `benchmarks/probes/estimation_cleanup.py`)."""
 ESTIMATION_SMOOTHING = 0.75
 """The same filter on estimated motion, which without it shakes 2.4× as hard as the corpus clip it came from
 (16 held-out clips: 2.36 cm/frame² against 1.00; 0.81 with this filter)."""
-WINDOW_OVERLAP = 40
-"""Frames a generation window shares with the previous one (inpainted from it)."""
-SEAM_BLEND = 20
-"""The last this many frames of an overlap hand over from the previous window to the new one gradually
-(the pinned x̂0 eased out), so the new window need not jump to meet a pose it did not choose."""
 ProgressCallback = Callable[[float], None]
 
 
@@ -119,60 +122,6 @@ class EstimationResult:
         if self.keypoints is None:
             return 1.0
         return float((self.keypoints[..., 2] > 0).any(axis=-1).mean())
-
-
-def _window_starts(num_frames: int, *, window: int = MAX_WINDOW_FRAMES, overlap: int = WINDOW_OVERLAP) -> list[int]:
-    """Starts of `window`-frame windows covering `num_frames`, consecutive windows sharing `overlap` frames."""
-    if num_frames <= window:
-        return [0]
-    starts = list(range(0, num_frames - window, window - overlap))
-    return [*starts, num_frames - window] if starts[-1] != num_frames - window else starts
-
-
-def window_seams(num_frames: int) -> list[int]:
-    """The frames where each window of a `num_frames` request stops being pinned to the one before: where
-    a seam, if any, shows."""
-    starts = _window_starts(num_frames)
-    return [start + MAX_WINDOW_FRAMES for start in starts[:-1]]
-
-
-def estimation_window_starts(num_frames: int, *, window: int) -> list[int]:
-    """Where `Odoriko.estimate` starts its `window`-frame windows: each shares a quarter of a window with the
-    one before, which it is inpainted from."""
-    return _window_starts(num_frames, window=window, overlap=window // 4)
-
-
-def _window_progress(progress: ProgressCallback | None, window: int, windows: int) -> Callable[[int, int], None] | None:
-    """Turn a sampler's per-step report within one window into the fraction of the whole request done."""
-    if progress is None:
-        return None
-    return lambda done, total: progress((window + done / total) / windows)
-
-
-def seam_weights(known: int, *, blend: int) -> Tensor:
-    """(known,) how firmly each known frame of an overlap is pinned: 1, then eased to 0 over the last
-    `blend` frames (smoothstep), so that the seam is a cross-fade instead of a cut."""
-    weight = torch.ones(known)
-    blend = min(blend, known)
-    if blend:
-        x = (torch.arange(blend, dtype=torch.float32) + 1) / (blend + 1)
-        weight[known - blend :] = 1 - x * x * (3 - 2 * x)
-    return weight
-
-
-class _Inpainted:
-    """A denoiser whose x̂0 is pinned to known frames at the start of the window, each by its weight."""
-
-    def __init__(self, denoiser: Callable[[Tensor, Tensor], DenoiserOutput], known: Tensor, weight: Tensor) -> None:
-        self.denoiser, self.known, self.weight = denoiser, known, weight
-
-    def __call__(self, x_t: Tensor, timesteps: Tensor) -> DenoiserOutput:
-        out = self.denoiser(x_t, timesteps)
-        x0 = out.x0.clone()
-        frames = self.known.shape[1]
-        weight = self.weight.to(x0)[None, :, None]
-        x0[:, :frames] = weight * self.known.to(x0) + (1 - weight) * x0[:, :frames]
-        return DenoiserOutput(x0=x0, gender_logits=out.gender_logits, betas=out.betas)
 
 
 class Odoriko:
@@ -307,22 +256,6 @@ class Odoriko:
             batch_size=batch, text_tokens=text_tokens, text_mask=text_mask, text_global=text_global, music=music_batch
         )
 
-    @staticmethod
-    def shape_batch(shapes: Sequence[Shape]) -> ShapeBatch:
-        """Female and male bodies condition the model; a neutral body uses the placeholder token."""
-        betas = torch.tensor(np.stack([shape.betas_array() for shape in shapes]), dtype=torch.float32)
-        gender = torch.tensor([Gender.MALE if s.gender == "male" else Gender.FEMALE for s in shapes])
-        conditioned = ShapeBatch.condition(gender, betas)
-        neutral = torch.tensor([shape.gender == "neutral" for shape in shapes])
-        if not bool(neutral.any()):
-            return conditioned
-        placeholder = ShapeBatch.placeholder(len(shapes))
-        return ShapeBatch(
-            mode=torch.where(neutral, placeholder.mode, conditioned.mode),
-            gender=conditioned.gender,
-            betas=conditioned.betas,
-        )
-
     # -------------------------------------------------------------------------------------- generation
     def generate(
         self,
@@ -391,7 +324,7 @@ class Odoriko:
             features = self._generate_windows(
                 text=encoded_text,
                 music=encoded_music.tokens if encoded_music is not None else None,
-                shape=self.shape_batch(shapes),
+                shape=ShapeBatch.from_shapes(shapes),
                 noise=noise.expand(batch, -1, -1),
                 steps=steps,
                 guidance=guidance,
@@ -439,7 +372,7 @@ class Odoriko:
     ) -> Tensor:
         batch, num_frames, _ = noise.shape
         output = torch.zeros(batch, num_frames, MOTION_DIM)
-        starts = _window_starts(num_frames)
+        starts = window_starts(num_frames)
         for number, start in enumerate(starts):
             stop = min(start + MAX_WINDOW_FRAMES, num_frames)
             frames = stop - start
@@ -457,14 +390,14 @@ class Odoriko:
             )
             if number > 0:
                 known = output[:, start : starts[number - 1] + MAX_WINDOW_FRAMES]
-                denoiser = _Inpainted(denoiser, known, seam_weights(known.shape[1], blend=seam_blend))
+                denoiser = Inpainted(denoiser, known, seam_weights(known.shape[1], blend=seam_blend))
             result = sample(
                 denoiser,
                 (batch, frames, MOTION_DIM),
                 steps=steps,
                 sampler=sampler,
                 noise=noise[:, start:stop],
-                on_step=_window_progress(progress, number, len(starts)),
+                on_step=window_progress(progress, number, len(starts)),
             )
             output[:, start:stop] = result.x0
         return self.checkpoint.generation_stats.denormalize(output)
@@ -530,14 +463,14 @@ class Odoriko:
                 )
                 if number > 0:
                     known = output[:, start : starts[number - 1] + window]
-                    denoiser = _Inpainted(denoiser, known, torch.ones(known.shape[1]))
+                    denoiser = Inpainted(denoiser, known, torch.ones(known.shape[1]))
                 result = sample(
                     denoiser,
                     (1, stop - start, ESTIMATION_MOTION_DIM),
                     steps=steps,
                     sampler=sampler,
                     noise=noise[:, start:stop],
-                    on_step=_window_progress(progress, number, len(starts)),
+                    on_step=window_progress(progress, number, len(starts)),
                 )
                 output[:, start:stop] = result.x0
                 male_probability += float(result.male_prob[0]) * (stop - start)

@@ -15,11 +15,13 @@ import torch
 
 from odoriko_core.body import Shape
 from odoriko_core.diffusion.samplers import sample
+from odoriko_core.diffusion.windows import SEAM_BLEND, Inpainted, seam_weights
+from odoriko_core.model.inputs import ShapeBatch
 from odoriko_core.motion import MAX_WINDOW_FRAMES, MOTION_DIM, clip_joints, decode
 from odoriko_core.motion.cleanup import clean_contacts
 from odoriko_core.motion.physical import seam_pop
 from odoriko_core.motion.smoothing import smooth_features
-from odoriko_core.pipeline import GENERATION_SMOOTHING, SEAM_BLEND, GuidedDenoiser, Odoriko, _Inpainted, seam_weights
+from odoriko_core.pipeline import GENERATION_SMOOTHING, GuidedDenoiser, Odoriko
 
 BODIES = (Shape("female", betas=(-1.5,) + (0.0,) * 9), Shape("male", betas=(2.0, 1.0) + (0.0,) * 8))
 FRAMES = 280
@@ -32,11 +34,11 @@ def window(model: Odoriko, noise: torch.Tensor, known: torch.Tensor | None) -> t
     denoiser = GuidedDenoiser(
         model.model.generator,
         conditions=model.condition_batch(text=model.text_encoder.encode(PROMPT), music=None, batch=batch),
-        shape=model.shape_batch(BODIES),
+        shape=ShapeBatch.from_shapes(BODIES),
         frame_mask=torch.ones(batch, frames, dtype=torch.bool),
     )
     if known is not None:
-        denoiser = _Inpainted(denoiser, known, seam_weights(known.shape[1], blend=SEAM_BLEND))
+        denoiser = Inpainted(denoiser, known, seam_weights(known.shape[1], blend=SEAM_BLEND))
     return sample(denoiser, (batch, frames, MOTION_DIM), steps=25, sampler="unipc", noise=noise).x0
 
 

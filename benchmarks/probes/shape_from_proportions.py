@@ -37,10 +37,10 @@ from sklearn.preprocessing import StandardScaler
 
 from odoriko_core.body.build import BETA_NAMES
 from odoriko_core.conditions.keypoints import KeypointEncoder
+from odoriko_core.diffusion.windows import estimation_window_starts
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
 from odoriko_core.model.proportions import NUM_PROPORTIONS, keypoint_proportions
 from odoriko_core.motion import MOTION_FPS
-from odoriko_core.pipeline import estimation_window_starts
 from odoriko_core.skeleton import OPENPOSE18_NAMES
 from odoriko_core.training import TrainConfig
 

@@ -21,6 +21,7 @@ import torch
 
 from odoriko_core.diffusion.schedule import CosineSchedule
 from odoriko_core.evaluation.demo_protocol import ProtocolConfig, heldout_samples
+from odoriko_core.model.inputs import ShapeBatch
 from odoriko_core.motion.representation import encode
 from odoriko_core.pipeline import Odoriko
 
@@ -60,7 +61,7 @@ def main() -> None:
                 else:
                     text = model.text_encoder.encode(sample.captions[0])
                     conditions = model.condition_batch(text=text, music=None, batch=batch)
-                shape = model.shape_batch([sample.clip.shape] * batch)
+                shape = ShapeBatch.from_shapes([sample.clip.shape] * batch)
                 frame_mask = torch.ones(batch, x0.shape[1], dtype=torch.bool)
                 out = generator(x_t, timesteps, conditions=conditions, shape=shape, frame_mask=frame_mask)
                 error = out.x0 - x0

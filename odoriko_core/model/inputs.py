@@ -8,11 +8,15 @@ renders several bodies against one condition in a single forward.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
 import torch
 from torch import Tensor
+
+from odoriko_core.body.shape import Shape
 
 __all__ = ["ConditionBatch", "Gender", "ShapeBatch", "ShapeMode", "check_denoiser_inputs"]
 
@@ -189,6 +193,21 @@ class ShapeBatch:
     def condition(cls, gender: Tensor, betas: Tensor) -> ShapeBatch:
         """Known bodies: gender (B,) long in {FEMALE, MALE}, betas (B, num_betas)."""
         return cls(mode=torch.full_like(gender, ShapeMode.CONDITION), gender=gender, betas=betas)
+
+    @classmethod
+    def from_shapes(cls, shapes: Sequence[Shape]) -> ShapeBatch:
+        """Female and male bodies condition the model; a neutral body uses the placeholder token."""
+        betas = torch.tensor(np.stack([shape.betas_array() for shape in shapes]), dtype=torch.float32)
+        gender = torch.tensor([Gender.MALE if s.gender == "male" else Gender.FEMALE for s in shapes])
+        conditioned = cls.condition(gender, betas)
+        neutral = torch.tensor([shape.gender == "neutral" for shape in shapes])
+        if not bool(neutral.any()):
+            return conditioned
+        return cls(
+            mode=torch.where(neutral, cls.placeholder(len(shapes)).mode, conditioned.mode),
+            gender=conditioned.gender,
+            betas=conditioned.betas,
+        )
 
     @classmethod
     def _unknown(cls, mode: ShapeMode, batch_size: int, num_betas: int, device: torch.device | str) -> ShapeBatch:

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from odoriko_core.body import BodyModel
+from odoriko_core.diffusion.windows import window_seams
 from odoriko_core.evaluation.heldout import generate_for
 from odoriko_core.evaluation.results.heldout import HeldOut, ResultsConfig
 from odoriko_core.evaluation.results.reader import SHAPE_ROWS
@@ -24,7 +25,7 @@ from odoriko_core.motion.physical import (
     physical_measures,
     seam_pop,
 )
-from odoriko_core.pipeline import Odoriko, window_seams
+from odoriko_core.pipeline import Odoriko
 
 PHYSICAL_TITLE = "Physical (feet on the floor)"
 FLOAT_LIMIT_CM = 0.5
