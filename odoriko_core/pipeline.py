@@ -18,6 +18,7 @@ joined features then pass a Gaussian of σ = 0.75 frame that takes out the gener
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import threading
@@ -149,13 +150,6 @@ class Odoriko:
         (the studio's warm-up and a caller) would each build one, and transformers' lazy imports are not
         safe to run from two threads at once."""
         self.body_model_id = self.body("neutral").body_model_id
-        self.provenance = {
-            "checkpoint": "untrained" if checkpoint.metadata.get("untrained") else weights_digest(checkpoint),
-            "software": f"odoriko-studio {__version__}",
-            "body_licence": licence_note(self.body_model_id),
-        }
-        """What every motion made here records beside its condition, and every export writes: which weights,
-        which software, and the licence of the body."""
         if checkpoint.body_model_id != self.body_model_id:
             warnings.warn(
                 f"the checkpoint's β refer to body model {checkpoint.body_model_id!r}, but {self.body_model_id!r} "
@@ -164,6 +158,16 @@ class Odoriko:
             )
 
     # ----------------------------------------------------------------------------------------- loading
+    @functools.cached_property
+    def provenance(self) -> dict[str, str]:
+        """Recorded with every motion, written by every export: weights' digest (on first use), software, licence."""
+        untrained = self.checkpoint.metadata.get("untrained")
+        return {
+            "checkpoint": "untrained" if untrained else weights_digest(self.checkpoint),
+            "software": f"odoriko-studio {__version__}",
+            "body_licence": licence_note(self.body_model_id),
+        }
+
     @classmethod
     def from_pretrained(cls, path: Path | str | None = None, *, smpl_dir: Path | str | None = None) -> Odoriko:
         """Load a checkpoint directory; None loads the demo checkpoint shipped in assets/checkpoints/demo."""

@@ -229,16 +229,11 @@ class Lineup:
         if not source:
             return None
         step = source.pop()
-        target.append(HistoryStep(step.name, self._state()))
-        top = max(
-            body.version
-            for row in (self._state(), *(s.row for s in self._undo + self._redo + [step]))
-            for body in row.bodies
-        )
+        target.append(HistoryStep(step.name, self._state()))  # the row as it is now: its versions too
+        top = max(body.version for held in (*self._undo, *self._redo, step) for body in held.row.bodies)
         self._put(step.row)
-        for body in self.bodies:
-            top += 1
-            body.version = top
+        for offset, body in enumerate(self.bodies, start=1):
+            body.version = top + offset
         self.undo_version += 1
         return step.name
 

@@ -17,7 +17,7 @@ import torch
 from odoriko_core.body.model import BodyModel
 from odoriko_core.export.placement import WORLD_TO_Y_UP
 from odoriko_core.export.provenance import BVH_COMMENT, provenance_json
-from odoriko_core.export.skeletons import preset
+from odoriko_core.export.skeletons import preset, root_tracks
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix
 from odoriko_core.skeleton import SMPL_JOINT_NAMES, SMPL_PARENTS
@@ -86,10 +86,7 @@ def bvh_text(
     end_sites = _end_sites(body, betas, rest)
     order = hierarchy_order()
     pelvis = (clip.transl + rest[0]) @ WORLD_TO_Y_UP.T  # (T, 3) y-up
-    floor = pelvis * (1.0, 0.0, 1.0)  # the floor point under the pelvis
-    if in_place:
-        floor = np.broadcast_to(floor[:1], floor.shape)
-    height = pelvis * (0.0, 1.0, 0.0)
+    floor, height = root_tracks(pelvis, in_place=in_place)
     rooted = chosen.root is not None
     position_channels = ("Xposition", "Yposition", "Zposition")
 

@@ -25,7 +25,7 @@ from odoriko_core.body.model import BodyModel
 from odoriko_core.export.names import shape_name
 from odoriko_core.export.placement import WORLD_TO_Y_UP, Colour, body_colours, to_y_up
 from odoriko_core.export.provenance import provenance_record
-from odoriko_core.export.skeletons import SkeletonPreset, preset
+from odoriko_core.export.skeletons import SkeletonPreset, preset, root_tracks
 from odoriko_core.motion.clip import MotionClip
 from odoriko_core.rotations import axis_angle_to_matrix, matrix_to_quaternion
 from odoriko_core.skeleton import NUM_SMPL_JOINTS, SMPL_PARENTS
@@ -195,10 +195,7 @@ def _add_body(
     local[:, 1:22] = axis_angle_to_matrix(torch.as_tensor(clip.body_pose)).numpy()
     rotations = _quaternions_xyzw(local).astype(np.float32)
     pelvis = to_y_up(clip.transl + rest[0] - offset) + offset
-    floor = pelvis * (1.0, 0.0, 1.0)  # the floor point under the pelvis
-    if in_place:
-        floor = np.broadcast_to(floor[:1], floor.shape)
-    height = pelvis * (0.0, 1.0, 0.0)
+    floor, height = root_tracks(pelvis, in_place=in_place)
     times = blob.accessor((np.arange(frames) / clip.fps).astype(np.float32), bounds=True)
 
     def channel(node: int, path: str, values: np.ndarray) -> None:

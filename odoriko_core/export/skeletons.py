@@ -14,9 +14,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from odoriko_core.skeleton import SMPL_JOINT_NAMES
 
-__all__ = ["PRESETS", "SkeletonPreset", "preset"]
+__all__ = ["PRESETS", "SkeletonPreset", "preset", "root_tracks"]
 
 
 @dataclass(frozen=True)
@@ -65,3 +67,13 @@ def preset(name: str) -> SkeletonPreset:
     if name not in PRESETS:
         raise ValueError(f"unknown skeleton {name!r}: choose one of {', '.join(PRESETS)}")
     return PRESETS[name]
+
+
+def root_tracks(pelvis: np.ndarray, *, in_place: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(floor, height), each (T, 3), of a pelvis track (T, 3) in the y-up export frame: the floor point
+    under the pelvis (the first frame's, in place), where a root bone stands, and the pelvis's height
+    above it; floor + height is the pelvis (in place: at the first frame's floor point)."""
+    floor = pelvis * (1.0, 0.0, 1.0)
+    if in_place:
+        floor = np.broadcast_to(floor[:1], floor.shape)
+    return floor, pelvis * (0.0, 1.0, 0.0)

@@ -69,10 +69,14 @@ def label_font(size: int) -> ImageFont.FreeTypeFont:
     return ImageFont.load_default(size=size)
 
 
+def _sample_frames(clip: MotionClip) -> np.ndarray:
+    """About twenty frames spread over the clip: what the camera frames."""
+    return np.arange(0, clip.num_frames, max(1, clip.num_frames // 20))
+
+
 def _sampled_vertices(clip: MotionClip, body: BodyModel, offset: np.ndarray) -> np.ndarray:
-    """(≤ 20, V, 3) the mesh at about twenty frames spread over the clip, skinned in one call: what the
-    camera frames."""
-    frames = np.arange(0, clip.num_frames, max(1, clip.num_frames // 20))
+    """(about 20, V, 3) the mesh at `_sample_frames`, skinned in one call."""
+    frames = _sample_frames(clip)
     picked = replace(
         clip, global_orient=clip.global_orient[frames], body_pose=clip.body_pose[frames], transl=clip.transl[frames]
     )
@@ -197,8 +201,7 @@ def frame_cameras(
     smoothed = np.stack([np.convolve(padded[:, axis], np.ones(window) / window, mode="valid") for axis in range(2)], 1)
     relative = []
     for clip, vertices in zip(clips, sampled, strict=True):
-        sample_frames = np.arange(0, clip.num_frames, max(1, clip.num_frames // 20))[: len(vertices)]
-        video_frames = np.minimum(np.round(sample_frames / clip.fps * fps).astype(int), frames - 1)
+        video_frames = np.minimum(np.round(_sample_frames(clip) / clip.fps * fps).astype(int), frames - 1)
         relative.append(vertices - np.pad(smoothed[video_frames], ((0, 0), (0, 1)))[:, None, :])
     base = Camera.framing(np.concatenate(relative).reshape(-1, 3), width=width, height=height)
     return [replace(base, eye=base.eye + np.array([*centre, 0.0])) for centre in smoothed]

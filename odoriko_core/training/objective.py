@@ -39,8 +39,8 @@ class TrainingObjective(nn.Module):
         foot_skeletons: RestJointBasis | None = None,
         generation_stats: MotionStats | None = None,
     ) -> None:
-        """`foot_skeletons` and `generation_stats` (to read raw features off the normalised ones) are
-        needed when `foot_step_loss_weight` > 0."""
+        """`foot_skeletons` (on the batches' device) and `generation_stats` (to read raw features off the
+        normalised ones) are needed when `foot_step_loss_weight` > 0."""
         super().__init__()
         if foot_step_loss_weight > 0 and (foot_skeletons is None or generation_stats is None):
             raise ValueError("the foot term needs the bodies' rest joints and the generation statistics")
@@ -108,7 +108,7 @@ class TrainingObjective(nn.Module):
             terms["paired"] = paired_difference_loss(prediction.x0, batch.x0, batch.frame_mask)
             terms["total"] = terms["total"] + self.paired_shape_weight * terms["paired"]
         if feet and self.foot_step_loss_weight > 0:
-            rest_joints = self.foot_skeletons.to(batch.x0.device)(batch.shape.gender, batch.shape.betas)
+            rest_joints = self.foot_skeletons(batch.shape.gender, batch.shape.betas)
             terms["feet"] = foot_step_loss(
                 self.generation_stats.denormalize(prediction.x0.float()),
                 self.generation_stats.denormalize(batch.x0.float()),

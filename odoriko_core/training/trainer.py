@@ -102,7 +102,7 @@ class Trainer:
             low_noise_probability=train_config.low_noise_probability,
             paired_shape_weight=train_config.paired_shape_weight,
             foot_step_loss_weight=train_config.foot_step_loss_weight,
-            foot_skeletons=foot_skeletons(smpl_dir) if train_config.foot_step_loss_weight > 0 else None,
+            foot_skeletons=foot_skeletons(smpl_dir).to(self.device) if train_config.foot_step_loss_weight > 0 else None,
             generation_stats=data.generation_stats,
         )
         self.rank, self.world_size = _distributed()

@@ -12,6 +12,7 @@ import viser
 from odoriko_core.body import BodyModel, Shape
 from odoriko_core.export import FORMATS, ExportedFile, export_to_bytes, shape_name
 from odoriko_core.export.fbx import blender_executable
+from odoriko_core.export.video import DEFAULT_SIZE
 from odoriko_core.io import safe_filename
 from odoriko_core.motion import MOTION_FPS, MotionClip, resample
 from studio.lineup import Lineup
@@ -69,7 +70,7 @@ class ExportChoice:
     the skeleton preset GLB, BVH and FBX name their bones after, and whether the bodies stay in place."""
 
     format: str
-    size: tuple[int, int] = (640, 480)
+    size: tuple[int, int] = DEFAULT_SIZE
     fps: float | None = None
     skeleton: str = "smpl"
     in_place: bool = False

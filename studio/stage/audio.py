@@ -97,7 +97,7 @@ class MusicPlayer:
 
     def load(self, samples: np.ndarray, *, loop: bool) -> None:
         """The samples of one turn of the timeline; with `loop`, the browser starts them again itself at
-        their last sample. A restart sent from the server at the picture's wrap came ≈ 0.3 s late."""
+        their last sample. A restart sent from the server at the picture's wrap was heard ≈ 0.3 s late (issue 41)."""
         if self._api is None:
             return
         self.clear()

@@ -264,6 +264,8 @@ class BodyRig:
         self._top = 1.9
         self._label_lift = 0.0
         """Metres the label stands above its usual place (every other body's, `staggered_lift`)."""
+        self._label_anchor: tuple[np.ndarray | None, float] = (None, 0.0)
+        """The pelvis and the highest joint the label was last placed over, to lift it without re-posing."""
         self._board: KeypointBoard | None = None
 
     def build(
@@ -380,8 +382,7 @@ class BodyRig:
         if self._mesh is None or self.uid is None:
             return
         if self._track is None:
-            if self._label is not None:
-                self._label.position = self._label_position(None)
+            self._place_label(None, 0.0)
             return
         if self._board is not None:
             self._board.show(frame)
@@ -389,8 +390,7 @@ class BodyRig:
         meshes = [self._mesh] + ([self._skeleton] if self._skeleton is not None and self._skeleton.visible else [])
         for mesh in meshes:
             pose_bones(mesh, wxyz, positions)
-        if self._label is not None:
-            self._label.position = self._label_position(positions[0], highest=float(positions[:, 2].max()))
+        self._place_label(positions[0], float(positions[:, 2].max()))
         if self._trajectory is not None and self._trajectory.visible:
             # In place the body stays in its lane, so its path slides under it like a treadmill: the point
             # of this frame is always beneath the pelvis.
@@ -426,6 +426,12 @@ class BodyRig:
 
     def set_label_lift(self, metres: float) -> None:
         self._label_lift = float(metres)
+        self._place_label(*self._label_anchor)
+
+    def _place_label(self, pelvis: np.ndarray | None, highest: float) -> None:
+        self._label_anchor = (pelvis, highest)
+        if self._label is not None:
+            self._label.position = self._label_position(pelvis, highest=highest)
 
     def _ground_path(self) -> np.ndarray:
         assert self._track is not None

@@ -200,8 +200,6 @@ class Viewport:
         metres_per_pixel = 2 * distance * np.tan(self._camera.fov / 2) / height_px
         for slot, rig in enumerate(self._rigs):
             rig.set_label_lift(staggered_lift(slot, metres_per_pixel=metres_per_pixel))
-        for rig in self._rigs[: len(self._lineup)]:
-            rig.show(self.clock.frame, in_place=self.panel.in_place.value)
 
     def _rig(self, slot: int) -> BodyRig:
         while len(self._rigs) <= slot:
